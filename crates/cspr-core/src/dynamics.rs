@@ -1,0 +1,275 @@
+//! Inverse dynamics `M k = γ` (Eqs. 2.5, 3.4–3.7, 4.2–4.8) and static
+//! feasibility of a pose.
+//!
+//! cspr solves directly for the tensions `f_j = k_j ρ_j` with the
+//! column-normalised structure matrix (columns `[e_j; e_j × Qa_j]`), which
+//! has the same solution and a better-scaled pivot test.
+//!
+//! The moment balance is written in the fixed frame about the centre of
+//! mass, with the body-frame inertia `I` and body-frame `ω`, `ω̇`:
+//!
+//! ```text
+//! Σ f_j e_j            = m (g − p̈)                 (force, 2.5 / 4.2)
+//! Σ f_j (e_j × Q a_j)  = Q (I ω̇ + ω × I ω)          (moment)
+//! ```
+//!
+//! The thesis' (4.3) writes the right-hand side without the leading `Q`
+//! (mixing fixed-frame moments with body-frame rates); that is only right
+//! when `Q = 1`. cspr uses the fixed-frame balance above, and the forward
+//! simulation tests check it.
+
+use crate::kinematics::{CableKinematics, cable_kinematics};
+use crate::motion::{Motion, Pose};
+use crate::robot::{MAX_CABLES, PlatformKind, Robot};
+use nalgebra::Vector3;
+use thiserror::Error;
+
+/// Pivot ratio (smallest / largest pivot of the scaled structure matrix)
+/// below which a pose is reported as singular.
+pub const SINGULAR_PIVOT_RATIO: f64 = 1e-9;
+
+/// Cable tensions solving the inverse dynamics at one sample.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Tensions {
+    pub n: usize,
+    /// `f_j` [N].
+    pub tension_n: [f64; MAX_CABLES],
+    /// Smallest over largest pivot of the scaled structure matrix (a cheap
+    /// reciprocal-condition indicator; 1 is perfect, 0 singular).
+    pub pivot_ratio: f64,
+}
+
+impl Tensions {
+    /// Equivalent spring stiffness `k_j = f_j / ρ_j` (Eq. 4.6) [N/m].
+    pub fn stiffness_npm(&self, kin: &CableKinematics) -> [f64; MAX_CABLES] {
+        let mut k = [0.0; MAX_CABLES];
+        for j in 0..self.n {
+            k[j] = self.tension_n[j] / kin.length_m[j];
+        }
+        k
+    }
+
+    /// The smallest tension and its cable index (0-based).
+    pub fn min(&self) -> (usize, f64) {
+        (0..self.n)
+            .map(|j| (j, self.tension_n[j]))
+            .fold((0, f64::INFINITY), |a, b| if b.1 < a.1 { b } else { a })
+    }
+
+    /// The largest tension and its cable index (0-based).
+    pub fn max(&self) -> (usize, f64) {
+        (0..self.n)
+            .map(|j| (j, self.tension_n[j]))
+            .fold((0, f64::NEG_INFINITY), |a, b| if b.1 > a.1 { b } else { a })
+    }
+}
+
+/// The structure matrix is singular or too badly conditioned to trust.
+#[derive(Debug, Clone, Copy, Error, PartialEq)]
+#[error("structure matrix is singular (pivot ratio {pivot_ratio:.3e}) at position {position_m:?}")]
+pub struct Singular {
+    pub pivot_ratio: f64,
+    pub position_m: [f64; 3],
+}
+
+/// The wrench the cables must supply, `[m(g − p̈); Q(Iω̇ + ω × Iω)]` (Eq. 4.5,
+/// fixed-frame moment), with the moment rows divided by `scale` [m].
+fn required_wrench(robot: &Robot, motion: &Motion, scale: f64) -> [f64; 6] {
+    let f = (robot.gravity_mps2 - motion.acceleration_mps2) * robot.mass_kg;
+    let m = match robot.kind {
+        PlatformKind::PointMass => Vector3::zeros(),
+        PlatformKind::Planar | PlatformKind::Rigid => {
+            let (w, dw) = (
+                motion.angular_velocity_rps,
+                motion.angular_acceleration_rps2,
+            );
+            let i = &robot.inertia_kgm2;
+            let body = if robot.kind == PlatformKind::Planar {
+                Vector3::new(0.0, 0.0, i[(2, 2)] * dw.z)
+            } else {
+                i * dw + w.cross(&(i * w))
+            };
+            motion.pose.orientation * body / scale
+        }
+    };
+    [f.x, f.y, f.z, m.x, m.y, m.z]
+}
+
+/// Column `j` of the scaled structure matrix: `[e_j; (e_j × Qa_j)/scale]`.
+fn structure_column(kin: &CableKinematics, j: usize, scale: f64) -> [f64; 6] {
+    let e = kin.rho_m[j] / kin.length_m[j];
+    let m = e.cross(&kin.attach_world_m[j]) / scale;
+    [e.x, e.y, e.z, m.x, m.y, m.z]
+}
+
+/// Solve the `N × N` system made of the wrench rows `rows` by Gaussian
+/// elimination with partial pivoting, on the stack. Returns the solution and
+/// the pivot ratio.
+fn solve_rows<const N: usize>(
+    kin: &CableKinematics,
+    wrench: &[f64; 6],
+    rows: &[usize],
+    scale: f64,
+) -> ([f64; N], f64) {
+    let mut a = [[0.0f64; N]; N];
+    let mut b = [0.0f64; N];
+    for j in 0..N {
+        let col = structure_column(kin, j, scale);
+        for (r, &row) in rows.iter().enumerate() {
+            a[r][j] = col[row];
+        }
+    }
+    for (r, &row) in rows.iter().enumerate() {
+        b[r] = wrench[row];
+    }
+    let (mut pmin, mut pmax) = (f64::INFINITY, 0.0f64);
+    for c in 0..N {
+        let mut p = c;
+        for r in c + 1..N {
+            if a[r][c].abs() > a[p][c].abs() {
+                p = r;
+            }
+        }
+        a.swap(c, p);
+        b.swap(c, p);
+        let piv = a[c][c];
+        pmin = pmin.min(piv.abs());
+        pmax = pmax.max(piv.abs());
+        if piv == 0.0 {
+            return ([f64::NAN; N], 0.0);
+        }
+        for r in c + 1..N {
+            let f = a[r][c] / piv;
+            for k in c + 1..N {
+                a[r][k] -= f * a[c][k];
+            }
+            b[r] -= f * b[c];
+        }
+    }
+    let mut x = [0.0f64; N];
+    for c in (0..N).rev() {
+        let mut s = b[c];
+        for k in c + 1..N {
+            s -= a[c][k] * x[k];
+        }
+        x[c] = s / a[c][c];
+    }
+    (x, if pmax > 0.0 { pmin / pmax } else { 0.0 })
+}
+
+/// Cable tensions that produce `motion` (inverse dynamics, Eqs. 2.5, 3.6, 4.4–4.8).
+pub fn tensions(
+    robot: &Robot,
+    kin: &CableKinematics,
+    motion: &Motion,
+) -> Result<Tensions, Singular> {
+    let scale = robot.platform_radius_m();
+    let wrench = required_wrench(robot, motion, scale);
+    let rows = robot.kind.wrench_rows();
+    let mut out = Tensions {
+        n: kin.n,
+        tension_n: [0.0; MAX_CABLES],
+        pivot_ratio: 0.0,
+    };
+    match robot.kind {
+        PlatformKind::PointMass | PlatformKind::Planar => {
+            let (x, r) = solve_rows::<3>(kin, &wrench, rows, scale);
+            out.tension_n[..3].copy_from_slice(&x);
+            out.pivot_ratio = r;
+        }
+        PlatformKind::Rigid => {
+            let (x, r) = solve_rows::<6>(kin, &wrench, rows, scale);
+            out.tension_n.copy_from_slice(&x);
+            out.pivot_ratio = r;
+        }
+    }
+    if !(out.pivot_ratio >= SINGULAR_PIVOT_RATIO)
+        || out.tension_n[..out.n].iter().any(|f| !f.is_finite())
+    {
+        let p = motion.pose.position_m;
+        return Err(Singular {
+            pivot_ratio: out.pivot_ratio,
+            position_m: [p.x, p.y, p.z],
+        });
+    }
+    Ok(out)
+}
+
+/// Kinematics and tensions in one call.
+pub fn inverse_dynamics(
+    robot: &Robot,
+    motion: &Motion,
+) -> Result<(CableKinematics, Tensions), Singular> {
+    let kin = cable_kinematics(robot, motion);
+    let t = tensions(robot, &kin, motion)?;
+    Ok((kin, t))
+}
+
+/// Tensions needed to hold `pose` at rest.
+pub fn static_tensions(
+    robot: &Robot,
+    pose: &Pose,
+) -> Result<(CableKinematics, Tensions), Singular> {
+    inverse_dynamics(robot, &Motion::rest(*pose))
+}
+
+/// Whether holding `pose` at rest needs every tension at least `min_tension_n`
+/// (the static workspace for `min_tension_n = 0`).
+pub fn is_statically_feasible(robot: &Robot, pose: &Pose, min_tension_n: f64) -> bool {
+    match static_tensions(robot, pose) {
+        Ok((_, t)) => t.min().1 >= min_tension_n,
+        Err(_) => false,
+    }
+}
+
+/// The wrench `[Σ f_j(−e_j); Σ Qa_j × (−f_j e_j)]` that tensions `f` apply
+/// to the platform (fixed frame, about the centre of mass).
+pub fn cable_wrench(kin: &CableKinematics, tension_n: &[f64]) -> (Vector3<f64>, Vector3<f64>) {
+    let mut force = Vector3::zeros();
+    let mut moment = Vector3::zeros();
+    for j in 0..kin.n {
+        let pull = -kin.rho_m[j] / kin.length_m[j] * tension_n[j];
+        force += pull;
+        moment += kin.attach_world_m[j].cross(&pull);
+    }
+    (force, moment)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use approx::assert_relative_eq;
+
+    #[test]
+    fn centre_pose_of_3dof_is_symmetric() {
+        let robot = Robot::laval_3dof();
+        let (kin, t) = static_tensions(&robot, &Pose::at(Vector3::new(0.0, 0.0, -1.2))).unwrap();
+        let k = t.stiffness_npm(&kin);
+        // At rest, Σ k_j = −m g / z_s (Eq. 2.14), equally shared by symmetry.
+        for kj in &k[..3] {
+            assert_relative_eq!(*kj, 0.129 * 9.81 / 1.2 / 3.0, epsilon = 1e-12);
+        }
+    }
+
+    #[test]
+    fn point_in_anchor_plane_is_singular() {
+        let robot = Robot::laval_3dof();
+        let err = static_tensions(&robot, &Pose::at(Vector3::new(0.0, 0.0, 0.0))).unwrap_err();
+        assert!(err.pivot_ratio < SINGULAR_PIVOT_RATIO);
+    }
+
+    #[test]
+    fn outside_static_workspace_needs_negative_tension() {
+        let robot = Robot::laval_3dof();
+        assert!(is_statically_feasible(
+            &robot,
+            &Pose::at(Vector3::new(0.1, 0.0, -1.0)),
+            0.0
+        ));
+        assert!(!is_statically_feasible(
+            &robot,
+            &Pose::at(Vector3::new(-0.5, 0.0, -1.0)),
+            0.0
+        ));
+    }
+}

@@ -1,0 +1,370 @@
+//! Verification of a trajectory by the real inverse dynamics: tensions along
+//! the whole motion, sampled densely and refined around every local extremum
+//! so that a dip between samples is not missed.
+//!
+//! At every sample the tension rate `ḟ_j` is estimated by a forward
+//! difference; an interval where `ḟ_j` changes sign, or a sample that is a
+//! discrete local extremum, is refined by golden-section search to ~1e-9 s.
+//! This finds any extremum whose neighbourhood shows a change of slope at the
+//! sample times; the analytic guarantee (where one exists) is reported apart
+//! and never replaces this check.
+
+use crate::dynamics::{Tensions, is_statically_feasible, tensions};
+use crate::kinematics::{CableKinematics, cable_kinematics};
+use crate::motion::{Motion, Seconds};
+use crate::robot::{MAX_CABLES, Robot};
+use crate::trajectory::Trajectory;
+
+/// What to check.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct VerifyOptions {
+    pub sample_rate_hz: f64,
+    /// Smallest admissible tension [N] (usually a small positive margin).
+    pub min_tension_n: f64,
+}
+
+/// One evaluated sample.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Sample {
+    pub t_s: Seconds,
+    pub motion: Motion,
+    pub kin: CableKinematics,
+    /// `None` where the structure matrix is singular.
+    pub tensions: Option<Tensions>,
+    /// Holding this pose at rest would need a negative tension.
+    pub outside_static_workspace: bool,
+}
+
+/// An extreme tension: its value, when, and which cable (numbered from 1).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Extremum {
+    pub value_n: f64,
+    pub t_s: Seconds,
+    pub cable: usize,
+}
+
+/// The minimum tension inside one segment of the trajectory.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SegmentCheck {
+    pub kind: String,
+    pub start_s: Seconds,
+    pub duration_s: Seconds,
+    pub min_tension: Extremum,
+}
+
+/// Where a pose could not be solved.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SingularAt {
+    pub t_s: Seconds,
+    pub position_m: [f64; 3],
+    pub pivot_ratio: f64,
+}
+
+/// Where a platform attachment reaches the height of its base anchor (the
+/// robot would no longer be suspended).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct AboveAnchor {
+    pub t_s: Seconds,
+    pub cable: usize,
+    pub position_m: [f64; 3],
+}
+
+/// The outcome of [`verify`].
+#[derive(Debug, Clone, PartialEq)]
+pub struct Verification {
+    /// Every tension within `[min_tension_n, max_tension_n]`, no singular
+    /// pose, every attachment below its anchor.
+    pub feasible: bool,
+    pub duration_s: Seconds,
+    pub sample_rate_hz: f64,
+    pub samples: usize,
+    pub min_tension: Extremum,
+    pub max_tension: Extremum,
+    pub cable_speed_max_mps: f64,
+    pub cable_accel_max_mps2: f64,
+    /// Fraction of samples whose pose is outside the static workspace.
+    pub fraction_outside_static: f64,
+    pub segments: Vec<SegmentCheck>,
+    pub singular: Option<SingularAt>,
+    pub above_anchor: Option<AboveAnchor>,
+    pub min_tension_limit_n: f64,
+    pub max_tension_limit_n: f64,
+}
+
+const REFINE_ITERATIONS: usize = 40;
+const FD_STEP_S: f64 = 1e-6;
+
+fn evaluate(
+    robot: &Robot,
+    traj: &dyn Trajectory,
+    t: Seconds,
+) -> (Motion, CableKinematics, Option<Tensions>) {
+    let motion = traj.motion(t);
+    let kin = cable_kinematics(robot, &motion);
+    let ten = tensions(robot, &kin, &motion).ok();
+    (motion, kin, ten)
+}
+
+fn tension_of(robot: &Robot, traj: &dyn Trajectory, t: Seconds, j: usize) -> f64 {
+    evaluate(robot, traj, t)
+        .2
+        .map_or(f64::NAN, |x| x.tension_n[j])
+}
+
+/// Golden-section search for the extremum of cable `j` on `[a, b]`;
+/// `sign = 1` for a minimum, `-1` for a maximum. Returns `(t, f)`.
+fn refine(
+    robot: &Robot,
+    traj: &dyn Trajectory,
+    j: usize,
+    mut a: f64,
+    mut b: f64,
+    sign: f64,
+) -> (f64, f64) {
+    let g = (5f64.sqrt() - 1.0) / 2.0;
+    let f = |t: f64| sign * tension_of(robot, traj, t, j);
+    let (mut c, mut d) = (b - g * (b - a), a + g * (b - a));
+    let (mut fc, mut fd) = (f(c), f(d));
+    for _ in 0..REFINE_ITERATIONS {
+        if fc < fd {
+            b = d;
+            d = c;
+            fd = fc;
+            c = b - g * (b - a);
+            fc = f(c);
+        } else {
+            a = c;
+            c = d;
+            fc = fd;
+            d = a + g * (b - a);
+            fd = f(d);
+        }
+    }
+    let (t, v) = if fc < fd { (c, fc) } else { (d, fd) };
+    (t, sign * v)
+}
+
+/// A bracket to refine: cable, interval, `+1` minimum / `−1` maximum.
+type Candidate = (usize, f64, f64, f64);
+
+/// Verify `traj` on `robot`. `on_sample` sees every sample in time order
+/// (for writing tables); refinement points are not passed to it.
+pub fn verify(
+    robot: &Robot,
+    traj: &dyn Trajectory,
+    opts: &VerifyOptions,
+    mut on_sample: impl FnMut(&Sample),
+) -> Verification {
+    let duration = traj.duration_s();
+    let dt = 1.0 / opts.sample_rate_hz;
+    let steps = (duration / dt).ceil().max(1.0) as usize;
+    let n = robot.cables.len();
+    let down = robot.down();
+    let mut min = Extremum {
+        value_n: f64::INFINITY,
+        t_s: 0.0,
+        cable: 1,
+    };
+    let mut max = Extremum {
+        value_n: f64::NEG_INFINITY,
+        t_s: 0.0,
+        cable: 1,
+    };
+    let (mut speed_max, mut accel_max, mut outside) = (0.0f64, 0.0f64, 0usize);
+    let mut singular = None;
+    let mut above_anchor = None;
+    let mut candidates: Vec<Candidate> = Vec::new();
+    // Rolling window of the last two samples: (t, f, ḟ).
+    let mut prev: [Option<(f64, [f64; MAX_CABLES], [f64; MAX_CABLES])>; 2] = [None, None];
+    let segments = traj.segments();
+    let unset = Extremum {
+        value_n: f64::INFINITY,
+        t_s: 0.0,
+        cable: 1,
+    };
+    let mut seg_min: Vec<Extremum> = vec![unset; segments.len().max(1)];
+    let seg_index = |t: f64| {
+        segments
+            .iter()
+            .rposition(|s| s.start_s <= t + 1e-12)
+            .unwrap_or(0)
+    };
+
+    for i in 0..=steps {
+        let t = (i as f64 * dt).min(duration);
+        let (motion, kin, ten) = evaluate(robot, traj, t);
+        let outside_static = !is_statically_feasible(robot, &motion.pose, 0.0);
+        outside += outside_static as usize;
+        for j in 0..n {
+            speed_max = speed_max.max(kin.rate_mps[j].abs());
+            accel_max = accel_max.max(kin.accel_mps2[j].abs());
+            if above_anchor.is_none() && kin.rho_m[j].dot(&down) <= 0.0 {
+                let p = motion.pose.position_m;
+                above_anchor = Some(AboveAnchor {
+                    t_s: t,
+                    cable: j + 1,
+                    position_m: [p.x, p.y, p.z],
+                });
+            }
+        }
+        on_sample(&Sample {
+            t_s: t,
+            motion,
+            kin,
+            tensions: ten,
+            outside_static_workspace: outside_static,
+        });
+        let Some(ten) = ten else {
+            if singular.is_none() {
+                let p = motion.pose.position_m;
+                let pivot_ratio = crate::dynamics::inverse_dynamics(robot, &motion)
+                    .err()
+                    .map_or(0.0, |e| e.pivot_ratio);
+                singular = Some(SingularAt {
+                    t_s: t,
+                    position_m: [p.x, p.y, p.z],
+                    pivot_ratio,
+                });
+            }
+            prev = [None, None];
+            continue;
+        };
+        let f = ten.tension_n;
+        // Tension rate by a one-sided difference (backward at the end).
+        let th = if t + FD_STEP_S <= duration {
+            t + FD_STEP_S
+        } else {
+            t - FD_STEP_S
+        };
+        let fh = evaluate(robot, traj, th)
+            .2
+            .map_or([f64::NAN; MAX_CABLES], |x| x.tension_n);
+        let mut df = [0.0; MAX_CABLES];
+        let seg = seg_index(t);
+        for j in 0..n {
+            if f[j] < seg_min[seg].value_n {
+                seg_min[seg] = Extremum {
+                    value_n: f[j],
+                    t_s: t,
+                    cable: j + 1,
+                };
+            }
+            df[j] = (fh[j] - f[j]) / (th - t);
+            if f[j] < min.value_n {
+                min = Extremum {
+                    value_n: f[j],
+                    t_s: t,
+                    cable: j + 1,
+                };
+            }
+            if f[j] > max.value_n {
+                max = Extremum {
+                    value_n: f[j],
+                    t_s: t,
+                    cable: j + 1,
+                };
+            }
+        }
+        if let Some((t1, f1, df1)) = prev[1] {
+            for j in 0..n {
+                let noise = 1e-7 * (1.0 + f[j].abs());
+                if df1[j] < -noise && df[j] > noise {
+                    candidates.push((j, t1, t, 1.0));
+                }
+                if df1[j] > noise && df[j] < -noise {
+                    candidates.push((j, t1, t, -1.0));
+                }
+                if let Some((t0, f0, _)) = prev[0] {
+                    let tol = 1e-12 * (1.0 + f1[j].abs());
+                    let (lo, hi) = (
+                        f1[j] <= f0[j] && f1[j] <= f[j],
+                        f1[j] >= f0[j] && f1[j] >= f[j],
+                    );
+                    let strict = (f1[j] - f0[j]).abs() > tol || (f1[j] - f[j]).abs() > tol;
+                    if strict && lo {
+                        candidates.push((j, t0, t, 1.0));
+                    }
+                    if strict && hi {
+                        candidates.push((j, t0, t, -1.0));
+                    }
+                }
+            }
+        }
+        prev = [prev[1], Some((t, f, df))];
+    }
+
+    let mut consider = |e: Extremum, min: &mut Extremum, max: &mut Extremum, is_min: bool| {
+        if !e.value_n.is_finite() {
+            return;
+        }
+        if is_min {
+            if e.value_n < min.value_n {
+                *min = e;
+            }
+            let s = seg_index(e.t_s);
+            if e.value_n < seg_min[s].value_n {
+                seg_min[s] = e;
+            }
+        } else if e.value_n > max.value_n {
+            *max = e;
+        }
+    };
+    for &(j, a, b, sign) in &candidates {
+        let (t, v) = refine(robot, traj, j, a, b, sign);
+        consider(
+            Extremum {
+                value_n: v,
+                t_s: t,
+                cable: j + 1,
+            },
+            &mut min,
+            &mut max,
+            sign > 0.0,
+        );
+    }
+    // Segment minima also see the exact boundary of each segment.
+    for (s, seg) in segments.iter().enumerate() {
+        for t in [seg.start_s, (seg.start_s + seg.duration_s).min(duration)] {
+            if let Some(ten) = evaluate(robot, traj, t).2 {
+                let (j, v) = ten.min();
+                if v < seg_min[s].value_n {
+                    seg_min[s] = Extremum {
+                        value_n: v,
+                        t_s: t,
+                        cable: j + 1,
+                    };
+                }
+            }
+        }
+    }
+
+    let feasible = singular.is_none()
+        && above_anchor.is_none()
+        && min.value_n >= opts.min_tension_n
+        && max.value_n <= robot.max_tension_n;
+    Verification {
+        feasible,
+        duration_s: duration,
+        sample_rate_hz: opts.sample_rate_hz,
+        samples: steps + 1,
+        min_tension: min,
+        max_tension: max,
+        cable_speed_max_mps: speed_max,
+        cable_accel_max_mps2: accel_max,
+        fraction_outside_static: outside as f64 / (steps + 1) as f64,
+        segments: segments
+            .into_iter()
+            .zip(seg_min)
+            .map(|(s, m)| SegmentCheck {
+                kind: s.kind,
+                start_s: s.start_s,
+                duration_s: s.duration_s,
+                min_tension: m,
+            })
+            .collect(),
+        singular,
+        above_anchor,
+        min_tension_limit_n: opts.min_tension_n,
+        max_tension_limit_n: robot.max_tension_n,
+    }
+}

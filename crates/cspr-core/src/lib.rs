@@ -1,0 +1,29 @@
+//! cspr-core: the mathematics of dynamic trajectory planning for
+//! cable-suspended parallel robots (CSPRs), after the thesis in
+//! `shared/reference/thesis.txt`. Pure maths: no files, no threads, no clock.
+//!
+//! | concept | module | thesis |
+//! |---|---|---|
+//! | robot geometry, presets | [`robot`] | Tables 2.1, 4.1, Fig. 3.4 |
+//! | pose and rates | [`motion`] | Sec. 1.5 |
+//! | cable vectors, lengths, rates | [`kinematics`] | Eqs. 2.5, 4.1 |
+//! | inverse dynamics `M k = γ` | [`dynamics`] | Eqs. 2.5, 3.4–3.7, 4.2–4.8 |
+//! | equivalent springs, ω_n | [`equivalent_spring`] | Eqs. 2.7–2.17, 4.22–4.31 |
+//! | unit quaternions | [`quat`] | Eqs. 6.9–6.14, 6.45 |
+//! | trajectories | [`trajectory`] | Eqs. 2.11–2.12, 4.28–4.30, 4.45 |
+//! | verification | [`feasibility`] | Sec. 2.3.2 (guarantee) |
+//! | forward simulation | [`sim`] | Eqs. 4.2–4.3 (fixed-frame form) |
+
+pub mod dynamics;
+pub mod equivalent_spring;
+pub mod feasibility;
+pub mod kinematics;
+pub mod motion;
+pub mod quat;
+pub mod robot;
+pub mod sim;
+pub mod trajectory;
+
+pub use motion::{Motion, Pose, Seconds};
+pub use robot::{Cable, PlatformKind, Robot};
+pub use trajectory::Trajectory;

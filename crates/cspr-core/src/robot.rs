@@ -1,0 +1,372 @@
+//! Robot models: platform kind, cable geometry, mass, inertia, gravity and
+//! tension limits (thesis Sec. 1.5), with the thesis prototypes as presets.
+//!
+//! Every platform lives in a 3-D frame so one set of kinematics and
+//! dynamics serves all three kinds:
+//! - [`PlatformKind::PointMass`]: 3 translational DOF, `z` up, gravity `−z` (Ch. 2, 5).
+//! - [`PlatformKind::Planar`]: the thesis' Ch. 3 plane, `x` vertical pointing
+//!   down and `y` horizontal, so gravity is `+x`; the orientation is a
+//!   rotation θ about `z`. Positions have `z = 0`.
+//! - [`PlatformKind::Rigid`]: 6 DOF, `z` up, gravity `−z` (Ch. 4, 6).
+
+use nalgebra::{Matrix3, Vector3};
+use std::f64::consts::PI;
+use thiserror::Error;
+
+/// Standard gravity used by the thesis (ω_n = √(9.81/1.2) = 2.8592 rad/s, Sec. 2.3.3).
+pub const THESIS_GRAVITY_MPS2: f64 = 9.81;
+
+/// Largest cable count any platform kind uses (the 6-DOF robot).
+pub const MAX_CABLES: usize = 6;
+
+/// The kind of moving platform, which fixes its degrees of freedom and cable count.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum PlatformKind {
+    /// Point mass with 3 translational DOF (Ch. 2).
+    PointMass,
+    /// Planar rigid body (x, y, θ) in the Ch. 3 convention.
+    Planar,
+    /// Spatial rigid body with 6 DOF (Ch. 4).
+    Rigid,
+}
+
+impl PlatformKind {
+    /// Degrees of freedom, which is also the number of cables of a fully
+    /// actuated robot of this kind (the structure matrix must be square).
+    pub fn dof(self) -> usize {
+        match self {
+            PlatformKind::PointMass | PlatformKind::Planar => 3,
+            PlatformKind::Rigid => 6,
+        }
+    }
+
+    /// Rows of the spatial wrench `[f; m]` that this kind balances:
+    /// force xyz for a point mass, in-plane force and the moment about `z`
+    /// for a planar body, all six for a rigid body.
+    pub fn wrench_rows(self) -> &'static [usize] {
+        match self {
+            PlatformKind::PointMass => &[0, 1, 2],
+            PlatformKind::Planar => &[0, 1, 5],
+            PlatformKind::Rigid => &[0, 1, 2, 3, 4, 5],
+        }
+    }
+
+    /// Name used in specs and reports.
+    pub fn name(self) -> &'static str {
+        match self {
+            PlatformKind::PointMass => "point_mass",
+            PlatformKind::Planar => "planar",
+            PlatformKind::Rigid => "rigid",
+        }
+    }
+}
+
+/// One cable: base anchor `b_j` in the fixed frame and platform attachment
+/// `a_j` in the moving frame (from the centre of mass).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Cable {
+    /// Base anchor (cable exit point of the spool) `b_j`, fixed frame [m].
+    pub base_m: Vector3<f64>,
+    /// Attachment point `a_j` on the platform, moving frame [m].
+    pub attach_m: Vector3<f64>,
+}
+
+/// A cable-suspended parallel robot.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Robot {
+    pub kind: PlatformKind,
+    pub mass_kg: f64,
+    /// Inertia tensor about the centre of mass in the moving frame [kg m²].
+    /// Only `I_zz` is used by planar platforms; ignored for point masses.
+    pub inertia_kgm2: Matrix3<f64>,
+    pub cables: Vec<Cable>,
+    /// Gravity vector in the fixed frame [m/s²].
+    pub gravity_mps2: Vector3<f64>,
+    /// Largest admissible cable tension [N] (`f64::INFINITY` if unlimited).
+    pub max_tension_n: f64,
+}
+
+/// Reasons a robot description is not usable.
+#[derive(Debug, Error, PartialEq)]
+pub enum RobotError {
+    #[error("mass must be positive and finite, got {mass_kg} kg")]
+    Mass { mass_kg: f64 },
+    #[error("a {kind} platform needs exactly {expected} cables, got {got}")]
+    CableCount {
+        kind: &'static str,
+        expected: usize,
+        got: usize,
+    },
+    #[error("inertia tensor must be symmetric positive definite")]
+    Inertia,
+    #[error("cables {first} and {second} share the base anchor {anchor:?}")]
+    CoincidentAnchors {
+        first: usize,
+        second: usize,
+        anchor: [f64; 3],
+    },
+    #[error("planar cable {cable} must lie in the plane z = 0")]
+    OffPlane { cable: usize },
+    #[error("gravity must be finite and non-zero")]
+    Gravity,
+    #[error("max tension must be positive, got {max_tension_n} N")]
+    MaxTension { max_tension_n: f64 },
+}
+
+impl Robot {
+    /// Build and check a robot. Cables are numbered from 1 in errors, as in the thesis.
+    pub fn new(
+        kind: PlatformKind,
+        mass_kg: f64,
+        inertia_kgm2: Matrix3<f64>,
+        cables: Vec<Cable>,
+        gravity_mps2: Vector3<f64>,
+        max_tension_n: f64,
+    ) -> Result<Self, RobotError> {
+        if !(mass_kg.is_finite() && mass_kg > 0.0) {
+            return Err(RobotError::Mass { mass_kg });
+        }
+        if cables.len() != kind.dof() {
+            return Err(RobotError::CableCount {
+                kind: kind.name(),
+                expected: kind.dof(),
+                got: cables.len(),
+            });
+        }
+        let inertia_ok = match kind {
+            PlatformKind::PointMass => true,
+            PlatformKind::Planar => inertia_kgm2[(2, 2)] > 0.0 && inertia_kgm2[(2, 2)].is_finite(),
+            PlatformKind::Rigid => {
+                (inertia_kgm2 - inertia_kgm2.transpose()).norm() <= 1e-12 * inertia_kgm2.norm()
+                    && inertia_kgm2.iter().all(|v| v.is_finite())
+                    && inertia_kgm2.cholesky().is_some()
+            }
+        };
+        if !inertia_ok {
+            return Err(RobotError::Inertia);
+        }
+        for (i, a) in cables.iter().enumerate() {
+            for (j, b) in cables.iter().enumerate().skip(i + 1) {
+                if (a.base_m - b.base_m).norm() < 1e-9 {
+                    return Err(RobotError::CoincidentAnchors {
+                        first: i + 1,
+                        second: j + 1,
+                        anchor: [a.base_m.x, a.base_m.y, a.base_m.z],
+                    });
+                }
+            }
+            if kind == PlatformKind::Planar && (a.base_m.z != 0.0 || a.attach_m.z != 0.0) {
+                return Err(RobotError::OffPlane { cable: i + 1 });
+            }
+        }
+        if !(gravity_mps2.iter().all(|g| g.is_finite()) && gravity_mps2.norm() > 0.0) {
+            return Err(RobotError::Gravity);
+        }
+        if !(max_tension_n > 0.0) {
+            return Err(RobotError::MaxTension { max_tension_n });
+        }
+        Ok(Robot {
+            kind,
+            mass_kg,
+            inertia_kgm2,
+            cables,
+            gravity_mps2,
+            max_tension_n,
+        })
+    }
+
+    /// Unit vector of gravity ("down").
+    pub fn down(&self) -> Vector3<f64> {
+        self.gravity_mps2.normalize()
+    }
+
+    /// Largest distance from the centre of mass to an attachment point
+    /// (a length scale for the moment rows; 1 m for a point mass).
+    pub fn platform_radius_m(&self) -> f64 {
+        let r = self
+            .cables
+            .iter()
+            .map(|c| c.attach_m.norm())
+            .fold(0.0, f64::max);
+        if r > 0.0 { r } else { 1.0 }
+    }
+
+    /// The default gravity for a platform kind: `−z` in space, `+x` in the Ch. 3 plane.
+    pub fn default_gravity(kind: PlatformKind) -> Vector3<f64> {
+        match kind {
+            PlatformKind::Planar => Vector3::new(THESIS_GRAVITY_MPS2, 0.0, 0.0),
+            _ => Vector3::new(0.0, 0.0, -THESIS_GRAVITY_MPS2),
+        }
+    }
+
+    /// `laval-3dof`: the point-mass prototype of Sec. 2.3.3 (Table 2.1): base
+    /// anchors on an equilateral triangle of side `a = 1.2 m` (circumradius
+    /// `R = a/√3`) at `z = 0`, Eq. 2.16, and `m = 0.129 kg`.
+    pub fn laval_3dof() -> Robot {
+        let r = 1.2 / 3f64.sqrt();
+        let cables = (0..3)
+            .map(|j| {
+                let th = 2.0 * PI * j as f64 / 3.0;
+                Cable {
+                    base_m: Vector3::new(r * th.cos(), r * th.sin(), 0.0),
+                    attach_m: Vector3::zeros(),
+                }
+            })
+            .collect();
+        Robot::new(
+            PlatformKind::PointMass,
+            0.129,
+            Matrix3::zeros(),
+            cables,
+            Robot::default_gravity(PlatformKind::PointMass),
+            f64::INFINITY,
+        )
+        .expect("preset is valid")
+    }
+
+    /// `laval-6dof`: the 6-DOF prototype of Sec. 4.4.1 (Eqs. 4.41–4.42, Table
+    /// 4.1): spools on a circle `R = 0.68 m` at `β_bj = (j−1)π/3 + π/6`,
+    /// cables attached in pairs to a triangle of circumradius `r = 0.1 m` at
+    /// `β_aj = −2(j−1)π/3 + π/2`, centre of mass a distance `d` below the
+    /// attachment plane (`a_j,z = d`), `m = 0.316 kg`, `I_xx = I_yy = mr²/4`,
+    /// `I_zz = mr²/2`. The thesis' examples use `d = 0.035 m`.
+    pub fn laval_6dof(d_m: f64) -> Robot {
+        let (big_r, r, m) = (0.68, 0.1, 0.316);
+        let cables = (0..6)
+            .map(|j| {
+                let bb = j as f64 * PI / 3.0 + PI / 6.0;
+                let ba = -2.0 * j as f64 * PI / 3.0 + PI / 2.0;
+                Cable {
+                    base_m: Vector3::new(big_r * bb.cos(), big_r * bb.sin(), 0.0),
+                    attach_m: Vector3::new(r * ba.cos(), r * ba.sin(), d_m),
+                }
+            })
+            .collect();
+        let ixx = m * r * r / 4.0;
+        Robot::new(
+            PlatformKind::Rigid,
+            m,
+            Matrix3::from_diagonal(&Vector3::new(ixx, ixx, m * r * r / 2.0)),
+            cables,
+            Robot::default_gravity(PlatformKind::Rigid),
+            f64::INFINITY,
+        )
+        .expect("preset is valid")
+    }
+
+    /// `laval-planar`: the planar architecture of Fig. 3.4 in the Ch. 3
+    /// convention (x down, y horizontal, origin at `B₂`): base anchors
+    /// `b₁ = [0, −L₁]`, `b₂ = [0, 0]`, `b₃ = [0, L₂]` (Eq. 3.1) with
+    /// `L₁ = L/4`, `L₂ = L/2`; cables 1 and 2 at the ends of the platform,
+    /// `a₁ = −a₂ = [0, −L]`, cable 3 at the centre of mass, `a₃ = 0`;
+    /// `m = 1 kg`, `I = mL²/12`.
+    ///
+    /// The thesis gives no value of `L`; cspr uses `L = 1 m` by default. The
+    /// attachment half-span is `L` (not `L/2`) because that is what the
+    /// pendulum frequency `ω₁² = k₁ L L₁ / I` (Eq. 3.31) implies with `B` of
+    /// Eq. 3.12; with `I = mL²/12` the thesis is then not a uniform rod of the
+    /// attachment span (it would be `I = m(2L)²/12`) — a discrepancy we keep
+    /// so that θ₀ = 1.1844 rad (Sec. 3.4.2) is reproduced.
+    pub fn laval_planar(l_m: f64) -> Robot {
+        let (l1, l2, m) = (l_m / 4.0, l_m / 2.0, 1.0);
+        let cable = |b: f64, a: f64| Cable {
+            base_m: Vector3::new(0.0, b, 0.0),
+            attach_m: Vector3::new(0.0, a, 0.0),
+        };
+        Robot::new(
+            PlatformKind::Planar,
+            m,
+            Matrix3::from_diagonal(&Vector3::new(0.0, 0.0, m * l_m * l_m / 12.0)),
+            vec![cable(-l1, -l_m), cable(0.0, l_m), cable(l2, 0.0)],
+            Robot::default_gravity(PlatformKind::Planar),
+            f64::INFINITY,
+        )
+        .expect("preset is valid")
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use approx::assert_relative_eq;
+
+    #[test]
+    fn table_2_1_anchors() {
+        let r = Robot::laval_3dof();
+        assert_relative_eq!(
+            r.cables[0].base_m,
+            Vector3::new(0.6928, 0.0, 0.0),
+            epsilon = 1e-4
+        );
+        assert_relative_eq!(
+            r.cables[1].base_m,
+            Vector3::new(-0.3464, 0.6, 0.0),
+            epsilon = 1e-4
+        );
+        assert_relative_eq!(
+            r.cables[2].base_m,
+            Vector3::new(-0.3464, -0.6, 0.0),
+            epsilon = 1e-4
+        );
+    }
+
+    #[test]
+    fn table_4_1_attachments() {
+        let r = Robot::laval_6dof(0.0);
+        let expect_b = [
+            [0.589, 0.34],
+            [0.0, 0.68],
+            [-0.589, 0.34],
+            [-0.589, -0.34],
+            [0.0, -0.68],
+            [0.589, -0.34],
+        ];
+        let expect_a = [
+            [0.0, 0.1],
+            [0.087, -0.05],
+            [-0.087, -0.05],
+            [0.0, 0.1],
+            [0.087, -0.05],
+            [-0.087, -0.05],
+        ];
+        for j in 0..6 {
+            assert_relative_eq!(r.cables[j].base_m.x, expect_b[j][0], epsilon = 1e-3);
+            assert_relative_eq!(r.cables[j].base_m.y, expect_b[j][1], epsilon = 1e-3);
+            assert_relative_eq!(r.cables[j].attach_m.x, expect_a[j][0], epsilon = 1e-3);
+            assert_relative_eq!(r.cables[j].attach_m.y, expect_a[j][1], epsilon = 1e-3);
+        }
+    }
+
+    #[test]
+    fn bad_robots_are_rejected() {
+        let good = Robot::laval_3dof();
+        let new = |mass: f64, cables: Vec<Cable>| {
+            Robot::new(
+                PlatformKind::PointMass,
+                mass,
+                Matrix3::zeros(),
+                cables,
+                good.gravity_mps2,
+                f64::INFINITY,
+            )
+        };
+        assert_eq!(
+            new(0.0, good.cables.clone()),
+            Err(RobotError::Mass { mass_kg: 0.0 })
+        );
+        assert!(matches!(
+            new(1.0, good.cables[..2].to_vec()),
+            Err(RobotError::CableCount { .. })
+        ));
+        let mut dup = good.cables.clone();
+        dup[2].base_m = dup[0].base_m;
+        assert!(matches!(
+            new(1.0, dup),
+            Err(RobotError::CoincidentAnchors {
+                first: 1,
+                second: 3,
+                ..
+            })
+        ));
+    }
+}

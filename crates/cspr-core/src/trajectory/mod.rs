@@ -1,0 +1,29 @@
+//! The trajectory abstraction and its families. A trajectory evaluates the
+//! platform motion (pose, velocity, acceleration) at any time in
+//! `[0, duration]`; piecewise trajectories are compositions.
+
+pub mod periodic;
+
+pub use periodic::Periodic;
+
+use crate::motion::{Motion, Seconds};
+
+/// One named stretch of a trajectory, for reports.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Segment {
+    /// What this stretch is, e.g. `"periodic"`.
+    pub kind: String,
+    pub start_s: Seconds,
+    pub duration_s: Seconds,
+}
+
+/// A planned platform motion.
+pub trait Trajectory: Send + Sync {
+    /// Total duration [s]; the motion is defined on `[0, duration_s]`.
+    fn duration_s(&self) -> Seconds;
+    /// Pose, velocity and acceleration at `t_s` (clamped to the domain by
+    /// implementations that are not defined outside it).
+    fn motion(&self, t_s: Seconds) -> Motion;
+    /// The stretches that make up the trajectory, in time order.
+    fn segments(&self) -> Vec<Segment>;
+}

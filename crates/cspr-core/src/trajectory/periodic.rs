@@ -1,0 +1,149 @@
+//! Periodic translation at constant orientation,
+//! `p(t) = p_s + c cos ωt + s sin ωt` (Eqs. 2.11–2.12, 4.28–4.30).
+
+use super::{Segment, Trajectory};
+use crate::motion::{Motion, Pose, Seconds};
+use nalgebra::{UnitQuaternion, Vector3};
+use std::f64::consts::TAU;
+
+/// Harmonic translation about a centre at a constant orientation.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Periodic {
+    /// Centre `p_s` [m] (the equilibrium for a natural trajectory).
+    pub center_m: Vector3<f64>,
+    /// Cosine amplitude vector `c` [m].
+    pub cos_m: Vector3<f64>,
+    /// Sine amplitude vector `s` [m].
+    pub sin_m: Vector3<f64>,
+    /// Angular frequency ω [rad/s].
+    pub omega_rps: f64,
+    /// Number of periods (may be fractional).
+    pub cycles: f64,
+    /// Constant orientation `Q`.
+    pub orientation: UnitQuaternion<f64>,
+}
+
+impl Periodic {
+    /// Period `2π/ω` [s].
+    pub fn period_s(&self) -> Seconds {
+        TAU / self.omega_rps
+    }
+}
+
+/// `c` and `s` of a straight line of half-range `amplitude` along
+/// `direction` (sine phase, so the motion starts at the centre; Sec. 2.3.3).
+pub fn line(direction: &Vector3<f64>, amplitude_m: f64) -> (Vector3<f64>, Vector3<f64>) {
+    (Vector3::zeros(), direction.normalize() * amplitude_m)
+}
+
+/// `c` and `s` of a circle of `radius` in the plane normal to `normal`
+/// (horizontal for `normal = z`: `c = [μ,0,0]`, `s = [0,μ,0]`, Sec. 2.3.3).
+pub fn circle(normal: &Vector3<f64>, radius_m: f64) -> (Vector3<f64>, Vector3<f64>) {
+    let n = normal.normalize();
+    // First in-plane axis: x projected on the plane, else y.
+    let seed = if n.x.abs() < 0.9 {
+        Vector3::x()
+    } else {
+        Vector3::y()
+    };
+    let u = (seed - n * n.dot(&seed)).normalize();
+    let v = n.cross(&u);
+    (u * radius_m, v * radius_m)
+}
+
+/// `c` and `s` of the ellipse of Eq. 4.45: major semi-axis `μ₁` at angle `α`
+/// from `x`, minor semi-axis `μ₂`, vertical amplitude `μ_zc` in cosine phase:
+/// `c = [μ₁ cos α, μ₁ sin α, μ_zc]`, `s = [−μ₂ sin α, μ₂ cos α, 0]`.
+pub fn ellipse(
+    major_m: f64,
+    minor_m: f64,
+    angle_rad: f64,
+    vertical_m: f64,
+) -> (Vector3<f64>, Vector3<f64>) {
+    let (sa, ca) = angle_rad.sin_cos();
+    (
+        Vector3::new(major_m * ca, major_m * sa, vertical_m),
+        Vector3::new(-minor_m * sa, minor_m * ca, 0.0),
+    )
+}
+
+impl Trajectory for Periodic {
+    fn duration_s(&self) -> Seconds {
+        self.cycles * self.period_s()
+    }
+
+    fn motion(&self, t_s: Seconds) -> Motion {
+        let w = self.omega_rps;
+        let (s, c) = (w * t_s).sin_cos();
+        let d = self.cos_m * c + self.sin_m * s;
+        let v = (self.sin_m * c - self.cos_m * s) * w;
+        let mut m = Motion::rest(Pose {
+            position_m: self.center_m + d,
+            orientation: self.orientation,
+        });
+        m.velocity_mps = v;
+        m.acceleration_mps2 = -d * (w * w);
+        m
+    }
+
+    fn segments(&self) -> Vec<Segment> {
+        vec![Segment {
+            kind: "periodic".into(),
+            start_s: 0.0,
+            duration_s: self.duration_s(),
+        }]
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use approx::assert_relative_eq;
+    use proptest::prelude::*;
+
+    fn periodic(w: f64) -> Periodic {
+        let (c, s) = ellipse(0.9, 0.4, 0.3, 0.6);
+        Periodic {
+            center_m: Vector3::new(0.1, 0.0, -1.2),
+            cos_m: c,
+            sin_m: s,
+            omega_rps: w,
+            cycles: 2.0,
+            orientation: UnitQuaternion::identity(),
+        }
+    }
+
+    proptest! {
+        #[test]
+        fn is_periodic(t in 0.0..10.0f64, w in 0.5..5.0f64) {
+            let p = periodic(w);
+            let (a, b) = (p.motion(t), p.motion(t + p.period_s()));
+            prop_assert!((a.pose.position_m - b.pose.position_m).norm() < 1e-9);
+            prop_assert!((a.velocity_mps - b.velocity_mps).norm() < 1e-9);
+            prop_assert!((a.acceleration_mps2 - b.acceleration_mps2).norm() < 1e-8);
+        }
+    }
+
+    #[test]
+    fn derivatives_match_finite_differences() {
+        let p = periodic(2.0);
+        let (t, h) = (0.37, 1e-6);
+        let v = (p.motion(t + h).pose.position_m - p.motion(t - h).pose.position_m) / (2.0 * h);
+        let a = (p.motion(t + h).velocity_mps - p.motion(t - h).velocity_mps) / (2.0 * h);
+        assert_relative_eq!(p.motion(t).velocity_mps, v, epsilon = 1e-8);
+        assert_relative_eq!(p.motion(t).acceleration_mps2, a, epsilon = 1e-7);
+    }
+
+    #[test]
+    fn circle_is_round_and_in_plane() {
+        let n = Vector3::new(0.0, 1.0, 1.0);
+        let (c, s) = circle(&n, 0.5);
+        assert_relative_eq!(c.norm(), 0.5, epsilon = 1e-12);
+        assert_relative_eq!(s.norm(), 0.5, epsilon = 1e-12);
+        assert_relative_eq!(c.dot(&s), 0.0, epsilon = 1e-12);
+        assert_relative_eq!(c.dot(&n), 0.0, epsilon = 1e-12);
+        let (c, s) = circle(&Vector3::z(), 0.8);
+        assert_relative_eq!(c, Vector3::new(0.8, 0.0, 0.0));
+        assert_relative_eq!(s, Vector3::new(0.0, 0.8, 0.0));
+    }
+}
