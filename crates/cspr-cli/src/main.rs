@@ -1,1 +1,95 @@
-fn main() {}
+//! `cspr`: plan, verify and write dynamic trajectories for cable-suspended
+//! parallel robots.
+//!
+//! Exit codes: 0 feasible, 3 planned but infeasible, 1 bad input or IO
+//! error, 2 usage error.
+
+mod output;
+mod plan;
+mod spec;
+
+use anyhow::Context;
+use clap::{Parser, Subcommand};
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+
+#[derive(Debug, Parser)]
+#[command(name = "cspr", version, about = "Dynamic trajectory planning for cable-suspended parallel robots")]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Debug, Subcommand)]
+enum Command {
+    /// Plan a trajectory from a JSON spec, verify it by inverse dynamics and
+    /// write plan.json, report.json and trajectory.csv into the output directory.
+    ///
+    /// Exit status: 0 feasible, 3 planned but infeasible (report.json says
+    /// where), 1 bad input or IO error.
+    Plan {
+        /// The spec file (see README.md and examples/).
+        spec: PathBuf,
+        /// Output directory (created if missing; existing outputs are replaced).
+        #[arg(short, long, default_value = "out")]
+        out: PathBuf,
+        /// Do not print the summary.
+        #[arg(short, long)]
+        quiet: bool,
+    },
+}
+
+/// A failure with its exit code.
+#[derive(Debug)]
+enum Failure {
+    /// Bad input or IO error: exit 1.
+    Input(anyhow::Error),
+}
+
+fn read_spec(path: &Path) -> anyhow::Result<spec::Spec> {
+    let text = std::fs::read_to_string(path).with_context(|| format!("reading spec {}", path.display()))?;
+    let value = spec::parse_json(&text).with_context(|| format!("spec {}", path.display()))?;
+    spec::validate(&value).with_context(|| format!("spec {}", path.display()))
+}
+
+fn run_plan(spec_path: &Path, out: &Path, quiet: bool) -> Result<bool, Failure> {
+    let spec = read_spec(spec_path).map_err(Failure::Input)?;
+    let planned = plan::plan(&spec, &spec_path.display().to_string())
+        .with_context(|| format!("spec {}", spec_path.display()))
+        .map_err(Failure::Input)?;
+    let files = [
+        ("plan.json", output::json_bytes(&planned.plan)),
+        ("report.json", output::json_bytes(&planned.report)),
+        ("trajectory.csv", planned.csv.into_bytes()),
+    ];
+    output::write_all(out, &files).map_err(Failure::Input)?;
+    if !quiet {
+        println!("cspr plan {}", spec_path.display());
+        print!("{}", planned.summary);
+        let names: Vec<String> = files.iter().map(|(n, _)| out.join(n).display().to_string()).collect();
+        println!("wrote       {}", names.join(", "));
+    }
+    Ok(planned.feasible)
+}
+
+fn main() -> ExitCode {
+    let cli = match Cli::try_parse() {
+        Ok(c) => c,
+        Err(e) => {
+            let code = if e.use_stderr() { 2 } else { 0 };
+            let _ = e.print();
+            return ExitCode::from(code);
+        }
+    };
+    let result = match cli.command {
+        Command::Plan { spec, out, quiet } => run_plan(&spec, &out, quiet),
+    };
+    match result {
+        Ok(true) => ExitCode::SUCCESS,
+        Ok(false) => ExitCode::from(3),
+        Err(Failure::Input(e)) => {
+            eprintln!("error: {e:#}");
+            ExitCode::from(1)
+        }
+    }
+}
