@@ -5,8 +5,8 @@
 //! error, 2 usage error.
 
 mod output;
-mod plan;
-mod spec;
+
+use cspr_plan::{plan, spec};
 
 use anyhow::Context;
 use clap::{Parser, Subcommand};
@@ -14,7 +14,11 @@ use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
 #[derive(Debug, Parser)]
-#[command(name = "cspr", version, about = "Dynamic trajectory planning for cable-suspended parallel robots")]
+#[command(
+    name = "cspr",
+    version,
+    about = "Dynamic trajectory planning for cable-suspended parallel robots"
+)]
 struct Cli {
     #[command(subcommand)]
     command: Command,
@@ -47,7 +51,8 @@ enum Failure {
 }
 
 fn read_spec(path: &Path) -> anyhow::Result<spec::Spec> {
-    let text = std::fs::read_to_string(path).with_context(|| format!("reading spec {}", path.display()))?;
+    let text = std::fs::read_to_string(path)
+        .with_context(|| format!("reading spec {}", path.display()))?;
     let value = spec::parse_json(&text).with_context(|| format!("spec {}", path.display()))?;
     spec::validate(&value).with_context(|| format!("spec {}", path.display()))
 }
@@ -66,7 +71,10 @@ fn run_plan(spec_path: &Path, out: &Path, quiet: bool) -> Result<bool, Failure> 
     if !quiet {
         println!("cspr plan {}", spec_path.display());
         print!("{}", planned.summary);
-        let names: Vec<String> = files.iter().map(|(n, _)| out.join(n).display().to_string()).collect();
+        let names: Vec<String> = files
+            .iter()
+            .map(|(n, _)| out.join(n).display().to_string())
+            .collect();
         println!("wrote       {}", names.join(", "));
     }
     Ok(planned.feasible)

@@ -3,12 +3,11 @@
 //! after all of them were written and flushed.
 
 use anyhow::Context;
-use serde_json::Value;
 use std::io::Write;
 use std::path::Path;
 
-/// Pretty JSON with a trailing newline.
-pub fn json_bytes(v: &Value) -> Vec<u8> {
+/// Pretty JSON (fields in declaration order) with a trailing newline.
+pub fn json_bytes(v: &impl serde::Serialize) -> Vec<u8> {
     let mut b = serde_json::to_vec_pretty(v).unwrap_or_default();
     b.push(b'\n');
     b
@@ -18,13 +17,17 @@ pub fn json_bytes(v: &Value) -> Vec<u8> {
 /// staged first; if any staging fails, the staged files are removed and
 /// nothing in `dir` changes.
 pub fn write_all(dir: &Path, files: &[(&str, Vec<u8>)]) -> anyhow::Result<()> {
-    std::fs::create_dir_all(dir).with_context(|| format!("creating output directory {}", dir.display()))?;
+    std::fs::create_dir_all(dir)
+        .with_context(|| format!("creating output directory {}", dir.display()))?;
     let pid = std::process::id();
     let mut staged = Vec::new();
     let stage = |name: &str, bytes: &[u8]| -> anyhow::Result<std::path::PathBuf> {
         let tmp = dir.join(format!(".{name}.{pid}.tmp"));
-        let mut f = std::fs::File::create(&tmp).with_context(|| format!("writing {}", tmp.display()))?;
-        f.write_all(bytes).and_then(|_| f.sync_all()).with_context(|| format!("writing {}", tmp.display()))?;
+        let mut f =
+            std::fs::File::create(&tmp).with_context(|| format!("writing {}", tmp.display()))?;
+        f.write_all(bytes)
+            .and_then(|_| f.sync_all())
+            .with_context(|| format!("writing {}", tmp.display()))?;
         Ok(tmp)
     };
     for (name, bytes) in files {
@@ -39,7 +42,8 @@ pub fn write_all(dir: &Path, files: &[(&str, Vec<u8>)]) -> anyhow::Result<()> {
         }
     }
     for (tmp, dest) in &staged {
-        std::fs::rename(tmp, dest).with_context(|| format!("moving {} into place", dest.display()))?;
+        std::fs::rename(tmp, dest)
+            .with_context(|| format!("moving {} into place", dest.display()))?;
     }
     Ok(())
 }

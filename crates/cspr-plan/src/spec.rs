@@ -31,7 +31,10 @@ impl fmt::Display for SpecError {
 impl std::error::Error for SpecError {}
 
 fn err<T>(path: impl Into<String>, message: impl Into<String>) -> Result<T, SpecError> {
-    Err(SpecError { path: path.into(), message: message.into() })
+    Err(SpecError {
+        path: path.into(),
+        message: message.into(),
+    })
 }
 
 fn join(prefix: &str, rest: &str) -> String {
@@ -47,7 +50,10 @@ fn join(prefix: &str, rest: &str) -> String {
 pub fn from_value<T: DeserializeOwned>(value: &Value, prefix: &str) -> Result<T, SpecError> {
     serde_path_to_error::deserialize(value.clone()).map_err(|e| {
         let inner = e.path().to_string();
-        SpecError { path: join(prefix, &inner), message: e.into_inner().to_string() }
+        SpecError {
+            path: join(prefix, &inner),
+            message: e.into_inner().to_string(),
+        }
     })
 }
 
@@ -55,7 +61,11 @@ pub fn from_value<T: DeserializeOwned>(value: &Value, prefix: &str) -> Result<T,
 pub fn parse_json(text: &str) -> Result<Value, SpecError> {
     serde_json::from_str(text).map_err(|e| SpecError {
         path: String::new(),
-        message: format!("invalid JSON at line {}, column {}: {e}", e.line(), e.column()),
+        message: format!(
+            "invalid JSON at line {}, column {}: {e}",
+            e.line(),
+            e.column()
+        ),
     })
 }
 
@@ -212,19 +222,29 @@ pub struct PeriodicSpec {
 
 impl PeriodicSpec {
     pub fn center_pose(&self) -> Pose {
-        Pose { position_m: self.center_m, orientation: self.orientation }
+        Pose {
+            position_m: self.center_m,
+            orientation: self.orientation,
+        }
     }
 }
 
 fn finite(path: &str, v: f64) -> Result<f64, SpecError> {
-    if v.is_finite() { Ok(v) } else { err(path, format!("must be a finite number, got {v}")) }
+    if v.is_finite() {
+        Ok(v)
+    } else {
+        err(path, format!("must be a finite number, got {v}"))
+    }
 }
 
 fn positive(path: &str, v: f64, unit: &str) -> Result<f64, SpecError> {
     if v.is_finite() && v > 0.0 {
         Ok(v)
     } else {
-        err(path, format!("must be a positive number of {unit}, got {v}"))
+        err(
+            path,
+            format!("must be a positive number of {unit}, got {v}"),
+        )
     }
 }
 
@@ -233,8 +253,15 @@ fn positive(path: &str, v: f64, unit: &str) -> Result<f64, SpecError> {
 fn vector(path: &str, v: &[f64], kind: PlatformKind) -> Result<Vector3<f64>, SpecError> {
     let want = if kind == PlatformKind::Planar { 2 } else { 3 };
     if v.len() != want {
-        let what = if want == 2 { "[x, y] (planar robot, x down)" } else { "[x, y, z]" };
-        return err(path, format!("expected {want} numbers {what}, got {}", v.len()));
+        let what = if want == 2 {
+            "[x, y] (planar robot, x down)"
+        } else {
+            "[x, y, z]"
+        };
+        return err(
+            path,
+            format!("expected {want} numbers {what}, got {}", v.len()),
+        );
     }
     for (i, x) in v.iter().enumerate() {
         finite(&format!("{path}[{i}]"), *x)?;
@@ -248,20 +275,39 @@ fn preset(name: &str, raw: &RawPreset, path: &str) -> Result<Robot, SpecError> {
     let mut robot = match name {
         "laval-3dof" => Robot::laval_3dof(),
         "laval-6dof" => {
-            let d = raw.d_m.map(|d| finite(&join(path, "d_m"), d)).transpose()?.unwrap_or(0.035);
+            let d = raw
+                .d_m
+                .map(|d| finite(&join(path, "d_m"), d))
+                .transpose()?
+                .unwrap_or(0.035);
             Robot::laval_6dof(d)
         }
         "laval-planar" => {
-            let l = raw.l_m.map(|l| positive(&join(path, "l_m"), l, "metres")).transpose()?.unwrap_or(1.0);
+            let l = raw
+                .l_m
+                .map(|l| positive(&join(path, "l_m"), l, "metres"))
+                .transpose()?
+                .unwrap_or(1.0);
             Robot::laval_planar(l)
         }
-        other => return err(join(path, "preset"), format!("unknown robot preset `{other}`; use {PRESETS}")),
+        other => {
+            return err(
+                join(path, "preset"),
+                format!("unknown robot preset `{other}`; use {PRESETS}"),
+            );
+        }
     };
     if raw.d_m.is_some() && name != "laval-6dof" {
-        return err(join(path, "d_m"), "`d_m` only applies to `laval-6dof`; remove it");
+        return err(
+            join(path, "d_m"),
+            "`d_m` only applies to `laval-6dof`; remove it",
+        );
     }
     if raw.l_m.is_some() && name != "laval-planar" {
-        return err(join(path, "l_m"), "`l_m` only applies to `laval-planar`; remove it");
+        return err(
+            join(path, "l_m"),
+            "`l_m` only applies to `laval-planar`; remove it",
+        );
     }
     if let Some(t) = raw.max_tension_n {
         robot.max_tension_n = positive(&join(path, "max_tension_n"), t, "newtons")?;
@@ -269,11 +315,19 @@ fn preset(name: &str, raw: &RawPreset, path: &str) -> Result<Robot, SpecError> {
     Ok(robot)
 }
 
-fn inertia(path: &str, v: Option<&Value>, kind: PlatformKind, mass: f64) -> Result<Matrix3<f64>, SpecError> {
+fn inertia(
+    path: &str,
+    v: Option<&Value>,
+    kind: PlatformKind,
+    mass: f64,
+) -> Result<Matrix3<f64>, SpecError> {
     let Some(v) = v else {
         return match kind {
             PlatformKind::PointMass => Ok(Matrix3::zeros()),
-            _ => err(path, "a rigid platform needs `inertia_kgm2`: a number I_zz (planar), [I_xx, I_yy, I_zz] or a 3×3 matrix"),
+            _ => err(
+                path,
+                "a rigid platform needs `inertia_kgm2`: a number I_zz (planar), [I_xx, I_yy, I_zz] or a 3×3 matrix",
+            ),
         };
     };
     let _ = mass;
@@ -283,12 +337,18 @@ fn inertia(path: &str, v: Option<&Value>, kind: PlatformKind, mass: f64) -> Resu
     let fix = "give a number (planar: I_zz), [I_xx, I_yy, I_zz] or a 3×3 symmetric matrix [[..],[..],[..]] in kg·m²";
     let m = if let Some(x) = v.as_f64() {
         if kind != PlatformKind::Planar {
-            return err(path, format!("a single number is only for planar platforms; {fix}"));
+            return err(
+                path,
+                format!("a single number is only for planar platforms; {fix}"),
+            );
         }
         Matrix3::from_diagonal(&Vector3::new(0.0, 0.0, positive(path, x, "kg·m²")?))
     } else if let Ok(d) = serde_json::from_value::<Vec<f64>>(v.clone()) {
         if d.len() != 3 {
-            return err(path, format!("expected 3 principal moments, got {}; {fix}", d.len()));
+            return err(
+                path,
+                format!("expected 3 principal moments, got {}; {fix}", d.len()),
+            );
         }
         for (i, x) in d.iter().enumerate() {
             positive(&format!("{path}[{i}]"), *x, "kg·m²")?;
@@ -324,7 +384,12 @@ fn custom_robot(raw: RawRobot, path: &str) -> Result<Robot, SpecError> {
         }
     };
     let mass = positive(&join(&ppath, "mass_kg"), raw.platform.mass_kg, "kilograms")?;
-    let inertia = inertia(&join(&ppath, "inertia_kgm2"), raw.platform.inertia_kgm2.as_ref(), kind, mass)?;
+    let inertia = inertia(
+        &join(&ppath, "inertia_kgm2"),
+        raw.platform.inertia_kgm2.as_ref(),
+        kind,
+        mass,
+    )?;
     let cpath = join(path, "cables");
     if raw.cables.len() != kind.dof() {
         return err(
@@ -344,67 +409,122 @@ fn custom_robot(raw: RawRobot, path: &str) -> Result<Robot, SpecError> {
         let attach_m = match (&c.attach, kind) {
             (None, _) => Vector3::zeros(),
             (Some(_), PlatformKind::PointMass) => {
-                return err(join(&p, "attach"), "a point-mass platform has no attachment offsets; remove `attach`");
+                return err(
+                    join(&p, "attach"),
+                    "a point-mass platform has no attachment offsets; remove `attach`",
+                );
             }
             (Some(a), _) => vector(&join(&p, "attach"), a, kind)?,
         };
         cables.push(Cable { base_m, attach_m });
     }
-    let g = raw.gravity_mps2.map(|g| positive(&join(path, "gravity_mps2"), g, "m/s²")).transpose()?;
+    let g = raw
+        .gravity_mps2
+        .map(|g| positive(&join(path, "gravity_mps2"), g, "m/s²"))
+        .transpose()?;
     let mut gravity = Robot::default_gravity(kind);
     if let Some(g) = g {
         gravity = gravity.normalize() * g;
     }
-    let max_t = raw.max_tension_n.map(|t| positive(&join(path, "max_tension_n"), t, "newtons")).transpose()?;
-    Robot::new(kind, mass, inertia, cables, gravity, max_t.unwrap_or(f64::INFINITY)).map_err(|e| match e {
+    let max_t = raw
+        .max_tension_n
+        .map(|t| positive(&join(path, "max_tension_n"), t, "newtons"))
+        .transpose()?;
+    Robot::new(
+        kind,
+        mass,
+        inertia,
+        cables,
+        gravity,
+        max_t.unwrap_or(f64::INFINITY),
+    )
+    .map_err(|e| match e {
         RobotError::CoincidentAnchors { first, second, .. } => SpecError {
             path: format!("{cpath}[{}].base", second - 1),
-            message: format!("cables {first} and {second} share the same base anchor; move one of them"),
+            message: format!(
+                "cables {first} and {second} share the same base anchor; move one of them"
+            ),
         },
         RobotError::Inertia => SpecError {
             path: join(&ppath, "inertia_kgm2"),
             message: "inertia tensor must be symmetric positive definite".into(),
         },
-        other => SpecError { path: path.into(), message: other.to_string() },
+        other => SpecError {
+            path: path.into(),
+            message: other.to_string(),
+        },
     })
 }
 
 fn robot(v: &Value) -> Result<(String, Robot), SpecError> {
     match v {
         Value::String(name) => {
-            let raw = RawPreset { preset: name.clone(), d_m: None, l_m: None, max_tension_n: None };
-            preset(name, &raw, "robot").map(|r| (name.clone(), r)).map_err(|mut e| {
-                e.path = "robot".into();
-                e
-            })
+            let raw = RawPreset {
+                preset: name.clone(),
+                d_m: None,
+                l_m: None,
+                max_tension_n: None,
+            };
+            preset(name, &raw, "robot")
+                .map(|r| (name.clone(), r))
+                .map_err(|mut e| {
+                    e.path = "robot".into();
+                    e
+                })
         }
         Value::Object(map) if map.contains_key("preset") => {
             let raw: RawPreset = from_value(v, "robot")?;
             Ok((raw.preset.clone(), preset(&raw.preset, &raw, "robot")?))
         }
-        Value::Object(_) => Ok(("custom".into(), custom_robot(from_value(v, "robot")?, "robot")?)),
-        _ => err("robot", format!("expected a preset name ({PRESETS}) or a robot object")),
+        Value::Object(_) => Ok((
+            "custom".into(),
+            custom_robot(from_value(v, "robot")?, "robot")?,
+        )),
+        _ => err(
+            "robot",
+            format!("expected a preset name ({PRESETS}) or a robot object"),
+        ),
     }
 }
 
-fn orientation(v: Option<&Value>, kind: PlatformKind, path: &str) -> Result<UnitQuaternion<f64>, SpecError> {
-    let Some(v) = v else { return Ok(UnitQuaternion::identity()) };
+fn orientation(
+    v: Option<&Value>,
+    kind: PlatformKind,
+    path: &str,
+) -> Result<UnitQuaternion<f64>, SpecError> {
+    let Some(v) = v else {
+        return Ok(UnitQuaternion::identity());
+    };
     if kind == PlatformKind::PointMass {
-        return err(path, "a point mass has no orientation; remove `orientation`");
+        return err(
+            path,
+            "a point mass has no orientation; remove `orientation`",
+        );
     }
     let raw: RawOrientation = from_value(v, path)?;
-    let given = raw.quaternion.is_some() as u8 + raw.tilt_torsion_rad.is_some() as u8 + raw.theta_rad.is_some() as u8;
+    let given = raw.quaternion.is_some() as u8
+        + raw.tilt_torsion_rad.is_some() as u8
+        + raw.theta_rad.is_some() as u8;
     if given != 1 {
-        return err(path, "give exactly one of `quaternion` [w, x, y, z], `tilt_torsion_rad` [φ, θ, σ] or `theta_rad` (planar)");
+        return err(
+            path,
+            "give exactly one of `quaternion` [w, x, y, z], `tilt_torsion_rad` [φ, θ, σ] or `theta_rad` (planar)",
+        );
     }
     if let Some(theta) = raw.theta_rad {
         let p = join(path, "theta_rad");
         if kind != PlatformKind::Planar {
-            return err(p, "`theta_rad` is for planar platforms; use `quaternion` or `tilt_torsion_rad`");
+            return err(
+                p,
+                "`theta_rad` is for planar platforms; use `quaternion` or `tilt_torsion_rad`",
+            );
         }
         let theta = finite(&p, theta)?;
         if theta.abs() > std::f64::consts::FRAC_PI_2 {
-            return err(p, "the planar platform cannot flip (Eq. 3.3): keep −π/2 ≤ θ ≤ π/2");
+            return err(
+                p,
+                "the planar platform cannot flip (Eq. 3.3): keep −π/2 ≤ θ ≤ π/2",
+            );
         }
         return Ok(quat::planar(theta));
     }
@@ -414,7 +534,10 @@ fn orientation(v: Option<&Value>, kind: PlatformKind, path: &str) -> Result<Unit
     if let Some(q) = raw.quaternion {
         let p = join(path, "quaternion");
         if q.len() != 4 {
-            return err(p, format!("expected 4 numbers [w, x, y, z], got {}", q.len()));
+            return err(
+                p,
+                format!("expected 4 numbers [w, x, y, z], got {}", q.len()),
+            );
         }
         for (i, x) in q.iter().enumerate() {
             finite(&format!("{p}[{i}]"), *x)?;
@@ -423,7 +546,9 @@ fn orientation(v: Option<&Value>, kind: PlatformKind, path: &str) -> Result<Unit
         if (n - 1.0).abs() > 1e-6 {
             return err(p, format!("quaternion norm is {n:.6}, not 1; normalise it"));
         }
-        return Ok(UnitQuaternion::new_normalize(nalgebra::Quaternion::new(q[0], q[1], q[2], q[3])));
+        return Ok(UnitQuaternion::new_normalize(nalgebra::Quaternion::new(
+            q[0], q[1], q[2], q[3],
+        )));
     }
     let tt = raw.tilt_torsion_rad.unwrap_or_default();
     let p = join(path, "tilt_torsion_rad");
@@ -445,7 +570,10 @@ fn periodic(v: &Value, kind: PlatformKind) -> Result<PeriodicSpec, SpecError> {
         + raw.ellipse.is_some() as u8
         + (raw.cos.is_some() || raw.sin.is_some()) as u8;
     if shapes != 1 {
-        return err(p, "give exactly one shape: `line`, `circle`, `ellipse`, or `cos`/`sin` amplitude vectors");
+        return err(
+            p,
+            "give exactly one shape: `line`, `circle`, `ellipse`, or `cos`/`sin` amplitude vectors",
+        );
     }
     let planar = kind == PlatformKind::Planar;
     let (shape, (cos_m, sin_m)) = if let Some(l) = &raw.line {
@@ -459,7 +587,12 @@ fn periodic(v: &Value, kind: PlatformKind) -> Result<PeriodicSpec, SpecError> {
     } else if let Some(c) = &raw.circle {
         let r = positive(&join(p, "circle.radius_m"), c.radius_m, "metres")?;
         let normal = match (&c.normal, planar) {
-            (Some(_), true) => return err(join(p, "circle.normal"), "a planar circle lies in the plane; remove `normal`"),
+            (Some(_), true) => {
+                return err(
+                    join(p, "circle.normal"),
+                    "a planar circle lies in the plane; remove `normal`",
+                );
+            }
             (Some(n), false) => {
                 let n = vector(&join(p, "circle.normal"), n, kind)?;
                 if n.norm() == 0.0 {
@@ -469,34 +602,57 @@ fn periodic(v: &Value, kind: PlatformKind) -> Result<PeriodicSpec, SpecError> {
             }
             (None, _) => Vector3::z(),
         };
-        ("circle", cspr_core::trajectory::periodic::circle(&normal, r))
+        (
+            "circle",
+            cspr_core::trajectory::periodic::circle(&normal, r),
+        )
     } else if let Some(e) = &raw.ellipse {
         if planar {
-            return err(join(p, "ellipse"), "`ellipse` (Eq. 4.45) is spatial; for a planar robot give `cos` and `sin`");
+            return err(
+                join(p, "ellipse"),
+                "`ellipse` (Eq. 4.45) is spatial; for a planar robot give `cos` and `sin`",
+            );
         }
         let a = positive(&join(p, "ellipse.major_m"), e.major_m, "metres")?;
         let b = positive(&join(p, "ellipse.minor_m"), e.minor_m, "metres")?;
         let ang = finite(&join(p, "ellipse.angle_rad"), e.angle_rad)?;
         let vz = finite(&join(p, "ellipse.vertical_m"), e.vertical_m)?;
-        ("ellipse", cspr_core::trajectory::periodic::ellipse(a, b, ang, vz))
+        (
+            "ellipse",
+            cspr_core::trajectory::periodic::ellipse(a, b, ang, vz),
+        )
     } else {
         let zero: Vec<f64> = vec![0.0; if planar { 2 } else { 3 }];
         let c = vector(&join(p, "cos"), raw.cos.as_ref().unwrap_or(&zero), kind)?;
         let s = vector(&join(p, "sin"), raw.sin.as_ref().unwrap_or(&zero), kind)?;
         ("cos_sin", (c, s))
     };
-    let cycles = raw.cycles.map(|c| positive(&join(p, "cycles"), c, "periods")).transpose()?.unwrap_or(1.0);
+    let cycles = raw
+        .cycles
+        .map(|c| positive(&join(p, "cycles"), c, "periods"))
+        .transpose()?
+        .unwrap_or(1.0);
     if cycles > 1e5 {
         return err(join(p, "cycles"), "at most 100000 cycles");
     }
     let omega = match (raw.omega_rad_s, raw.period_s) {
         (Some(_), Some(_)) => return err(p, "give `omega_rad_s` or `period_s`, not both"),
         (Some(w), None) => Some(positive(&join(p, "omega_rad_s"), w, "rad/s")?),
-        (None, Some(t)) => Some(std::f64::consts::TAU / positive(&join(p, "period_s"), t, "seconds")?),
+        (None, Some(t)) => {
+            Some(std::f64::consts::TAU / positive(&join(p, "period_s"), t, "seconds")?)
+        }
         (None, None) => None,
     };
     let orientation = orientation(raw.orientation.as_ref(), kind, &join(p, "orientation"))?;
-    Ok(PeriodicSpec { center_m, cos_m, sin_m, shape, cycles, omega_override_rps: omega, orientation })
+    Ok(PeriodicSpec {
+        center_m,
+        cos_m,
+        sin_m,
+        shape,
+        cycles,
+        omega_override_rps: omega,
+        orientation,
+    })
 }
 
 /// Validate a parsed spec.
@@ -506,21 +662,45 @@ pub fn validate(v: &Value) -> Result<Spec, SpecError> {
     let ttype = raw.trajectory.get("type").and_then(Value::as_str);
     let trajectory = match ttype {
         Some("periodic") => TrajectorySpec::Periodic(periodic(&raw.trajectory, robot.kind)?),
-        Some(other) => return err("trajectory.type", format!("unknown trajectory type `{other}`; use `periodic`")),
-        None => return err("trajectory.type", "missing trajectory `type`; use `periodic`"),
+        Some(other) => {
+            return err(
+                "trajectory.type",
+                format!("unknown trajectory type `{other}`; use `periodic`"),
+            );
+        }
+        None => {
+            return err(
+                "trajectory.type",
+                "missing trajectory `type`; use `periodic`",
+            );
+        }
     };
-    let sample_rate_hz = raw.sample_rate_hz.map(|r| positive("sample_rate_hz", r, "Hz")).transpose()?.unwrap_or(1000.0);
+    let sample_rate_hz = raw
+        .sample_rate_hz
+        .map(|r| positive("sample_rate_hz", r, "Hz"))
+        .transpose()?
+        .unwrap_or(1000.0);
     if !(1.0..=100_000.0).contains(&sample_rate_hz) {
         return err("sample_rate_hz", "must be between 1 and 100000 Hz");
     }
-    let min_tension_n = raw.min_tension_n.map(|t| finite("min_tension_n", t)).transpose()?.unwrap_or(0.0);
+    let min_tension_n = raw
+        .min_tension_n
+        .map(|t| finite("min_tension_n", t))
+        .transpose()?
+        .unwrap_or(0.0);
     if min_tension_n < 0.0 {
         return err("min_tension_n", "must be at least 0 N (cables cannot push)");
     }
     if min_tension_n >= robot.max_tension_n {
         return err("min_tension_n", "must be below the robot's `max_tension_n`");
     }
-    Ok(Spec { robot_name, robot, trajectory, sample_rate_hz, min_tension_n })
+    Ok(Spec {
+        robot_name,
+        robot,
+        trajectory,
+        sample_rate_hz,
+        min_tension_n,
+    })
 }
 
 #[cfg(test)]

@@ -1,0 +1,201 @@
+//! The outputs of a verification: `report.json`, `trajectory.csv` and the
+//! human summary.
+
+use crate::resolve::Guarantee;
+use crate::spec::Spec;
+use cspr_core::equivalent_spring::EquivalentSprings;
+use cspr_core::feasibility::{Sample, Verification};
+use serde_json::{Value, json};
+use std::fmt::Write as _;
+
+pub fn csv_header(n: usize) -> String {
+    let mut h = String::from(
+        "t_s,x_m,y_m,z_m,qw,qx,qy,qz,vx_mps,vy_mps,vz_mps,wx_rps,wy_rps,wz_rps,ax_mps2,ay_mps2,az_mps2,dwx_rps2,dwy_rps2,dwz_rps2",
+    );
+    for j in 1..=n {
+        let _ = write!(h, ",length{j}_m");
+    }
+    for j in 1..=n {
+        let _ = write!(h, ",rate{j}_mps");
+    }
+    for j in 1..=n {
+        let _ = write!(h, ",tension{j}_n");
+    }
+    h.push_str(",outside_static\n");
+    h
+}
+
+pub fn csv_row(out: &mut String, s: &Sample) {
+    let m = &s.motion;
+    let p = m.pose.position_m;
+    let q = m.pose.orientation;
+    let _ = write!(
+        out,
+        "{:.6},{:.9},{:.9},{:.9},{:.9},{:.9},{:.9},{:.9}",
+        s.t_s, p.x, p.y, p.z, q.w, q.i, q.j, q.k
+    );
+    for v in [
+        m.velocity_mps,
+        m.angular_velocity_rps,
+        m.acceleration_mps2,
+        m.angular_acceleration_rps2,
+    ] {
+        let _ = write!(out, ",{:.9},{:.9},{:.9}", v.x, v.y, v.z);
+    }
+    for j in 0..s.kin.n {
+        let _ = write!(out, ",{:.9}", s.kin.length_m[j]);
+    }
+    for j in 0..s.kin.n {
+        let _ = write!(out, ",{:.9}", s.kin.rate_mps[j]);
+    }
+    for j in 0..s.kin.n {
+        match s.tensions {
+            Some(t) => {
+                let _ = write!(out, ",{:.9}", t.tension_n[j]);
+            }
+            None => out.push_str(",nan"),
+        }
+    }
+    let _ = writeln!(out, ",{}", s.outside_static_workspace as u8);
+}
+
+pub fn extremum_json(v: &Verification) -> Value {
+    json!({
+        "min": v.min_tension.value_n,
+        "min_at_s": v.min_tension.t_s,
+        "min_cable": v.min_tension.cable,
+        "max": v.max_tension.value_n,
+        "max_at_s": v.max_tension.t_s,
+        "max_cable": v.max_tension.cable,
+        "limit_min": v.min_tension_limit_n,
+        "limit_max": if v.max_tension_limit_n.is_finite() { json!(v.max_tension_limit_n) } else { Value::Null },
+    })
+}
+
+/// `report.json` (the DESIGN.md contract, plus details).
+pub fn report_json(v: &Verification, guarantee: &Guarantee, equilibrium_inside: bool) -> Value {
+    json!({
+        "feasible": v.feasible,
+        "guaranteed": guarantee.holds,
+        "guarantee": {
+            "holds": guarantee.holds,
+            "conditions": guarantee.conditions.iter().map(|(c, ok)| json!({"condition": c, "holds": ok})).collect::<Vec<_>>(),
+        },
+        "duration_s": v.duration_s,
+        "sample_rate_hz": v.sample_rate_hz,
+        "samples": v.samples,
+        "tension_n": extremum_json(v),
+        "cable_speed_mps_max": v.cable_speed_max_mps,
+        "cable_accel_mps2_max": v.cable_accel_max_mps2,
+        "static_workspace": {
+            "fraction_outside": v.fraction_outside_static,
+            "equilibrium_inside": equilibrium_inside,
+        },
+        "segments": v.segments.iter().map(|s| json!({
+            "kind": s.kind,
+            "start_s": s.start_s,
+            "duration_s": s.duration_s,
+            "min_tension_n": s.min_tension.value_n,
+            "min_at_s": s.min_tension.t_s,
+            "min_cable": s.min_tension.cable,
+        })).collect::<Vec<_>>(),
+        "singular": v.singular.map(|s| json!({"t_s": s.t_s, "position_m": s.position_m, "pivot_ratio": s.pivot_ratio})),
+        "problems": problems(v),
+    })
+}
+
+/// Human-readable reasons the verification failed.
+pub fn problems(v: &Verification) -> Vec<String> {
+    let mut out = Vec::new();
+    if let Some(s) = v.singular {
+        out.push(format!(
+            "singular structure matrix at t = {:.4} s, position {:?} (pivot ratio {:.2e})",
+            s.t_s, s.position_m, s.pivot_ratio
+        ));
+    }
+    if v.min_tension.value_n < v.min_tension_limit_n {
+        out.push(format!(
+            "cable {} tension {:.4} N at t = {:.4} s is below the minimum {:.4} N",
+            v.min_tension.cable, v.min_tension.value_n, v.min_tension.t_s, v.min_tension_limit_n
+        ));
+    }
+    if v.max_tension.value_n > v.max_tension_limit_n {
+        out.push(format!(
+            "cable {} tension {:.4} N at t = {:.4} s exceeds the maximum {:.4} N",
+            v.max_tension.cable, v.max_tension.value_n, v.max_tension.t_s, v.max_tension_limit_n
+        ));
+    }
+    out
+}
+
+pub fn summary(
+    spec: &Spec,
+    omega_rps: f64,
+    cycles: f64,
+    springs: Option<&EquivalentSprings>,
+    g: &Guarantee,
+    v: &Verification,
+) -> String {
+    let mut s = String::new();
+    let r = &spec.robot;
+    let _ = writeln!(
+        s,
+        "robot       {} ({}, {} cables, {} kg)",
+        spec.robot_name,
+        r.kind.name(),
+        r.cables.len(),
+        r.mass_kg
+    );
+    let freq = if springs.is_some() && g.conditions[2].1 {
+        "natural"
+    } else {
+        "override"
+    };
+    let _ = writeln!(
+        s,
+        "trajectory  periodic, ω = {:.4} rad/s ({freq}), {} cycles, {:.3} s",
+        omega_rps, cycles, v.duration_s
+    );
+    if let Some(k) = springs {
+        let ks: Vec<String> = k.stiffness_npm[..k.n]
+            .iter()
+            .map(|x| format!("{x:.4}"))
+            .collect();
+        let _ = writeln!(
+            s,
+            "springs     k = [{}] N/m, ω_n = {:.4} rad/s",
+            ks.join(", "),
+            k.omega_n_rps
+        );
+    }
+    let verdict = if v.feasible { "FEASIBLE" } else { "INFEASIBLE" };
+    let _ = writeln!(
+        s,
+        "{verdict:<11} min tension {:.4} N (cable {} at {:.3} s), max {:.4} N (cable {} at {:.3} s)",
+        v.min_tension.value_n,
+        v.min_tension.cable,
+        v.min_tension.t_s,
+        v.max_tension.value_n,
+        v.max_tension.cable,
+        v.max_tension.t_s
+    );
+    for p in problems(v) {
+        let _ = writeln!(s, "  problem   {p}");
+    }
+    let _ = writeln!(
+        s,
+        "guarantee   {}",
+        if g.holds {
+            "yes (natural trajectory, thesis Sec. 2.3.2 / 4.3.1)"
+        } else {
+            "no (numeric verification only)"
+        }
+    );
+    let _ = writeln!(
+        s,
+        "workspace   outside the static workspace {:.1} % of the time; cable speed ≤ {:.3} m/s",
+        100.0 * v.fraction_outside_static,
+        v.cable_speed_max_mps
+    );
+    s
+}

@@ -1,0 +1,171 @@
+//! `cspr plan`: resolve a validated spec into a trajectory, verify it by
+//! inverse dynamics, and build every output document in memory.
+
+use crate::document::{
+    PLAN_FORMAT, PeriodicDoc, PlanDoc, RobotDoc, SpringsDoc, TrajectoryDoc, VerificationDoc,
+};
+use crate::report;
+use crate::spec::{PeriodicSpec, Spec, SpecError, TrajectorySpec};
+use cspr_core::equivalent_spring::{EquilibriumError, EquivalentSprings, at_equilibrium};
+use cspr_core::feasibility::{VerifyOptions, verify};
+use cspr_core::trajectory::{Periodic, Trajectory};
+use serde_json::Value;
+
+/// Everything `plan` produces, before anything is written.
+#[derive(Debug)]
+pub struct Planned {
+    pub plan: PlanDoc,
+    pub report: Value,
+    pub csv: String,
+    pub summary: String,
+    pub feasible: bool,
+}
+
+/// The analytic guarantee of the natural periodic family and its conditions.
+#[derive(Debug, Clone)]
+pub struct Guarantee {
+    pub holds: bool,
+    pub conditions: Vec<(String, bool)>,
+}
+
+fn periodic_guarantee(p: &PeriodicSpec, springs: Option<&EquivalentSprings>) -> Guarantee {
+    let conditions = vec![
+        (
+            "equilibrium inside the static workspace (all k_j > 0, Eq. 2.17)".to_string(),
+            springs.is_some(),
+        ),
+        (
+            "translation decoupled from rotation: Σ k_j Q a_j = 0 (Eqs. 2.10, 4.22–4.23)"
+                .to_string(),
+            springs.is_some_and(EquivalentSprings::is_linear),
+        ),
+        (
+            "natural frequency ω = ω_n (no frequency override)".to_string(),
+            p.omega_override_rps.is_none(),
+        ),
+    ];
+    Guarantee {
+        holds: conditions.iter().all(|c| c.1),
+        conditions,
+    }
+}
+
+fn springs_doc(s: &EquivalentSprings) -> SpringsDoc {
+    SpringsDoc {
+        stiffness_npm: s.stiffness_npm[..s.n].to_vec(),
+        tension_n: s.tension_n[..s.n].to_vec(),
+        total_stiffness_npm: s.total_npm,
+        omega_n_rad_s: s.omega_n_rps,
+        w_n: [s.w_n.x, s.w_n.y, s.w_n.z],
+        coupling_residual: s.coupling,
+    }
+}
+
+/// Resolve the periodic trajectory: the natural frequency from the
+/// equivalent springs at the centre, unless overridden.
+fn resolve_periodic(
+    spec: &Spec,
+    p: &PeriodicSpec,
+) -> Result<(Periodic, Option<EquivalentSprings>), SpecError> {
+    let (springs, omega) = match (
+        at_equilibrium(&spec.robot, &p.center_pose()),
+        p.omega_override_rps,
+    ) {
+        (Ok(s), w) => (Some(s), w.unwrap_or(s.omega_n_rps)),
+        // With an explicit frequency the centre need not be an equilibrium;
+        // the guarantee is then off and only the numeric check speaks.
+        (Err(_), Some(w)) => (None, w),
+        (Err(EquilibriumError::Slack { cable, tension_n }), None) => {
+            return Err(SpecError {
+                path: "trajectory.center".into(),
+                message: format!(
+                    "the equilibrium is outside the static workspace: cable {cable} would be slack \
+                     (holding it needs {tension_n:.4} N); move the centre inside the anchors' footprint, \
+                     or set `omega_rad_s` to plan a non-natural motion"
+                ),
+            });
+        }
+        (Err(EquilibriumError::Singular(s)), None) => {
+            return Err(SpecError {
+                path: "trajectory.center".into(),
+                message: format!(
+                    "the structure matrix is singular at the centre (pivot ratio {:.2e}); move the centre away from the anchors' plane",
+                    s.pivot_ratio
+                ),
+            });
+        }
+    };
+    Ok((
+        Periodic {
+            center_m: p.center_m,
+            cos_m: p.cos_m,
+            sin_m: p.sin_m,
+            omega_rps: omega,
+            cycles: p.cycles,
+            orientation: p.orientation,
+        },
+        springs,
+    ))
+}
+
+/// Plan and verify `spec`. Errors are spec errors (exit 1).
+pub fn plan(spec: &Spec, spec_file: &str) -> Result<Planned, SpecError> {
+    let TrajectorySpec::Periodic(p) = &spec.trajectory;
+    let (traj, springs) = resolve_periodic(spec, p)?;
+    let guarantee = periodic_guarantee(p, springs.as_ref());
+    let opts = VerifyOptions {
+        sample_rate_hz: spec.sample_rate_hz,
+        min_tension_n: spec.min_tension_n,
+    };
+    let mut csv = report::csv_header(spec.robot.cables.len());
+    let v = verify(&spec.robot, &traj, &opts, |s| report::csv_row(&mut csv, s));
+    if let Some(a) = v.above_anchor {
+        return Err(SpecError {
+            path: "trajectory".into(),
+            message: format!(
+                "the platform reaches the height of cable {}'s anchor at t = {:.4} s (position {:.3?}); \
+                 the robot must stay suspended below its anchors: lower `trajectory.center` or reduce the vertical amplitude",
+                a.cable, a.t_s, a.position_m
+            ),
+        });
+    }
+    let natural = p.omega_override_rps.is_none();
+    let plan = PlanDoc {
+        format: PLAN_FORMAT.into(),
+        spec_file: spec_file.into(),
+        robot: RobotDoc::from_robot(&spec.robot_name, &spec.robot),
+        sample_rate_hz: spec.sample_rate_hz,
+        min_tension_n: spec.min_tension_n,
+        duration_s: traj.duration_s(),
+        trajectory: TrajectoryDoc::Periodic(PeriodicDoc::from_periodic(
+            &traj,
+            p.shape,
+            natural,
+            springs.as_ref().map(springs_doc),
+        )),
+        verification: VerificationDoc {
+            verified: v.feasible,
+            guaranteed: guarantee.holds,
+            min_tension_n: v.min_tension.value_n,
+            max_tension_n: v.max_tension.value_n,
+            cable_speed_mps_max: v.cable_speed_max_mps,
+            cable_accel_mps2_max: v.cable_accel_max_mps2,
+        },
+    };
+    let report = report::report_json(&v, &guarantee, springs.is_some());
+    let summary = report::summary(
+        spec,
+        traj.omega_rps,
+        traj.cycles,
+        springs.as_ref(),
+        &guarantee,
+        &v,
+    );
+    Ok(Planned {
+        plan,
+        report,
+        csv,
+        summary,
+        feasible: v.feasible,
+    })
+}
