@@ -6,7 +6,7 @@
 
 mod output;
 
-use cspr_plan::{plan, spec};
+use cspr_plan::spec;
 
 use anyhow::Context;
 use clap::{Parser, Subcommand};
@@ -59,7 +59,7 @@ fn read_spec(path: &Path) -> anyhow::Result<spec::Spec> {
 
 fn run_plan(spec_path: &Path, out: &Path, quiet: bool) -> Result<bool, Failure> {
     let spec = read_spec(spec_path).map_err(Failure::Input)?;
-    let planned = plan::plan(&spec, &spec_path.display().to_string())
+    let planned = cspr_plan::plan(&spec, &spec_path.display().to_string())
         .with_context(|| format!("spec {}", spec_path.display()))
         .map_err(Failure::Input)?;
     let files = [
