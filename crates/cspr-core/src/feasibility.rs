@@ -3,11 +3,14 @@
 //! so that a dip between samples is not missed.
 //!
 //! At every sample the tension rate `ḟ_j` is estimated by a forward
-//! difference; an interval where `ḟ_j` changes sign, or a sample that is a
-//! discrete local extremum, is refined by golden-section search to ~1e-9 s.
-//! This finds any extremum whose neighbourhood shows a change of slope at the
-//! sample times; the analytic guarantee (where one exists) is reported apart
-//! and never replaces this check.
+//! difference. Each sample interval is then checked at its midpoint against
+//! the cubic Hermite interpolant of the end values and rates; where they
+//! disagree (a feature narrower than the sampling, or a kink) the interval is
+//! bisected adaptively (down to `dt/2¹²`). In every resulting smooth
+//! sub-interval, a sign change of `ḟ_j` or a midpoint below (above) both ends
+//! brackets an extremum, which golden-section search refines to ~1e-9 s.
+//! The analytic guarantee (where one exists) is reported apart and never
+//! replaces this check.
 
 use crate::dynamics::{Tensions, is_statically_feasible, tensions};
 use crate::kinematics::{CableKinematics, cable_kinematics};
@@ -93,6 +96,11 @@ pub struct Verification {
 
 const REFINE_ITERATIONS: usize = 40;
 const FD_STEP_S: f64 = 1e-6;
+/// Bisection depth of the adaptive interval scan.
+const SCAN_DEPTH: u32 = 12;
+/// Midpoint-vs-Hermite disagreement [N] (relative to `1 + |f|`) that
+/// triggers a bisection.
+const SCAN_TOLERANCE: f64 = 1e-6;
 
 fn evaluate(
     robot: &Robot,
@@ -109,6 +117,79 @@ fn tension_of(robot: &Robot, traj: &dyn Trajectory, t: Seconds, j: usize) -> f64
     evaluate(robot, traj, t)
         .2
         .map_or(f64::NAN, |x| x.tension_n[j])
+}
+
+/// Tensions and their rates at one time: `(t, f, ḟ)`.
+#[derive(Debug, Clone, Copy)]
+struct Node {
+    t: f64,
+    f: [f64; MAX_CABLES],
+    df: [f64; MAX_CABLES],
+}
+
+/// The node at `t`, given its tensions `f` (`None` if singular).
+fn node(
+    robot: &Robot,
+    traj: &dyn Trajectory,
+    t: f64,
+    f: Option<[f64; MAX_CABLES]>,
+    duration: f64,
+) -> Option<Node> {
+    let f = f?;
+    let th = if t + FD_STEP_S <= duration {
+        t + FD_STEP_S
+    } else {
+        t - FD_STEP_S
+    };
+    let fh = evaluate(robot, traj, th).2?.tension_n;
+    let mut df = [0.0; MAX_CABLES];
+    for j in 0..MAX_CABLES {
+        df[j] = (fh[j] - f[j]) / (th - t);
+    }
+    Some(Node { t, f, df })
+}
+
+/// Bracket every extremum of every cable inside `[a, b]` (see module docs).
+#[allow(clippy::too_many_arguments)]
+fn scan(
+    robot: &Robot,
+    traj: &dyn Trajectory,
+    n: usize,
+    a: &Node,
+    b: &Node,
+    depth: u32,
+    duration: f64,
+    out: &mut Vec<Candidate>,
+) {
+    let tm = 0.5 * (a.t + b.t);
+    let Some(m) = node(
+        robot,
+        traj,
+        tm,
+        evaluate(robot, traj, tm).2.map(|x| x.tension_n),
+        duration,
+    ) else {
+        return;
+    };
+    let h = b.t - a.t;
+    let smooth = (0..n).all(|j| {
+        let hermite = 0.5 * (a.f[j] + b.f[j]) + h * (a.df[j] - b.df[j]) / 8.0;
+        (m.f[j] - hermite).abs() <= SCAN_TOLERANCE * (1.0 + m.f[j].abs())
+    });
+    if !smooth && depth > 0 {
+        scan(robot, traj, n, a, &m, depth - 1, duration, out);
+        scan(robot, traj, n, &m, b, depth - 1, duration, out);
+        return;
+    }
+    for j in 0..n {
+        let noise = 1e-7 * (1.0 + m.f[j].abs());
+        if (a.df[j] < -noise && b.df[j] > noise) || (m.f[j] < a.f[j] && m.f[j] < b.f[j]) {
+            out.push((j, a.t, b.t, 1.0));
+        }
+        if (a.df[j] > noise && b.df[j] < -noise) || (m.f[j] > a.f[j] && m.f[j] > b.f[j]) {
+            out.push((j, a.t, b.t, -1.0));
+        }
+    }
 }
 
 /// Golden-section search for the extremum of cable `j` on `[a, b]`;
@@ -174,8 +255,7 @@ pub fn verify(
     let mut singular = None;
     let mut above_anchor = None;
     let mut candidates: Vec<Candidate> = Vec::new();
-    // Rolling window of the last two samples: (t, f, ḟ).
-    let mut prev: [Option<(f64, [f64; MAX_CABLES], [f64; MAX_CABLES])>; 2] = [None, None];
+    let mut prev: Option<Node> = None;
     let segments = traj.segments();
     let unset = Extremum {
         value_n: f64::INFINITY,
@@ -226,20 +306,10 @@ pub fn verify(
                     pivot_ratio,
                 });
             }
-            prev = [None, None];
+            prev = None;
             continue;
         };
         let f = ten.tension_n;
-        // Tension rate by a one-sided difference (backward at the end).
-        let th = if t + FD_STEP_S <= duration {
-            t + FD_STEP_S
-        } else {
-            t - FD_STEP_S
-        };
-        let fh = evaluate(robot, traj, th)
-            .2
-            .map_or([f64::NAN; MAX_CABLES], |x| x.tension_n);
-        let mut df = [0.0; MAX_CABLES];
         let seg = seg_index(t);
         for j in 0..n {
             if f[j] < seg_min[seg].value_n {
@@ -249,7 +319,6 @@ pub fn verify(
                     cable: j + 1,
                 };
             }
-            df[j] = (fh[j] - f[j]) / (th - t);
             if f[j] < min.value_n {
                 min = Extremum {
                     value_n: f[j],
@@ -265,32 +334,20 @@ pub fn verify(
                 };
             }
         }
-        if let Some((t1, f1, df1)) = prev[1] {
-            for j in 0..n {
-                let noise = 1e-7 * (1.0 + f[j].abs());
-                if df1[j] < -noise && df[j] > noise {
-                    candidates.push((j, t1, t, 1.0));
-                }
-                if df1[j] > noise && df[j] < -noise {
-                    candidates.push((j, t1, t, -1.0));
-                }
-                if let Some((t0, f0, _)) = prev[0] {
-                    let tol = 1e-12 * (1.0 + f1[j].abs());
-                    let (lo, hi) = (
-                        f1[j] <= f0[j] && f1[j] <= f[j],
-                        f1[j] >= f0[j] && f1[j] >= f[j],
-                    );
-                    let strict = (f1[j] - f0[j]).abs() > tol || (f1[j] - f[j]).abs() > tol;
-                    if strict && lo {
-                        candidates.push((j, t0, t, 1.0));
-                    }
-                    if strict && hi {
-                        candidates.push((j, t0, t, -1.0));
-                    }
-                }
-            }
+        let cur = node(robot, traj, t, Some(f), duration);
+        if let (Some(a), Some(b)) = (prev, cur) {
+            scan(
+                robot,
+                traj,
+                n,
+                &a,
+                &b,
+                SCAN_DEPTH,
+                duration,
+                &mut candidates,
+            );
         }
-        prev = [prev[1], Some((t, f, df))];
+        prev = cur;
     }
 
     let mut consider = |e: Extremum, min: &mut Extremum, max: &mut Extremum, is_min: bool| {

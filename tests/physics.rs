@@ -1,0 +1,211 @@
+//! Physics cross-checks of the inverse dynamics, independent of its formulas:
+//! - forward simulation: the platform driven by the planned tensions
+//!   (applied along the simulated cables) follows the plan — point mass,
+//!   spatial rigid body at constant orientation, and a tumbling rigid body;
+//! - the natural trajectory's tensions are exactly `k_j ρ_j(t)` with the
+//!   equilibrium stiffnesses (the linear-system claim of Sec. 2.3.2);
+//! - property tests: inverse dynamics reproduces the wrench; static poses
+//!   inside the workspace have positive tensions.
+
+use approx::assert_relative_eq;
+use cspr_core::dynamics::{cable_wrench, inverse_dynamics, static_tensions};
+use cspr_core::equivalent_spring::at_equilibrium;
+use cspr_core::robot::MAX_CABLES;
+use cspr_core::sim::{BodyState, rk4_step};
+use cspr_core::trajectory::{Periodic, Trajectory, periodic};
+use cspr_core::{Pose, Robot, quat};
+use cspr_suite::{TumblingMotion, point_under_3dof, unit_quaternion};
+use nalgebra::{UnitQuaternion, Vector3};
+use proptest::prelude::*;
+
+/// Simulate `robot` under the tensions planned for `traj` and return the
+/// largest position and orientation errors over `[0, t_end]`.
+fn track(robot: &Robot, traj: &dyn Trajectory, t_end: f64, h: f64) -> (f64, f64) {
+    let tension_at = |t: f64| -> [f64; MAX_CABLES] {
+        inverse_dynamics(robot, &traj.motion(t))
+            .expect("plan is regular")
+            .1
+            .tension_n
+    };
+    let mut s = BodyState::from_motion(&traj.motion(0.0));
+    let (mut e_pos, mut e_rot) = (0.0f64, 0.0f64);
+    let steps = (t_end / h).round() as usize;
+    for i in 0..steps {
+        let t = i as f64 * h;
+        s = rk4_step(robot, &s, t, h, &tension_at);
+        let want = traj.motion(t + h).pose;
+        e_pos = e_pos.max((s.position_m - want.position_m).norm());
+        e_rot = e_rot.max(s.orientation.angle_to(&want.orientation));
+    }
+    (e_pos, e_rot)
+}
+
+#[test]
+fn point_mass_follows_elevated_ellipse() {
+    let robot = Robot::laval_3dof();
+    let center = Vector3::new(0.0, 0.0, -1.2);
+    let omega = at_equilibrium(&robot, &Pose::at(center))
+        .unwrap()
+        .omega_n_rps;
+    let traj = Periodic {
+        center_m: center,
+        cos_m: Vector3::new(0.9, 0.0, 0.0),
+        sin_m: Vector3::new(0.0, 0.4, 0.6),
+        omega_rps: omega,
+        cycles: 1.0,
+        orientation: UnitQuaternion::identity(),
+    };
+    let (e_pos, _) = track(&robot, &traj, traj.duration_s(), 1e-3);
+    assert!(e_pos < 1e-6, "position error {e_pos}");
+}
+
+#[test]
+fn rigid_body_follows_tilted_constant_orientation_ellipse() {
+    let robot = Robot::laval_6dof(0.035);
+    let (c, s) = periodic::ellipse(0.5, 0.3, 0.5, 0.2);
+    let traj = Periodic {
+        center_m: Vector3::new(0.05, -0.02, -1.5),
+        cos_m: c,
+        sin_m: s,
+        omega_rps: 2.4,
+        cycles: 1.0,
+        orientation: quat::from_tilt_torsion(0.4, 0.2, 0.1),
+    };
+    let (e_pos, e_rot) = track(&robot, &traj, traj.duration_s(), 1e-3);
+    assert!(
+        e_pos < 1e-6 && e_rot < 1e-6,
+        "errors {e_pos} m, {e_rot} rad"
+    );
+}
+
+/// A rigid body with a non-diagonal inertia tumbling about two axes from a
+/// non-identity orientation: exercises the fixed-frame moment balance
+/// `Σ f_j e_j × Qa_j = Q(Iω̇ + ω × Iω)` and the gyroscopic term.
+#[test]
+fn rigid_body_follows_tumbling_motion() {
+    let mut robot = Robot::laval_6dof(0.02);
+    robot.inertia_kgm2 = nalgebra::Matrix3::new(
+        0.003, 0.0004, -0.0002, 0.0004, 0.0025, 0.0001, -0.0002, 0.0001, 0.004,
+    );
+    let traj = TumblingMotion {
+        center_m: Vector3::new(0.05, 0.0, -1.3),
+        amplitude_m: Vector3::new(0.3, 0.2, 0.1),
+        omega_rps: 2.0,
+        q0: quat::from_tilt_torsion(0.7, 0.3, -0.2),
+        u1: Vector3::new(1.0, 0.5, 0.2).normalize(),
+        u2: Vector3::new(-0.3, 0.2, 1.0).normalize(),
+        alpha_amp_rad: 0.5,
+        beta_amp_rad: 0.4,
+        duration_s: 3.0,
+    };
+    let (e_pos, e_rot) = track(&robot, &traj, traj.duration_s, 5e-4);
+    assert!(
+        e_pos < 1e-6 && e_rot < 1e-6,
+        "errors {e_pos} m, {e_rot} rad"
+    );
+}
+
+/// The thesis' body-frame right-hand side (4.3) without the leading `Q`
+/// would not be followed: the simulation must catch a wrong moment frame.
+#[test]
+fn simulation_detects_a_wrong_moment_frame() {
+    let robot = Robot::laval_6dof(0.02);
+    let traj = TumblingMotion {
+        center_m: Vector3::new(0.0, 0.0, -1.3),
+        amplitude_m: Vector3::new(0.1, 0.1, 0.05),
+        omega_rps: 2.0,
+        q0: quat::from_tilt_torsion(0.7, 0.6, 0.0),
+        u1: Vector3::x(),
+        u2: Vector3::y(),
+        alpha_amp_rad: 0.6,
+        beta_amp_rad: 0.5,
+        duration_s: 2.0,
+    };
+    // Tensions from a balance that puts the body-frame moment on the
+    // fixed-frame side: solve with a motion whose angular terms are rotated
+    // by Qᵀ, i.e. pretend Q(Iω̇ + ω×Iω) = Iω̇ + ω×Iω.
+    let wrong = |t: f64| -> [f64; MAX_CABLES] {
+        let mut m = traj.motion(t);
+        let qt = m.pose.orientation.inverse();
+        m.angular_acceleration_rps2 = qt * m.angular_acceleration_rps2;
+        m.angular_velocity_rps = qt * m.angular_velocity_rps;
+        inverse_dynamics(&robot, &m).unwrap().1.tension_n
+    };
+    let mut s = BodyState::from_motion(&traj.motion(0.0));
+    let h = 1e-3;
+    for i in 0..2000 {
+        s = rk4_step(&robot, &s, i as f64 * h, h, &wrong);
+    }
+    let err = s.orientation.angle_to(&traj.motion(2.0).pose.orientation);
+    assert!(
+        err > 1e-3,
+        "a wrong moment frame went unnoticed ({err} rad)"
+    );
+}
+
+/// Along a natural trajectory the equivalent springs are constant:
+/// `f_j(t) = k_j ρ_j(t)` (Sec. 2.3.2), here for anchors at different heights.
+#[test]
+fn natural_trajectory_tensions_are_constant_springs() {
+    let mut robot = Robot::laval_3dof();
+    robot.cables[0].base_m.z = 0.3;
+    robot.cables[2].base_m.z = -0.2;
+    let center = Vector3::new(0.05, 0.0, -1.4);
+    let springs = at_equilibrium(&robot, &Pose::at(center)).unwrap();
+    let (c, s) = periodic::circle(&Vector3::new(0.3, 0.0, 1.0), 1.1);
+    let traj = Periodic {
+        center_m: center,
+        cos_m: c,
+        sin_m: s,
+        omega_rps: springs.omega_n_rps,
+        cycles: 1.0,
+        orientation: UnitQuaternion::identity(),
+    };
+    for i in 0..100 {
+        let t = traj.duration_s() * i as f64 / 100.0;
+        let (kin, ten) = inverse_dynamics(&robot, &traj.motion(t)).unwrap();
+        for j in 0..3 {
+            assert_relative_eq!(
+                ten.tension_n[j],
+                springs.stiffness_npm[j] * kin.length_m[j],
+                epsilon = 1e-10
+            );
+        }
+    }
+}
+
+proptest! {
+    /// Inverse dynamics reproduces the wrench: the cable wrench of the
+    /// solved tensions plus gravity equals the required rate of momentum.
+    #[test]
+    fn inverse_dynamics_reproduces_the_wrench(
+        q in unit_quaternion(),
+        p in (-0.3..0.3f64, -0.3..0.3f64, -1.8..-0.8f64),
+        a in (-3.0..3.0f64, -3.0..3.0f64, -3.0..3.0f64),
+        w in (-2.0..2.0f64, -2.0..2.0f64, -2.0..2.0f64),
+        dw in (-5.0..5.0f64, -5.0..5.0f64, -5.0..5.0f64),
+    ) {
+        let robot = Robot::laval_6dof(0.035);
+        let mut m = cspr_core::Motion::rest(Pose { position_m: Vector3::new(p.0, p.1, p.2), orientation: q });
+        m.acceleration_mps2 = Vector3::new(a.0, a.1, a.2);
+        m.angular_velocity_rps = Vector3::new(w.0, w.1, w.2);
+        m.angular_acceleration_rps2 = Vector3::new(dw.0, dw.1, dw.2);
+        let Ok((kin, ten)) = inverse_dynamics(&robot, &m) else { return Ok(()) };
+        let (force, moment) = cable_wrench(&kin, &ten.tension_n);
+        let i = robot.inertia_kgm2;
+        let (wv, dwv) = (m.angular_velocity_rps, m.angular_acceleration_rps2);
+        let want_force = (m.acceleration_mps2 - robot.gravity_mps2) * robot.mass_kg;
+        let want_moment = q * (i * dwv + wv.cross(&(i * wv)));
+        let scale = 1.0 + ten.tension_n[..6].iter().fold(0.0f64, |a, f| a.max(f.abs()));
+        prop_assert!((force - want_force).norm() < 1e-9 * scale);
+        prop_assert!((moment - want_moment).norm() < 1e-9 * scale);
+    }
+
+    /// Poses well inside the anchor triangle hold with positive tensions.
+    #[test]
+    fn static_poses_inside_have_positive_tensions(p in point_under_3dof()) {
+        let robot = Robot::laval_3dof();
+        let (_, t) = static_tensions(&robot, &Pose::at(p)).unwrap();
+        prop_assert!(t.min().1 > 0.0);
+    }
+}
