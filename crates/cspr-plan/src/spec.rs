@@ -728,7 +728,7 @@ mod tests {
         let mut v = base();
         v["trajectory"]["cyles"] = json!(3);
         let e = check(v).unwrap_err();
-        assert_eq!(e.path, "trajectory");
+        assert_eq!(e.path, "trajectory.cyles");
         assert!(e.message.contains("cyles"), "{e}");
     }
 
