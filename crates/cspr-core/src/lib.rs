@@ -11,9 +11,13 @@
 //! | equivalent springs, ω_n | [`equivalent_spring`] | Eqs. 2.7–2.17, 4.22–4.31 |
 //! | unit quaternions | [`quat`] | Eqs. 6.9–6.14, 6.45 |
 //! | trajectories | [`trajectory`] | Eqs. 2.11–2.12, 4.28–4.30, 4.45 |
+//! | blend functions `U(τ)`, motion blend | [`blend`] | Eqs. 7.8–7.17 |
+//! | rest, transitions, piecewise sequences | [`trajectory`] | Eqs. 7.7–7.8 |
+//! | δ/T search of a transition | [`transition_search`] | Sec. 7.4.2, Fig. 7.4 |
 //! | verification | [`feasibility`] | Sec. 2.3.2 (guarantee) |
 //! | forward simulation | [`sim`] | Eqs. 4.2–4.3 (fixed-frame form) |
 
+pub mod blend;
 pub mod dynamics;
 pub mod equivalent_spring;
 pub mod feasibility;
@@ -23,6 +27,7 @@ pub mod quat;
 pub mod robot;
 pub mod sim;
 pub mod trajectory;
+pub mod transition_search;
 
 pub use motion::{Motion, Pose, Seconds};
 pub use robot::{Cable, PlatformKind, Robot};

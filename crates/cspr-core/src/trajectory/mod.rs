@@ -3,8 +3,14 @@
 //! `[0, duration]`; piecewise trajectories are compositions.
 
 pub mod periodic;
+pub mod piecewise;
+pub mod rest;
+pub mod transition;
 
 pub use periodic::Periodic;
+pub use piecewise::{Piece, Piecewise};
+pub use rest::Rest;
+pub use transition::Transition;
 
 use crate::motion::{Motion, Seconds};
 

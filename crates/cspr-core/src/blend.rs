@@ -1,0 +1,292 @@
+//! Blending two motions with a time function `U(τ)` (thesis Ch. 7).
+//!
+//! The transition of Eq. 7.8 is `p(t) = p_a(t) + U(τ) (p_b(t) − p_a(t))`
+//! with `τ = (t − δ)/T`. Its derivatives (Eq. 7.10) need `U` and its first
+//! three time derivatives, which [`Blend::eval`] returns.
+//!
+//! Orientation is blended with the same `U` (so that rotation and
+//! translation arrive together): `Q(t) = Q_a(t) · exp(U · log(Q_a(t)* Q_b(t)))`,
+//! the modified-SLERP form of Eqs. 6.39–6.40 with a time-varying relative
+//! rotation. Its body-frame `ω`, `ω̇` are computed in closed form with the
+//! right Jacobian of the rotation exponential ([`blend_motion`]).
+//!
+//! Thesis typos noted here: Eqs. 7.13, 7.14 and 7.16 write `Ü` where the
+//! third derivative `U⃛` is meant (the jerk at the ends is `U⃛(0) s_i + p⃛_i`;
+//! jerk continuity needs `U⃛(0) = U⃛(1) = 0`; the quintic has
+//! `U⃛(0) = U⃛(1) = 60/T³`, its `Ü(0) = Ü(1) = 0`).
+
+use crate::motion::Motion;
+use crate::quat;
+use nalgebra::{Matrix3, UnitQuaternion, Vector3};
+
+/// The time function `U(τ)` of a transition.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum Blend {
+    /// `U = 6τ⁵ − 15τ⁴ + 10τ³` (Eq. 7.15): continuous up to acceleration;
+    /// the jerk jumps by `60/T³ · s` at both ends (Eq. 7.16).
+    Quintic,
+    /// `U = −20τ⁷ + 70τ⁶ − 84τ⁵ + 35τ⁴` (Eq. 7.17): continuous up to jerk.
+    Septic,
+}
+
+/// `U` and its first three derivatives with respect to time at one instant.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct BlendValue {
+    pub u: f64,
+    /// `dU/dt` [1/s].
+    pub du: f64,
+    /// `d²U/dt²` [1/s²].
+    pub ddu: f64,
+    /// `d³U/dt³` [1/s³].
+    pub dddu: f64,
+}
+
+impl BlendValue {
+    /// `U ≡ 1` (after arrival).
+    pub const ONE: BlendValue = BlendValue {
+        u: 1.0,
+        du: 0.0,
+        ddu: 0.0,
+        dddu: 0.0,
+    };
+    /// `U ≡ 0` (before departure).
+    pub const ZERO: BlendValue = BlendValue {
+        u: 0.0,
+        du: 0.0,
+        ddu: 0.0,
+        dddu: 0.0,
+    };
+}
+
+impl Blend {
+    /// Name used in specs and plans.
+    pub fn name(self) -> &'static str {
+        match self {
+            Blend::Quintic => "quintic",
+            Blend::Septic => "septic",
+        }
+    }
+
+    /// `U(τ)` and its time derivatives at `τ = t/T` for a transition of
+    /// duration `T` (Eqs. 7.15, 7.17); `τ` is clamped to `[0, 1]`, outside
+    /// of which `U` is constant.
+    pub fn eval(self, tau: f64, duration_s: f64) -> BlendValue {
+        if tau <= 0.0 {
+            return BlendValue::ZERO;
+        }
+        if tau >= 1.0 {
+            return BlendValue::ONE;
+        }
+        let t = tau;
+        let (u, d1, d2, d3) = match self {
+            Blend::Quintic => (
+                t * t * t * (10.0 + t * (-15.0 + 6.0 * t)),
+                t * t * (30.0 + t * (-60.0 + 30.0 * t)),
+                t * (60.0 + t * (-180.0 + 120.0 * t)),
+                60.0 + t * (-360.0 + 360.0 * t),
+            ),
+            Blend::Septic => (
+                t.powi(4) * (35.0 + t * (-84.0 + t * (70.0 - 20.0 * t))),
+                t.powi(3) * (140.0 + t * (-420.0 + t * (420.0 - 140.0 * t))),
+                t * t * (420.0 + t * (-1680.0 + t * (2100.0 - 840.0 * t))),
+                t * (840.0 + t * (-5040.0 + t * (8400.0 - 4200.0 * t))),
+            ),
+        };
+        let inv = 1.0 / duration_s;
+        BlendValue {
+            u,
+            du: d1 * inv,
+            ddu: d2 * inv * inv,
+            dddu: d3 * inv * inv * inv,
+        }
+    }
+
+    /// `d³U/dτ³` at the ends `τ = 0` and `τ = 1` (before dividing by `T³`):
+    /// 60 for the quintic (Eq. 7.16), 0 for the septic.
+    pub fn end_jerk(self) -> f64 {
+        match self {
+            Blend::Quintic => 60.0,
+            Blend::Septic => 0.0,
+        }
+    }
+}
+
+/// Below this rotation angle the Jacobian coefficients use Taylor series.
+const SERIES_ANGLE: f64 = 0.1;
+
+/// Coefficients of the right Jacobian `J_r(φ) = I − a[φ]× + b[φ]×²` of the
+/// rotation exponential (rotation vector `φ`, angle `θ = |φ|`), with
+/// `a = (1 − cos θ)/θ²`, `b = (θ − sin θ)/θ³`, and `a'/θ`, `b'/θ`.
+fn jacobian_coefficients(theta: f64) -> (f64, f64, f64, f64) {
+    let t2 = theta * theta;
+    if theta < SERIES_ANGLE {
+        (
+            0.5 - t2 / 24.0 + t2 * t2 / 720.0,
+            1.0 / 6.0 - t2 / 120.0 + t2 * t2 / 5040.0,
+            -1.0 / 12.0 + t2 / 180.0 - t2 * t2 / 6720.0,
+            -1.0 / 60.0 + t2 / 1260.0 - t2 * t2 / 60480.0,
+        )
+    } else {
+        let (s, c) = theta.sin_cos();
+        let t4 = t2 * t2;
+        (
+            (1.0 - c) / t2,
+            (theta - s) / (t2 * theta),
+            (theta * s - 2.0 + 2.0 * c) / t4,
+            ((1.0 - c) * theta - 3.0 * (theta - s)) / (t4 * theta),
+        )
+    }
+}
+
+/// Right Jacobian `J_r(φ)` and its time derivative `J̇_r` along `φ̇`, so
+/// that the body angular velocity of `R = Exp(φ)` is `ω = J_r φ̇` and
+/// `ω̇ = J_r φ̈ + J̇_r φ̇`.
+fn right_jacobian(phi: &Vector3<f64>, dphi: &Vector3<f64>) -> (Matrix3<f64>, Matrix3<f64>) {
+    let (a, b, da, db) = jacobian_coefficients(phi.norm());
+    let p = phi.cross_matrix();
+    let dp = dphi.cross_matrix();
+    let p2 = p * p;
+    let rate = phi.dot(dphi);
+    let j = Matrix3::identity() - p * a + p2 * b;
+    let dj = -p * (da * rate) - dp * a + p2 * (db * rate) + (dp * p + p * dp) * b;
+    (j, dj)
+}
+
+/// Blend two motions with `U` (Eqs. 7.8 and 7.10 for the position; the
+/// quaternion blend of this module's header for the orientation).
+///
+/// Position: `p = p_a + U s`, `ṗ = ṗ_a + U̇ s + U ṡ`,
+/// `p̈ = p̈_a + Ü s + 2U̇ ṡ + U s̈` with `s = p_b − p_a`.
+///
+/// Orientation: with the relative rotation `D = Q_a* Q_b` (shortest arc,
+/// rotation vector `ψ`, `ω_D = ω_b − R_Dᵀ ω_a`), `ψ̇ = J_r(ψ)⁻¹ ω_D`,
+/// `ψ̈ = J_r(ψ)⁻¹ (ω̇_D − J̇_r ψ̇)`; the partial rotation `φ = U ψ` gives
+/// `Q = Q_a Exp(φ)` with `ω = R_φᵀ ω_a + J_r(φ) φ̇` and
+/// `ω̇ = R_φᵀ ω̇_a − ω_φ × R_φᵀ ω_a + J_r(φ) φ̈ + J̇_r(φ) φ̇`.
+/// The blend is defined while the relative rotation stays below π.
+pub fn blend_motion(a: &Motion, b: &Motion, u: &BlendValue) -> Motion {
+    let s = b.pose.position_m - a.pose.position_m;
+    let ds = b.velocity_mps - a.velocity_mps;
+    let dds = b.acceleration_mps2 - a.acceleration_mps2;
+    let mut m = *a;
+    m.pose.position_m += s * u.u;
+    m.velocity_mps += s * u.du + ds * u.u;
+    m.acceleration_mps2 += s * u.ddu + ds * (2.0 * u.du) + dds * u.u;
+
+    let qa = a.pose.orientation;
+    let qb = quat::shortest_arc(&qa, &b.pose.orientation);
+    let d = qa.inverse() * qb;
+    let psi = quat::log(&d) * 2.0;
+    if psi.norm() == 0.0
+        && a.angular_velocity_rps == b.angular_velocity_rps
+        && a.angular_acceleration_rps2 == b.angular_acceleration_rps2
+    {
+        // Same orientation motion on both sides (e.g. constant orientations).
+        return m;
+    }
+    let (wa, dwa) = (a.angular_velocity_rps, a.angular_acceleration_rps2);
+    let wa_in_d = d.inverse() * wa;
+    let w_d = b.angular_velocity_rps - wa_in_d;
+    let dw_d = b.angular_acceleration_rps2 - d.inverse() * dwa + w_d.cross(&wa_in_d);
+    let (jd, _) = right_jacobian(&psi, &Vector3::zeros());
+    let jd_inv = jd.try_inverse().unwrap_or_else(Matrix3::identity);
+    let dpsi = jd_inv * w_d;
+    let (_, djd) = right_jacobian(&psi, &dpsi);
+    let ddpsi = jd_inv * (dw_d - djd * dpsi);
+
+    let phi = psi * u.u;
+    let dphi = psi * u.du + dpsi * u.u;
+    let ddphi = psi * u.ddu + dpsi * (2.0 * u.du) + ddpsi * u.u;
+    let r: UnitQuaternion<f64> = quat::exp(&(phi * 0.5));
+    let (jr, djr) = right_jacobian(&phi, &dphi);
+    let w_r = jr * dphi;
+    let wa_in_r = r.inverse() * wa;
+    m.pose.orientation = qa * r;
+    m.angular_velocity_rps = wa_in_r + w_r;
+    m.angular_acceleration_rps2 = r.inverse() * dwa - w_r.cross(&wa_in_r) + jr * ddphi + djr * dphi;
+    m
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::motion::Pose;
+    use approx::assert_relative_eq;
+
+    #[test]
+    fn boundary_conditions_7_9_and_7_11() {
+        for blend in [Blend::Quintic, Blend::Septic] {
+            let t = 1.7;
+            let (lo, hi) = (blend.eval(1e-12, t), blend.eval(1.0 - 1e-12, t));
+            assert_relative_eq!(lo.u, 0.0, epsilon = 1e-12);
+            assert_relative_eq!(hi.u, 1.0, epsilon = 1e-12);
+            for v in [lo, hi] {
+                assert_relative_eq!(v.du, 0.0, epsilon = 1e-9);
+                assert_relative_eq!(v.ddu, 0.0, epsilon = 1e-9);
+                assert_relative_eq!(v.dddu * t.powi(3), blend.end_jerk(), epsilon = 1e-8);
+            }
+            // Monotone increasing on [0, 1] (Sec. 7.3).
+            let mut prev = 0.0;
+            for i in 1..=100 {
+                let v = blend.eval(i as f64 / 100.0, t).u;
+                assert!(v >= prev);
+                prev = v;
+            }
+        }
+    }
+
+    #[test]
+    fn derivatives_match_finite_differences() {
+        for blend in [Blend::Quintic, Blend::Septic] {
+            let (t, h) = (2.3, 1e-6);
+            for tau in [0.1, 0.37, 0.5, 0.81] {
+                let f = |tt: f64| blend.eval(tt / t, t);
+                let x = tau * t;
+                let v = f(x);
+                assert_relative_eq!(v.du, (f(x + h).u - f(x - h).u) / (2.0 * h), epsilon = 1e-7);
+                assert_relative_eq!(
+                    v.ddu,
+                    (f(x + h).du - f(x - h).du) / (2.0 * h),
+                    epsilon = 1e-7
+                );
+                assert_relative_eq!(
+                    v.dddu,
+                    (f(x + h).ddu - f(x - h).ddu) / (2.0 * h),
+                    epsilon = 1e-6
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn jacobian_series_matches_closed_form_at_threshold() {
+        let below = jacobian_coefficients(SERIES_ANGLE * (1.0 - 1e-12));
+        let above = jacobian_coefficients(SERIES_ANGLE * (1.0 + 1e-12));
+        assert_relative_eq!(below.0, above.0, epsilon = 1e-12);
+        assert_relative_eq!(below.1, above.1, epsilon = 1e-12);
+        assert_relative_eq!(below.2, above.2, epsilon = 1e-9);
+        assert_relative_eq!(below.3, above.3, epsilon = 1e-9);
+    }
+
+    #[test]
+    fn blending_a_motion_with_itself_is_the_motion() {
+        let mut a = Motion::rest(Pose {
+            position_m: Vector3::new(0.1, 0.2, -1.0),
+            orientation: quat::from_tilt_torsion(0.3, 0.4, 0.5),
+        });
+        a.angular_velocity_rps = Vector3::new(0.3, -0.2, 0.7);
+        a.angular_acceleration_rps2 = Vector3::new(-0.1, 0.4, 0.2);
+        let m = blend_motion(&a, &a, &Blend::Quintic.eval(0.4, 1.0));
+        assert_relative_eq!(
+            m.angular_velocity_rps,
+            a.angular_velocity_rps,
+            epsilon = 1e-12
+        );
+        assert_relative_eq!(
+            m.angular_acceleration_rps2,
+            a.angular_acceleration_rps2,
+            epsilon = 1e-12
+        );
+        assert!(m.pose.orientation.angle_to(&a.pose.orientation) < 1e-12);
+    }
+}

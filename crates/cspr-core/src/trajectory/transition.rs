@@ -1,0 +1,109 @@
+//! Transition between a source and a goal trajectory (Eqs. 7.7–7.8):
+//! `p(t) = p_i(t) + U(τ) (p_{i+1}(t − δ) − p_i(t))`, `τ = (t − δ)/T`.
+//!
+//! Here the transition is its own trajectory on `[0, T]` (local time
+//! `t' = t − δ`): it plays the source from its local time `δ` (the
+//! departure) and the goal from its local time `γ` (the thesis fixes
+//! `γ = 0`, "no time offset for p_{i+1}"; a non-zero `γ` is the arrival
+//! phase, the thesis' future work). At `t' = T` the motion equals the goal
+//! at `γ + T` up to acceleration (and jerk with the septic blend).
+//!
+//! Source and goal must be evaluable at those local times: periodic and
+//! rest trajectories are defined for every `t`.
+
+use super::rest::Rest;
+use super::{Segment, Trajectory};
+use crate::blend::{Blend, blend_motion};
+use crate::motion::{Motion, Pose, Seconds};
+use std::sync::Arc;
+
+/// A blend from `source` (departing at its local time `depart_s`) to `goal`
+/// (joined at its local time `goal_start_s`) over `duration_s`.
+#[derive(Clone)]
+pub struct Transition {
+    pub source: Arc<dyn Trajectory>,
+    pub goal: Arc<dyn Trajectory>,
+    /// `δ`: source local time at departure [s].
+    pub depart_s: Seconds,
+    /// `γ`: goal local time at departure [s] (0 in the thesis).
+    pub goal_start_s: Seconds,
+    /// `T` [s], positive.
+    pub duration_s: Seconds,
+    pub blend: Blend,
+}
+
+impl std::fmt::Debug for Transition {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Transition")
+            .field("depart_s", &self.depart_s)
+            .field("goal_start_s", &self.goal_start_s)
+            .field("duration_s", &self.duration_s)
+            .field("blend", &self.blend)
+            .finish_non_exhaustive()
+    }
+}
+
+impl Transition {
+    /// A transition from `source` at its local time `depart_s` to rest at
+    /// `pose`, lasting `duration_s` — the shape of a safety stop. Find the
+    /// shortest feasible `duration_s` with
+    /// [`crate::transition_search::min_duration`].
+    pub fn to_rest(
+        source: Arc<dyn Trajectory>,
+        depart_s: Seconds,
+        pose: Pose,
+        duration_s: Seconds,
+        blend: Blend,
+    ) -> Transition {
+        Transition {
+            source,
+            goal: Arc::new(Rest {
+                pose,
+                duration_s: 0.0,
+            }),
+            depart_s,
+            goal_start_s: 0.0,
+            duration_s,
+            blend,
+        }
+    }
+
+    /// Goal local time at arrival, `γ + T` [s].
+    pub fn arrive_s(&self) -> Seconds {
+        self.goal_start_s + self.duration_s
+    }
+
+    /// The same transition with another duration.
+    pub fn with_duration(&self, duration_s: Seconds) -> Transition {
+        Transition {
+            duration_s,
+            ..self.clone()
+        }
+    }
+}
+
+impl Trajectory for Transition {
+    fn duration_s(&self) -> Seconds {
+        self.duration_s
+    }
+
+    /// Clamped to `[0, T]`.
+    fn motion(&self, t_s: Seconds) -> Motion {
+        let t = t_s.clamp(0.0, self.duration_s);
+        let a = self.source.motion(self.depart_s + t);
+        let b = self.goal.motion(self.goal_start_s + t);
+        blend_motion(
+            &a,
+            &b,
+            &self.blend.eval(t / self.duration_s, self.duration_s),
+        )
+    }
+
+    fn segments(&self) -> Vec<Segment> {
+        vec![Segment {
+            kind: "transition".into(),
+            start_s: 0.0,
+            duration_s: self.duration_s,
+        }]
+    }
+}

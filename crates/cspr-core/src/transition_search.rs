@@ -1,0 +1,400 @@
+//! Choosing the departure phase `δ` and the duration `T` of a transition
+//! (Sec. 7.4.2, Fig. 7.4): the smallest `T` such that every tension stays
+//! within the limits along the whole transition, minimised over `δ` across
+//! one source period — and, beyond the thesis (its stated future work),
+//! optionally over the arrival phase `γ` on the goal as well.
+//!
+//! For each `δ` the duration is found by a scan over a geometric grid of
+//! `T` (ascending, to the first feasible grid point) followed by bisection
+//! between that point and the infeasible one below it. Feasibility need not
+//! be monotone in `T`; the grid points above the first feasible one are
+//! checked too and a non-monotone `δ` is flagged in the curve. The scan
+//! uses a fast screening check (uniform samples, coarse-to-fine order,
+//! early exit); the chosen `(δ, T)` is then re-bracketed with the full
+//! [`verify`] (dense sampling plus refinement of every extremum), so the
+//! returned transition is verified and `T(1 − tolerance)` is not.
+
+use crate::blend::Blend;
+use crate::dynamics::tensions;
+use crate::feasibility::{Verification, VerifyOptions, verify};
+use crate::kinematics::cable_kinematics;
+use crate::motion::Seconds;
+use crate::robot::Robot;
+use crate::trajectory::{Trajectory, Transition};
+use std::f64::consts::TAU;
+use std::sync::Arc;
+use thiserror::Error;
+
+/// Search settings.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SearchOptions {
+    /// Full verification of the result (sample rate, minimum tension).
+    pub verify: VerifyOptions,
+    /// Samples per second of the screening check used in the scans.
+    pub screen_rate_hz: f64,
+    /// Fewest screening samples per candidate transition.
+    pub screen_min_samples: usize,
+    /// Shortest and longest `T` searched [s].
+    pub min_duration_s: Seconds,
+    pub max_duration_s: Seconds,
+    /// Points of the geometric `T` grid.
+    pub duration_grid: usize,
+    /// Relative bisection tolerance on `T`.
+    pub tolerance: f64,
+    /// Departure phases swept across one source period (360 in Fig. 7.4 terms: 1°).
+    pub departure_phases: usize,
+    /// Arrival phases swept across one goal period; 1 keeps the thesis'
+    /// `γ = 0` (no arrival-phase optimisation).
+    pub arrival_phases: usize,
+}
+
+impl SearchOptions {
+    /// Defaults for transitions between motions of period about `period_s`:
+    /// `T ∈ [0.05, 4] · period_s`, 360 departure phases, no arrival phase.
+    pub fn for_period(verify: VerifyOptions, period_s: Seconds) -> SearchOptions {
+        SearchOptions {
+            verify,
+            screen_rate_hz: 200.0,
+            screen_min_samples: 64,
+            min_duration_s: 0.05 * period_s,
+            max_duration_s: 4.0 * period_s,
+            duration_grid: 24,
+            tolerance: 1e-4,
+            departure_phases: 360,
+            arrival_phases: 1,
+        }
+    }
+}
+
+/// The shortest feasible duration found for one `(δ, γ)`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct DurationSearch {
+    pub duration_s: Seconds,
+    /// No infeasible grid point above the first feasible one.
+    pub monotone: bool,
+}
+
+/// One point of the `(δ, T_min)` curve (Fig. 7.4).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct CurvePoint {
+    /// Departure time `δ` in the source's local time [s].
+    pub depart_s: Seconds,
+    /// Departure phase `ω δ` [rad] (`δ_start` of Fig. 7.4; 0 for a rest source).
+    pub depart_phase_rad: f64,
+    /// Arrival offset `γ` on the goal [s].
+    pub goal_start_s: Seconds,
+    /// `None`: no feasible `T` up to the longest searched.
+    pub min_duration: Option<DurationSearch>,
+}
+
+/// An optimised, verified transition.
+#[derive(Debug, Clone)]
+pub struct OptimisedTransition {
+    pub transition: Transition,
+    pub verification: Verification,
+    /// The swept curve (one point per departure phase, at the best `γ`).
+    pub curve: Vec<CurvePoint>,
+    /// Whether feasibility was monotone in `T` at the chosen `δ`.
+    pub monotone: bool,
+}
+
+/// Why no transition was found.
+#[derive(Debug, Clone, Error, PartialEq)]
+pub enum SearchError {
+    #[error(
+        "no feasible transition with T up to {max_duration_s:.3} s for any departure phase; \
+         raise the longest duration, lower min_tension_n, or move the motions closer"
+    )]
+    Infeasible { max_duration_s: f64 },
+    #[error("invalid search options: {0}")]
+    Options(&'static str),
+}
+
+/// Fast feasibility screen: tensions at `n + 1` uniform samples, visited
+/// coarse-to-fine (stride 16, 4, 1) so that an infeasible candidate exits
+/// early. Not a proof: the result is re-checked with [`verify`].
+pub fn screen(robot: &Robot, traj: &dyn Trajectory, samples: usize, min_tension_n: f64) -> bool {
+    let dur = traj.duration_s();
+    let n = samples.max(1);
+    let ok = |i: usize| {
+        let m = traj.motion(dur * i as f64 / n as f64);
+        let kin = cable_kinematics(robot, &m);
+        match tensions(robot, &kin, &m) {
+            Ok(t) => t.tension_n[..t.n]
+                .iter()
+                .all(|&f| f >= min_tension_n && f <= robot.max_tension_n),
+            Err(_) => false,
+        }
+    };
+    for (stride, skip) in [(16, 0), (4, 16), (1, 4)] {
+        let mut i = 0;
+        while i <= n {
+            if (skip == 0 || i % skip != 0) && !ok(i) {
+                return false;
+            }
+            i += stride;
+        }
+    }
+    true
+}
+
+fn screen_duration(robot: &Robot, tr: &Transition, opts: &SearchOptions) -> bool {
+    let n = ((tr.duration_s * opts.screen_rate_hz).ceil() as usize).max(opts.screen_min_samples);
+    screen(robot, tr, n, opts.verify.min_tension_n)
+}
+
+fn check_options(opts: &SearchOptions) -> Result<(), SearchError> {
+    let ok = opts.min_duration_s > 0.0
+        && opts.max_duration_s > opts.min_duration_s
+        && opts.max_duration_s.is_finite()
+        && opts.duration_grid >= 2
+        && opts.tolerance > 0.0
+        && opts.tolerance < 0.5
+        && opts.screen_rate_hz > 0.0
+        && opts.departure_phases >= 1
+        && opts.arrival_phases >= 1;
+    if ok {
+        Ok(())
+    } else {
+        Err(SearchError::Options(
+            "need 0 < min_duration_s < max_duration_s, a grid of at least 2, 0 < tolerance < 0.5",
+        ))
+    }
+}
+
+/// Bisection between an infeasible `lo` and a feasible `hi` under `feasible`.
+fn bisect(mut lo: f64, mut hi: f64, tol: f64, feasible: &mut impl FnMut(f64) -> bool) -> f64 {
+    while hi - lo > tol * hi {
+        let mid = 0.5 * (lo + hi);
+        if feasible(mid) {
+            hi = mid;
+        } else {
+            lo = mid;
+        }
+    }
+    hi
+}
+
+/// The shortest screened-feasible `T` for the departure and arrival times of
+/// `template` (its own duration is ignored): grid scan, bisection, and the
+/// monotonicity check over the grid points above.
+pub fn min_duration(
+    robot: &Robot,
+    template: &Transition,
+    opts: &SearchOptions,
+) -> Option<DurationSearch> {
+    let g = opts.duration_grid;
+    let ratio = (opts.max_duration_s / opts.min_duration_s).powf(1.0 / (g - 1) as f64);
+    let grid = |i: usize| opts.min_duration_s * ratio.powi(i as i32);
+    let mut feasible = |t: f64| screen_duration(robot, &template.with_duration(t), opts);
+    let first = (0..g).find(|&i| feasible(grid(i)))?;
+    let t = if first == 0 {
+        grid(0)
+    } else {
+        bisect(grid(first - 1), grid(first), opts.tolerance, &mut feasible)
+    };
+    let monotone = (first + 1..g).all(|i| feasible(grid(i)));
+    Some(DurationSearch {
+        duration_s: t,
+        monotone,
+    })
+}
+
+/// Re-bracket `T` with the full verification: the result verifies and
+/// `T (1 − tolerance)` does not (when the screen was right, one or two
+/// verifications). `None` if no `T ≤ max_duration_s` verifies.
+pub fn verified_min_duration(
+    robot: &Robot,
+    template: &Transition,
+    screened_s: Seconds,
+    opts: &SearchOptions,
+) -> Option<(Transition, Verification)> {
+    let check = |t: f64| {
+        let tr = template.with_duration(t);
+        let v = verify(robot, &tr, &opts.verify, |_| {});
+        (tr, v)
+    };
+    let step = 1.0 + 4.0 * opts.tolerance;
+    let mut hi = screened_s;
+    let mut best = check(hi);
+    while !best.1.feasible {
+        if hi >= opts.max_duration_s {
+            return None;
+        }
+        hi = (hi * step).min(opts.max_duration_s);
+        best = check(hi);
+    }
+    let mut lo = hi * (1.0 - opts.tolerance);
+    // Walk down while the screen was pessimistic (rare).
+    while lo > opts.min_duration_s {
+        let c = check(lo);
+        if !c.1.feasible {
+            break;
+        }
+        hi = lo;
+        best = c;
+        lo = hi * (1.0 - 4.0 * opts.tolerance);
+    }
+    while hi - lo > opts.tolerance * hi * 0.5 {
+        let mid = 0.5 * (lo + hi);
+        let c = check(mid);
+        if c.1.feasible {
+            hi = mid;
+            best = c;
+        } else {
+            lo = mid;
+        }
+    }
+    Some(best)
+}
+
+/// Phase `ω t` of local time `t` for a motion of period `period_s`.
+fn phase(t: Seconds, period_s: Option<Seconds>) -> f64 {
+    period_s.map_or(0.0, |p| TAU * t / p)
+}
+
+/// The shortest feasible transition from `source` to `goal`, minimising `T`
+/// over the departure time `δ ∈ [0, P_source)` (sweep of
+/// `opts.departure_phases` plus golden-section refinement around the best)
+/// and, when `opts.arrival_phases > 1`, over the goal offset
+/// `γ ∈ [0, P_goal)`. A period of `None` means the motion is the same at
+/// every time (rest): its phase is not searched.
+///
+/// `depart_base_s` is added to `δ` (a multiple of the source period, e.g.
+/// after the source's cycles), likewise `goal_base_s` to `γ`.
+#[allow(clippy::too_many_arguments)]
+pub fn optimise(
+    robot: &Robot,
+    source: Arc<dyn Trajectory>,
+    source_period_s: Option<Seconds>,
+    depart_base_s: Seconds,
+    goal: Arc<dyn Trajectory>,
+    goal_period_s: Option<Seconds>,
+    blend: Blend,
+    opts: &SearchOptions,
+) -> Result<OptimisedTransition, SearchError> {
+    check_options(opts)?;
+    let template = |d: f64, g: f64| Transition {
+        source: source.clone(),
+        goal: goal.clone(),
+        depart_s: depart_base_s + d,
+        goal_start_s: g,
+        duration_s: opts.min_duration_s,
+        blend,
+    };
+    let nd = if source_period_s.is_some() {
+        opts.departure_phases
+    } else {
+        1
+    };
+    let ng = if goal_period_s.is_some() {
+        opts.arrival_phases
+    } else {
+        1
+    };
+    let at = |k: usize, n: usize, p: Option<Seconds>| p.map_or(0.0, |p| p * k as f64 / n as f64);
+    let t_of = |d: f64, g: f64| min_duration(robot, &template(d, g), opts);
+    let cost = |r: &Option<DurationSearch>| r.map_or(f64::INFINITY, |r| r.duration_s);
+
+    // Arrival phase: coarse joint sweep to pick γ (thesis: γ = 0).
+    let mut best_g = 0.0;
+    if ng > 1 {
+        let coarse_d = nd.min(36);
+        let mut best = f64::INFINITY;
+        for kg in 0..ng {
+            let g = at(kg, ng, goal_period_s);
+            for kd in 0..coarse_d {
+                let c = cost(&t_of(at(kd, coarse_d, source_period_s), g));
+                if c < best {
+                    best = c;
+                    best_g = g;
+                }
+            }
+        }
+    }
+
+    let curve: Vec<CurvePoint> = (0..nd)
+        .map(|k| {
+            let d = at(k, nd, source_period_s);
+            CurvePoint {
+                depart_s: d,
+                depart_phase_rad: phase(d, source_period_s),
+                goal_start_s: best_g,
+                min_duration: t_of(d, best_g),
+            }
+        })
+        .collect();
+    let best = curve
+        .iter()
+        .min_by(|a, b| cost(&a.min_duration).total_cmp(&cost(&b.min_duration)))
+        .expect("at least one departure phase");
+    let Some(mut found) = best.min_duration else {
+        return Err(SearchError::Infeasible {
+            max_duration_s: opts.max_duration_s,
+        });
+    };
+    let mut depart = best.depart_s;
+
+    // Golden-section refinement of δ between the neighbouring sweep points.
+    if let Some(p) = source_period_s {
+        let h = p / nd as f64;
+        let (mut a, mut b) = (depart - h, depart + h);
+        let gr = (5f64.sqrt() - 1.0) / 2.0;
+        let mut eval = |d: f64| {
+            let r = t_of(d.rem_euclid(p), best_g);
+            if let Some(r) = r
+                && r.duration_s < found.duration_s
+            {
+                found = r;
+                depart = d.rem_euclid(p);
+            }
+            cost(&r)
+        };
+        let (mut c, mut d) = (b - gr * (b - a), a + gr * (b - a));
+        let (mut fc, mut fd) = (eval(c), eval(d));
+        for _ in 0..16 {
+            if fc < fd {
+                b = d;
+                d = c;
+                fd = fc;
+                c = b - gr * (b - a);
+                fc = eval(c);
+            } else {
+                a = c;
+                c = d;
+                fc = fd;
+                d = a + gr * (b - a);
+                fd = eval(d);
+            }
+        }
+    }
+    let (transition, verification) =
+        verified_min_duration(robot, &template(depart, best_g), found.duration_s, opts).ok_or(
+            SearchError::Infeasible {
+                max_duration_s: opts.max_duration_s,
+            },
+        )?;
+    Ok(OptimisedTransition {
+        transition,
+        verification,
+        curve,
+        monotone: found.monotone,
+    })
+}
+
+/// The shortest verified transition from `source` at its local time
+/// `depart_s` (fixed: e.g. "now" for a stop) to rest at `pose`: the safety
+/// stop of a running plan. `None` when no `T ≤ opts.max_duration_s` works.
+pub fn stop_to_rest(
+    robot: &Robot,
+    source: Arc<dyn Trajectory>,
+    depart_s: Seconds,
+    pose: crate::motion::Pose,
+    blend: Blend,
+    opts: &SearchOptions,
+) -> Option<(Transition, Verification)> {
+    check_options(opts).ok()?;
+    let template = Transition::to_rest(source, depart_s, pose, opts.min_duration_s, blend);
+    let found = min_duration(robot, &template, opts)?;
+    verified_min_duration(robot, &template, found.duration_s, opts)
+}
