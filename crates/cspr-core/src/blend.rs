@@ -112,7 +112,7 @@ impl Blend {
 }
 
 /// Below this rotation angle the Jacobian coefficients use Taylor series.
-const SERIES_ANGLE: f64 = 0.1;
+const SERIES_ANGLE: f64 = 0.5;
 
 /// Coefficients of the right Jacobian `J_r(φ) = I − a[φ]× + b[φ]×²` of the
 /// rotation exponential (rotation vector `φ`, angle `θ = |φ|`), with
@@ -120,11 +120,41 @@ const SERIES_ANGLE: f64 = 0.1;
 fn jacobian_coefficients(theta: f64) -> (f64, f64, f64, f64) {
     let t2 = theta * theta;
     if theta < SERIES_ANGLE {
+        // Taylor series to θ¹⁰ (truncation < 1e-14 below 0.5 rad).
+        let poly = |c: [f64; 6]| c.iter().rev().fold(0.0, |acc, k| acc * t2 + k);
         (
-            0.5 - t2 / 24.0 + t2 * t2 / 720.0,
-            1.0 / 6.0 - t2 / 120.0 + t2 * t2 / 5040.0,
-            -1.0 / 12.0 + t2 / 180.0 - t2 * t2 / 6720.0,
-            -1.0 / 60.0 + t2 / 1260.0 - t2 * t2 / 60480.0,
+            poly([
+                0.5,
+                -1.0 / 24.0,
+                1.0 / 720.0,
+                -1.0 / 40320.0,
+                1.0 / 3628800.0,
+                -1.0 / 479001600.0,
+            ]),
+            poly([
+                1.0 / 6.0,
+                -1.0 / 120.0,
+                1.0 / 5040.0,
+                -1.0 / 362880.0,
+                1.0 / 39916800.0,
+                -1.0 / 6227020800.0,
+            ]),
+            poly([
+                -1.0 / 12.0,
+                1.0 / 180.0,
+                -1.0 / 6720.0,
+                1.0 / 453600.0,
+                -1.0 / 47900160.0,
+                0.0,
+            ]),
+            poly([
+                -1.0 / 60.0,
+                1.0 / 1260.0,
+                -1.0 / 60480.0,
+                1.0 / 4989600.0,
+                -1.0 / 622702080.0,
+                0.0,
+            ]),
         )
     } else {
         let (s, c) = theta.sin_cos();
@@ -264,8 +294,8 @@ mod tests {
         let above = jacobian_coefficients(SERIES_ANGLE * (1.0 + 1e-12));
         assert_relative_eq!(below.0, above.0, epsilon = 1e-12);
         assert_relative_eq!(below.1, above.1, epsilon = 1e-12);
-        assert_relative_eq!(below.2, above.2, epsilon = 1e-9);
-        assert_relative_eq!(below.3, above.3, epsilon = 1e-9);
+        assert_relative_eq!(below.2, above.2, epsilon = 1e-12);
+        assert_relative_eq!(below.3, above.3, epsilon = 1e-12);
     }
 
     #[test]
