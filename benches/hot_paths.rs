@@ -1,1 +1,77 @@
-fn main() {}
+//! Hot paths of planning: one sample (evaluate + inverse kinematics +
+//! inverse dynamics) for the 3-DOF and 6-DOF prototypes, and whole
+//! trajectory verification at 1 kHz.
+
+use criterion::{Criterion, criterion_group, criterion_main};
+use cspr_core::dynamics::inverse_dynamics;
+use cspr_core::feasibility::{VerifyOptions, verify};
+use cspr_core::trajectory::{Periodic, Trajectory, periodic};
+use cspr_core::{Robot, quat};
+use nalgebra::{UnitQuaternion, Vector3};
+use std::hint::black_box;
+
+fn ellipse_3dof() -> Periodic {
+    Periodic {
+        center_m: Vector3::new(0.0, 0.0, -1.2),
+        cos_m: Vector3::new(0.9, 0.0, 0.0),
+        sin_m: Vector3::new(0.0, 0.4, 0.6),
+        omega_rps: (9.81f64 / 1.2).sqrt(),
+        cycles: 3.0,
+        orientation: UnitQuaternion::identity(),
+    }
+}
+
+fn ellipse_6dof() -> Periodic {
+    let (c, s) = periodic::ellipse(1.0, 0.6, std::f64::consts::FRAC_PI_6, 0.4);
+    Periodic {
+        center_m: Vector3::new(0.0, 0.0, -1.5),
+        cos_m: c,
+        sin_m: s,
+        omega_rps: 2.5573,
+        cycles: 3.0,
+        orientation: quat::from_tilt_torsion(0.3, 0.2, 0.0),
+    }
+}
+
+fn per_sample(c: &mut Criterion) {
+    let mut g = c.benchmark_group("sample");
+    for (name, robot, traj) in [
+        ("3dof", Robot::laval_3dof(), ellipse_3dof()),
+        ("6dof", Robot::laval_6dof(0.035), ellipse_6dof()),
+    ] {
+        let mut t = 0.0;
+        g.bench_function(format!("evaluate+ik+id/{name}"), |b| {
+            b.iter(|| {
+                t += 1e-3;
+                if t > traj.duration_s() {
+                    t = 0.0;
+                }
+                black_box(
+                    inverse_dynamics(&robot, &traj.motion(black_box(t))).map(|r| r.1.tension_n[0]),
+                )
+            })
+        });
+    }
+    g.finish();
+}
+
+fn whole_trajectory(c: &mut Criterion) {
+    let mut g = c.benchmark_group("verify");
+    g.sample_size(20);
+    let opts = VerifyOptions {
+        sample_rate_hz: 1000.0,
+        min_tension_n: 0.0,
+    };
+    for (name, robot, traj) in [
+        ("3dof", Robot::laval_3dof(), ellipse_3dof()),
+        ("6dof", Robot::laval_6dof(0.035), ellipse_6dof()),
+    ] {
+        g.bench_function(format!("1kHz/{name}"), |b| {
+            b.iter(|| black_box(verify(&robot, &traj, &opts, |_| {}).feasible))
+        });
+    }
+    g.finish();
+}
+
+criterion_group!(benches, per_sample, whole_trajectory);
+criterion_main!(benches);

@@ -3,7 +3,7 @@
 //!
 //! cspr solves directly for the tensions `f_j = k_j ρ_j` with the
 //! column-normalised structure matrix (columns `[e_j; e_j × Qa_j]`), which
-//! has the same solution and a better-scaled pivot test.
+//! has the same solution and a pivot test that does not depend on cable lengths.
 //!
 //! The moment balance is written in the fixed frame about the centre of
 //! mass, with the body-frame inertia `I` and body-frame `ω`, `ω̇`:
@@ -24,7 +24,7 @@ use crate::robot::{MAX_CABLES, PlatformKind, Robot};
 use nalgebra::Vector3;
 use thiserror::Error;
 
-/// Pivot ratio (smallest / largest pivot of the scaled structure matrix)
+/// Pivot ratio (smallest / largest pivot of the column-normalised structure matrix)
 /// below which a pose is reported as singular.
 pub const SINGULAR_PIVOT_RATIO: f64 = 1e-9;
 
@@ -34,7 +34,7 @@ pub struct Tensions {
     pub n: usize,
     /// `f_j` [N].
     pub tension_n: [f64; MAX_CABLES],
-    /// Smallest over largest pivot of the scaled structure matrix (a cheap
+    /// Smallest over largest pivot of the column-normalised structure matrix (a cheap
     /// reciprocal-condition indicator; 1 is perfect, 0 singular).
     pub pivot_ratio: f64,
 }
@@ -73,8 +73,8 @@ pub struct Singular {
 }
 
 /// The wrench the cables must supply, `[m(g − p̈); Q(Iω̇ + ω × Iω)]` (Eq. 4.5,
-/// fixed-frame moment), with the moment rows divided by `scale` [m].
-fn required_wrench(robot: &Robot, motion: &Motion, scale: f64) -> [f64; 6] {
+/// with the moment in the fixed frame).
+fn required_wrench(robot: &Robot, motion: &Motion) -> [f64; 6] {
     let f = (robot.gravity_mps2 - motion.acceleration_mps2) * robot.mass_kg;
     let m = match robot.kind {
         PlatformKind::PointMass => Vector3::zeros(),
@@ -89,39 +89,33 @@ fn required_wrench(robot: &Robot, motion: &Motion, scale: f64) -> [f64; 6] {
             } else {
                 i * dw + w.cross(&(i * w))
             };
-            motion.pose.orientation * body / scale
+            motion.pose.orientation * body
         }
     };
     [f.x, f.y, f.z, m.x, m.y, m.z]
 }
 
-/// Column `j` of the scaled structure matrix: `[e_j; (e_j × Qa_j)/scale]`.
-fn structure_column(kin: &CableKinematics, j: usize, scale: f64) -> [f64; 6] {
-    let e = kin.rho_m[j] / kin.length_m[j];
-    let m = e.cross(&kin.attach_world_m[j]) / scale;
-    [e.x, e.y, e.z, m.x, m.y, m.z]
-}
-
-/// Solve the `N × N` system made of the wrench rows `rows` by Gaussian
-/// elimination with partial pivoting, on the stack. Returns the solution and
-/// the pivot ratio.
-fn solve_rows<const N: usize>(
+/// Solve `Σ_j f_j col_j = b` (an `N × N` system) by Gaussian elimination
+/// with partial pivoting, on the stack. `select` picks the `N` balanced rows
+/// of a 6-row wrench column. Returns the solution and the pivot ratio.
+#[inline]
+fn solve<const N: usize>(
     kin: &CableKinematics,
     wrench: &[f64; 6],
-    rows: &[usize],
-    scale: f64,
+    select: impl Fn(&[f64; 6]) -> [f64; N],
 ) -> ([f64; N], f64) {
     let mut a = [[0.0f64; N]; N];
-    let mut b = [0.0f64; N];
     for j in 0..N {
-        let col = structure_column(kin, j, scale);
-        for (r, &row) in rows.iter().enumerate() {
-            a[r][j] = col[row];
+        // Column j: [e_j; e_j × Qa_j] (moment rows in N·m, so the pivot
+        // ratio is relative to a 1 m lever arm).
+        let e = kin.unit[j];
+        let m = e.cross(&kin.attach_world_m[j]);
+        let col = select(&[e.x, e.y, e.z, m.x, m.y, m.z]);
+        for r in 0..N {
+            a[r][j] = col[r];
         }
     }
-    for (r, &row) in rows.iter().enumerate() {
-        b[r] = wrench[row];
-    }
+    let mut b = select(wrench);
     let (mut pmin, mut pmax) = (f64::INFINITY, 0.0f64);
     for c in 0..N {
         let mut p = c;
@@ -130,26 +124,33 @@ fn solve_rows<const N: usize>(
                 p = r;
             }
         }
-        a.swap(c, p);
-        b.swap(c, p);
+        if p != c {
+            a.swap(c, p);
+            b.swap(c, p);
+        }
         let piv = a[c][c];
         pmin = pmin.min(piv.abs());
         pmax = pmax.max(piv.abs());
         if piv == 0.0 {
             return ([f64::NAN; N], 0.0);
         }
+        let inv = 1.0 / piv;
+        let pivot_row = a[c];
         for r in c + 1..N {
-            let f = a[r][c] / piv;
-            for k in c + 1..N {
-                a[r][k] -= f * a[c][k];
+            let f = a[r][c] * inv;
+            // Whole fixed-length rows (the leading entries are already zero
+            // or irrelevant): lets the compiler unroll and vectorise.
+            for k in 0..N {
+                a[r][k] -= f * pivot_row[k];
             }
             b[r] -= f * b[c];
         }
     }
     let mut x = [0.0f64; N];
     for c in (0..N).rev() {
+        // x[k] is still 0 for k ≤ c, so the full row sums only k > c.
         let mut s = b[c];
-        for k in c + 1..N {
+        for k in 0..N {
             s -= a[c][k] * x[k];
         }
         x[c] = s / a[c][c];
@@ -158,27 +159,31 @@ fn solve_rows<const N: usize>(
 }
 
 /// Cable tensions that produce `motion` (inverse dynamics, Eqs. 2.5, 3.6, 4.4–4.8).
+#[inline]
 pub fn tensions(
     robot: &Robot,
     kin: &CableKinematics,
     motion: &Motion,
 ) -> Result<Tensions, Singular> {
-    let scale = robot.platform_radius_m();
-    let wrench = required_wrench(robot, motion, scale);
-    let rows = robot.kind.wrench_rows();
+    let wrench = required_wrench(robot, motion);
     let mut out = Tensions {
         n: kin.n,
         tension_n: [0.0; MAX_CABLES],
         pivot_ratio: 0.0,
     };
     match robot.kind {
-        PlatformKind::PointMass | PlatformKind::Planar => {
-            let (x, r) = solve_rows::<3>(kin, &wrench, rows, scale);
+        PlatformKind::PointMass => {
+            let (x, r) = solve::<3>(kin, &wrench, |c| [c[0], c[1], c[2]]);
+            out.tension_n[..3].copy_from_slice(&x);
+            out.pivot_ratio = r;
+        }
+        PlatformKind::Planar => {
+            let (x, r) = solve::<3>(kin, &wrench, |c| [c[0], c[1], c[5]]);
             out.tension_n[..3].copy_from_slice(&x);
             out.pivot_ratio = r;
         }
         PlatformKind::Rigid => {
-            let (x, r) = solve_rows::<6>(kin, &wrench, rows, scale);
+            let (x, r) = solve::<6>(kin, &wrench, |c| *c);
             out.tension_n.copy_from_slice(&x);
             out.pivot_ratio = r;
         }
@@ -196,6 +201,7 @@ pub fn tensions(
 }
 
 /// Kinematics and tensions in one call.
+#[inline]
 pub fn inverse_dynamics(
     robot: &Robot,
     motion: &Motion,
@@ -228,7 +234,7 @@ pub fn cable_wrench(kin: &CableKinematics, tension_n: &[f64]) -> (Vector3<f64>, 
     let mut force = Vector3::zeros();
     let mut moment = Vector3::zeros();
     for j in 0..kin.n {
-        let pull = -kin.rho_m[j] / kin.length_m[j] * tension_n[j];
+        let pull = -kin.unit[j] * tension_n[j];
         force += pull;
         moment += kin.attach_world_m[j].cross(&pull);
     }

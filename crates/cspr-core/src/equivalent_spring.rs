@@ -72,6 +72,11 @@ pub fn at_equilibrium(robot: &Robot, pose: &Pose) -> Result<EquivalentSprings, E
     let total: f64 = k[..t.n].iter().sum();
     let mut w = Vector3::zeros();
     let mut coupling = Vector3::zeros();
+    let lever = robot
+        .cables
+        .iter()
+        .map(|c| c.attach_m.norm())
+        .fold(0.0, f64::max);
     for (j, cable) in robot.cables.iter().enumerate() {
         w += cable.base_m * k[j];
         coupling += kin.attach_world_m[j] * k[j];
@@ -83,7 +88,11 @@ pub fn at_equilibrium(robot: &Robot, pose: &Pose) -> Result<EquivalentSprings, E
         total_npm: total,
         omega_n_rps: (total / robot.mass_kg).sqrt(),
         w_n: w,
-        coupling: coupling.norm() / (total * robot.platform_radius_m()),
+        coupling: if lever > 0.0 {
+            coupling.norm() / (total * lever)
+        } else {
+            0.0
+        },
     })
 }
 

@@ -3,7 +3,7 @@
 //! rates and accelerations the winches must follow.
 
 use crate::motion::Motion;
-use crate::robot::{MAX_CABLES, Robot};
+use crate::robot::{MAX_CABLES, PlatformKind, Robot};
 use nalgebra::Vector3;
 
 /// Cable geometry and length derivatives for one motion sample.
@@ -17,6 +17,8 @@ pub struct CableKinematics {
     pub attach_world_m: [Vector3<f64>; MAX_CABLES],
     /// `ρ_j = |ρ_j|` [m].
     pub length_m: [f64; MAX_CABLES],
+    /// `e_j = ρ_j/ρ_j`, the unit vector from base to platform.
+    pub unit: [Vector3<f64>; MAX_CABLES],
     /// `ρ̇_j` [m/s].
     pub rate_mps: [f64; MAX_CABLES],
     /// `ρ̈_j` [m/s²].
@@ -28,30 +30,48 @@ pub struct CableKinematics {
 /// With `ω_w = Q ω` and `α_w = Q ω̇` the fixed-frame angular rates,
 /// `ρ̇_j = ṗ + ω_w × Qa_j`, `ρ̈_j = p̈ + α_w × Qa_j + ω_w × (ω_w × Qa_j)`, and
 /// `ρ̇ = e·ρ̇`, `ρ̈ = (|ρ̇|² + ρ·ρ̈ − ρ̇²)/ρ`.
+#[inline]
 pub fn cable_kinematics(robot: &Robot, motion: &Motion) -> CableKinematics {
-    let q = motion.pose.orientation;
-    let w = q * motion.angular_velocity_rps;
-    let alpha = q * motion.angular_acceleration_rps2;
     let mut out = CableKinematics {
         n: robot.cables.len(),
         rho_m: [Vector3::zeros(); MAX_CABLES],
         attach_world_m: [Vector3::zeros(); MAX_CABLES],
         length_m: [0.0; MAX_CABLES],
+        unit: [Vector3::zeros(); MAX_CABLES],
         rate_mps: [0.0; MAX_CABLES],
         accel_mps2: [0.0; MAX_CABLES],
     };
+    let point_mass = robot.kind == PlatformKind::PointMass;
+    // Q once as a matrix: 15 flops per attachment instead of ~30 for q·a·q*.
+    let q = motion.pose.orientation.to_rotation_matrix();
+    let w = q * motion.angular_velocity_rps;
+    let alpha = q * motion.angular_acceleration_rps2;
     for (j, cable) in robot.cables.iter().enumerate() {
-        let qa = q * cable.attach_m;
+        let (qa, rho_dot, rho_ddot) = if point_mass {
+            (
+                Vector3::zeros(),
+                motion.velocity_mps,
+                motion.acceleration_mps2,
+            )
+        } else {
+            let qa = q * cable.attach_m;
+            let wqa = w.cross(&qa);
+            (
+                qa,
+                motion.velocity_mps + wqa,
+                motion.acceleration_mps2 + alpha.cross(&qa) + w.cross(&wqa),
+            )
+        };
         let rho = motion.pose.position_m + qa - cable.base_m;
-        let rho_dot = motion.velocity_mps + w.cross(&qa);
-        let rho_ddot = motion.acceleration_mps2 + alpha.cross(&qa) + w.cross(&w.cross(&qa));
         let len = rho.norm();
-        let rate = rho.dot(&rho_dot) / len;
+        let e = rho / len;
+        let rate = e.dot(&rho_dot);
         out.rho_m[j] = rho;
         out.attach_world_m[j] = qa;
         out.length_m[j] = len;
+        out.unit[j] = e;
         out.rate_mps[j] = rate;
-        out.accel_mps2[j] = (rho_dot.norm_squared() + rho.dot(&rho_ddot) - rate * rate) / len;
+        out.accel_mps2[j] = (rho_dot.norm_squared() - rate * rate) / len + e.dot(&rho_ddot);
     }
     out
 }

@@ -40,17 +40,6 @@ impl PlatformKind {
         }
     }
 
-    /// Rows of the spatial wrench `[f; m]` that this kind balances:
-    /// force xyz for a point mass, in-plane force and the moment about `z`
-    /// for a planar body, all six for a rigid body.
-    pub fn wrench_rows(self) -> &'static [usize] {
-        match self {
-            PlatformKind::PointMass => &[0, 1, 2],
-            PlatformKind::Planar => &[0, 1, 5],
-            PlatformKind::Rigid => &[0, 1, 2, 3, 4, 5],
-        }
-    }
-
     /// Name used in specs and reports.
     pub fn name(self) -> &'static str {
         match self {
@@ -178,17 +167,6 @@ impl Robot {
     /// Unit vector of gravity ("down").
     pub fn down(&self) -> Vector3<f64> {
         self.gravity_mps2.normalize()
-    }
-
-    /// Largest distance from the centre of mass to an attachment point
-    /// (a length scale for the moment rows; 1 m for a point mass).
-    pub fn platform_radius_m(&self) -> f64 {
-        let r = self
-            .cables
-            .iter()
-            .map(|c| c.attach_m.norm())
-            .fold(0.0, f64::max);
-        if r > 0.0 { r } else { 1.0 }
     }
 
     /// The default gravity for a platform kind: `−z` in space, `+x` in the Ch. 3 plane.
