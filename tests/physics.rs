@@ -78,6 +78,26 @@ fn rigid_body_follows_tilted_constant_orientation_ellipse() {
     );
 }
 
+/// A planar body (Ch. 3 plane, x down) translating with a tilted constant
+/// orientation: the in-plane force and the moment about z are balanced.
+#[test]
+fn planar_body_follows_translation_at_constant_tilt() {
+    let robot = Robot::laval_planar(1.0);
+    let traj = Periodic {
+        center_m: Vector3::new(1.5, 0.1, 0.0),
+        cos_m: Vector3::new(0.3, 0.0, 0.0),
+        sin_m: Vector3::new(0.0, 1.2, 0.0),
+        omega_rps: 2.3,
+        cycles: 1.0,
+        orientation: quat::planar(0.3),
+    };
+    let (e_pos, e_rot) = track(&robot, &traj, traj.duration_s(), 1e-3);
+    assert!(
+        e_pos < 1e-6 && e_rot < 1e-6,
+        "errors {e_pos} m, {e_rot} rad"
+    );
+}
+
 /// A rigid body with a non-diagonal inertia tumbling about two axes from a
 /// non-identity orientation: exercises the fixed-frame moment balance
 /// `Σ f_j e_j × Qa_j = Q(Iω̇ + ω × Iω)` and the gyroscopic term.

@@ -175,6 +175,24 @@ mod tests {
         assert_relative_eq!(lhs, p * s.total_npm, epsilon = 1e-12);
     }
 
+    /// Sec. 3.4.2 (planar, L₁ = L/4, L₂ = L/2, m = 1 kg, x_s = 1.5 m):
+    /// ω_n = 2.5573 rad/s, k₁ = k₂ = 2.616 N/m, k₃ = 1.308 N/m, from the
+    /// general equilibrium (Eq. 3.35 as printed lacks the factor m; with
+    /// m = 1 kg the numbers agree).
+    #[test]
+    fn thesis_planar_stiffnesses() {
+        let s = at_equilibrium(
+            &Robot::laval_planar(1.0),
+            &Pose::at(Vector3::new(1.5, 0.0, 0.0)),
+        )
+        .unwrap();
+        assert_relative_eq!(s.omega_n_rps, 2.5573, epsilon = 5e-5);
+        assert_relative_eq!(s.stiffness_npm[0], 2.616, epsilon = 5e-4);
+        assert_relative_eq!(s.stiffness_npm[1], 2.616, epsilon = 5e-4);
+        assert_relative_eq!(s.stiffness_npm[2], 1.308, epsilon = 5e-4);
+        assert!(s.is_linear());
+    }
+
     #[test]
     fn equilibrium_outside_static_workspace_names_cable() {
         let err = at_equilibrium(
