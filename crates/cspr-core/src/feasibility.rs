@@ -162,31 +162,28 @@ fn scan(
     out: &mut Vec<Candidate>,
 ) {
     let tm = 0.5 * (a.t + b.t);
-    let Some(m) = node(
-        robot,
-        traj,
-        tm,
-        evaluate(robot, traj, tm).2.map(|x| x.tension_n),
-        duration,
-    ) else {
+    let Some(fm) = evaluate(robot, traj, tm).2.map(|x| x.tension_n) else {
         return;
     };
     let h = b.t - a.t;
     let smooth = (0..n).all(|j| {
         let hermite = 0.5 * (a.f[j] + b.f[j]) + h * (a.df[j] - b.df[j]) / 8.0;
-        (m.f[j] - hermite).abs() <= SCAN_TOLERANCE * (1.0 + m.f[j].abs())
+        (fm[j] - hermite).abs() <= SCAN_TOLERANCE * (1.0 + fm[j].abs())
     });
     if !smooth && depth > 0 {
-        scan(robot, traj, n, a, &m, depth - 1, duration, out);
-        scan(robot, traj, n, &m, b, depth - 1, duration, out);
+        // The midpoint's rate is only needed to split the interval.
+        if let Some(m) = node(robot, traj, tm, Some(fm), duration) {
+            scan(robot, traj, n, a, &m, depth - 1, duration, out);
+            scan(robot, traj, n, &m, b, depth - 1, duration, out);
+        }
         return;
     }
     for j in 0..n {
-        let noise = 1e-7 * (1.0 + m.f[j].abs());
-        if (a.df[j] < -noise && b.df[j] > noise) || (m.f[j] < a.f[j] && m.f[j] < b.f[j]) {
+        let noise = 1e-7 * (1.0 + fm[j].abs());
+        if (a.df[j] < -noise && b.df[j] > noise) || (fm[j] < a.f[j] && fm[j] < b.f[j]) {
             out.push((j, a.t, b.t, 1.0));
         }
-        if (a.df[j] > noise && b.df[j] < -noise) || (m.f[j] > a.f[j] && m.f[j] > b.f[j]) {
+        if (a.df[j] > noise && b.df[j] < -noise) || (fm[j] > a.f[j] && fm[j] > b.f[j]) {
             out.push((j, a.t, b.t, -1.0));
         }
     }
