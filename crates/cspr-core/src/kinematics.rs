@@ -25,6 +25,30 @@ pub struct CableKinematics {
     pub accel_mps2: [f64; MAX_CABLES],
 }
 
+impl CableKinematics {
+    /// Store cable `j` from its vector `ρ`, attachment `Qa` and the
+    /// derivatives `ρ̇`, `ρ̈` of its vector.
+    #[inline]
+    fn set(
+        &mut self,
+        j: usize,
+        rho: Vector3<f64>,
+        qa: Vector3<f64>,
+        rho_dot: &Vector3<f64>,
+        rho_ddot: &Vector3<f64>,
+    ) {
+        let len = rho.norm();
+        let e = rho / len;
+        let rate = e.dot(rho_dot);
+        self.rho_m[j] = rho;
+        self.attach_world_m[j] = qa;
+        self.length_m[j] = len;
+        self.unit[j] = e;
+        self.rate_mps[j] = rate;
+        self.accel_mps2[j] = (rho_dot.norm_squared() - rate * rate) / len + e.dot(rho_ddot);
+    }
+}
+
 /// Cable kinematics of `robot` at `motion`.
 ///
 /// With `ω_w = Q ω` and `α_w = Q ω̇` the fixed-frame angular rates,
@@ -41,37 +65,35 @@ pub fn cable_kinematics(robot: &Robot, motion: &Motion) -> CableKinematics {
         rate_mps: [0.0; MAX_CABLES],
         accel_mps2: [0.0; MAX_CABLES],
     };
-    let point_mass = robot.kind == PlatformKind::PointMass;
+    if robot.kind == PlatformKind::PointMass {
+        // No attachment offsets and no rotation: ρ̇ = ṗ, ρ̈ = p̈.
+        for (j, cable) in robot.cables.iter().enumerate() {
+            out.set(
+                j,
+                motion.pose.position_m - cable.base_m,
+                Vector3::zeros(),
+                &motion.velocity_mps,
+                &motion.acceleration_mps2,
+            );
+        }
+        return out;
+    }
     // Q once as a matrix: 15 flops per attachment instead of ~30 for q·a·q*.
     let q = motion.pose.orientation.to_rotation_matrix();
     let w = q * motion.angular_velocity_rps;
     let alpha = q * motion.angular_acceleration_rps2;
     for (j, cable) in robot.cables.iter().enumerate() {
-        let (qa, rho_dot, rho_ddot) = if point_mass {
-            (
-                Vector3::zeros(),
-                motion.velocity_mps,
-                motion.acceleration_mps2,
-            )
-        } else {
-            let qa = q * cable.attach_m;
-            let wqa = w.cross(&qa);
-            (
-                qa,
-                motion.velocity_mps + wqa,
-                motion.acceleration_mps2 + alpha.cross(&qa) + w.cross(&wqa),
-            )
-        };
-        let rho = motion.pose.position_m + qa - cable.base_m;
-        let len = rho.norm();
-        let e = rho / len;
-        let rate = e.dot(&rho_dot);
-        out.rho_m[j] = rho;
-        out.attach_world_m[j] = qa;
-        out.length_m[j] = len;
-        out.unit[j] = e;
-        out.rate_mps[j] = rate;
-        out.accel_mps2[j] = (rho_dot.norm_squared() - rate * rate) / len + e.dot(&rho_ddot);
+        let qa = q * cable.attach_m;
+        let wqa = w.cross(&qa);
+        let rho_dot = motion.velocity_mps + wqa;
+        let rho_ddot = motion.acceleration_mps2 + alpha.cross(&qa) + w.cross(&wqa);
+        out.set(
+            j,
+            motion.pose.position_m + qa - cable.base_m,
+            qa,
+            &rho_dot,
+            &rho_ddot,
+        );
     }
     out
 }
