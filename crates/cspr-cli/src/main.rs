@@ -27,7 +27,8 @@ struct Cli {
 #[derive(Debug, Subcommand)]
 enum Command {
     /// Plan a trajectory from a JSON spec, verify it by inverse dynamics and
-    /// write plan.json, report.json and trajectory.csv into the output directory.
+    /// write plan.json, report.json, trajectory.csv and trajectory.mcap (open it in
+    /// Foxglove) into the output directory.
     ///
     /// Exit status: 0 feasible, 3 planned but infeasible (report.json says
     /// where), 1 bad input or IO error.
@@ -66,6 +67,7 @@ fn run_plan(spec_path: &Path, out: &Path, quiet: bool) -> Result<bool, Failure> 
         ("plan.json", output::json_bytes(&planned.plan)),
         ("report.json", output::json_bytes(&planned.report)),
         ("trajectory.csv", planned.csv.into_bytes()),
+        ("trajectory.mcap", planned.mcap),
     ];
     output::write_all(out, &files).map_err(Failure::Input)?;
     if !quiet {

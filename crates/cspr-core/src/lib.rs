@@ -15,6 +15,7 @@
 //! | rest, transitions, piecewise sequences | [`trajectory`] | Eqs. 7.7–7.8 |
 //! | δ/T search of a transition | [`transition_search`] | Sec. 7.4.2, Fig. 7.4 |
 //! | verification | [`feasibility`] | Sec. 2.3.2 (guarantee) |
+//! | static workspace slices | [`static_workspace`] | Sec. 2.3.2 |
 //! | forward simulation | [`sim`] | Eqs. 4.2–4.3 (fixed-frame form) |
 
 pub mod blend;
@@ -26,6 +27,7 @@ pub mod motion;
 pub mod quat;
 pub mod robot;
 pub mod sim;
+pub mod static_workspace;
 pub mod trajectory;
 pub mod transition_search;
 

@@ -7,12 +7,20 @@
 //!   springs, guarantee) → verification → documents;
 //! - [`document`]: `plan.json`, a typed document that rebuilds the verified
 //!   trajectory (used by `cspr run`);
-//! - [`report`]: `report.json`, `trajectory.csv`, the summary.
+//! - [`report`]: `report.json`, `trajectory.csv`, the summary;
+//! - [`foxglove`]: Foxglove JSON schemas, messages and an MCAP writer (no file IO);
+//! - [`view`]: the overlays every picture shows (path, static workspace, markers);
+//! - [`scene`]: the robot drawn as Foxglove scene entities;
+//! - [`recording`]: `trajectory.mcap` from the verification's samples.
 
 pub mod document;
+pub mod foxglove;
+pub mod recording;
 pub mod report;
 pub mod resolve;
+pub mod scene;
 pub mod spec;
+pub mod view;
 
 pub use document::PlanDoc;
 pub use resolve::{Planned, plan};

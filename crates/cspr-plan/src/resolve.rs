@@ -4,10 +4,12 @@
 use crate::document::{
     PLAN_FORMAT, PeriodicDoc, PlanDoc, RobotDoc, SpringsDoc, TrajectoryDoc, VerificationDoc,
 };
+use crate::recording::Recording;
 use crate::report;
 use crate::spec::{PeriodicSpec, Spec, SpecError, TrajectorySpec};
+use crate::view::{Marker, View};
 use cspr_core::equivalent_spring::{EquilibriumError, EquivalentSprings, at_equilibrium};
-use cspr_core::feasibility::{VerifyOptions, verify};
+use cspr_core::feasibility::{Verification, VerifyOptions, verify};
 use cspr_core::trajectory::{Periodic, Trajectory};
 use serde_json::Value;
 
@@ -17,6 +19,10 @@ pub struct Planned {
     pub plan: PlanDoc,
     pub report: Value,
     pub csv: String,
+    /// `trajectory.mcap` (Foxglove recording).
+    pub mcap: Vec<u8>,
+    /// The overlays drawn in the recording and the plots.
+    pub view: View,
     pub summary: String,
     pub feasible: bool,
 }
@@ -108,17 +114,57 @@ fn resolve_periodic(
     ))
 }
 
+/// A verified trajectory with its sample-stream outputs.
+#[derive(Debug)]
+pub struct Verified {
+    pub verification: Verification,
+    pub csv: String,
+    pub mcap: Vec<u8>,
+    pub view: View,
+}
+
+/// Verify `traj` (any family) and record its samples as `trajectory.csv`
+/// and `trajectory.mcap`, with `markers` (targets, inserted points,
+/// transition starts/arrivals) drawn in the recording and the plots.
+pub fn verify_and_record(
+    spec: &Spec,
+    traj: &dyn Trajectory,
+    markers: Vec<Marker>,
+) -> Result<Verified, SpecError> {
+    let opts = VerifyOptions {
+        sample_rate_hz: spec.sample_rate_hz,
+        min_tension_n: spec.min_tension_n,
+    };
+    let mcap_error = |e: crate::foxglove::McapWriteError| SpecError {
+        path: String::new(),
+        message: format!("writing trajectory.mcap: {e}"),
+    };
+    let view = View::new(&spec.robot, traj, markers);
+    let mut recording = Recording::start(&spec.robot, &view, spec.min_tension_n).map_err(mcap_error)?;
+    let mut csv = report::csv_header(spec.robot.cables.len());
+    let verification = verify(&spec.robot, traj, &opts, |s| {
+        report::csv_row(&mut csv, s);
+        recording.record(s);
+    });
+    Ok(Verified {
+        verification,
+        csv,
+        mcap: recording.finish().map_err(mcap_error)?,
+        view,
+    })
+}
+
 /// Plan and verify `spec`. Errors are spec errors (exit 1).
 pub fn plan(spec: &Spec, spec_file: &str) -> Result<Planned, SpecError> {
     let TrajectorySpec::Periodic(p) = &spec.trajectory;
     let (traj, springs) = resolve_periodic(spec, p)?;
     let guarantee = periodic_guarantee(p, springs.as_ref());
-    let opts = VerifyOptions {
-        sample_rate_hz: spec.sample_rate_hz,
-        min_tension_n: spec.min_tension_n,
-    };
-    let mut csv = report::csv_header(spec.robot.cables.len());
-    let v = verify(&spec.robot, &traj, &opts, |s| report::csv_row(&mut csv, s));
+    let Verified {
+        verification: v,
+        csv,
+        mcap,
+        view,
+    } = verify_and_record(spec, &traj, Vec::new())?;
     if let Some(a) = v.above_anchor {
         return Err(SpecError {
             path: "trajectory".into(),
@@ -165,6 +211,8 @@ pub fn plan(spec: &Spec, spec_file: &str) -> Result<Planned, SpecError> {
         plan,
         report,
         csv,
+        mcap,
+        view,
         summary,
         feasible: v.feasible,
     })

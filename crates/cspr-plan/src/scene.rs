@@ -1,0 +1,282 @@
+//! The robot drawn for Foxglove's 3-D panel, from cspr-core values only (so
+//! `cspr plan` and the real-time run log draw the same robot):
+//!
+//! - frames: `world` (display, z up) → `base` (the robot's fixed frame;
+//!   rotated so gravity points down on screen, which stands the Ch. 3 plane,
+//!   x down, upright) → `platform` (the moving frame, per sample);
+//! - [`robot_scene`]: the cables as a line list coloured by tension (slack
+//!   cables magenta) and the platform (attachment polygon, or a sphere for a
+//!   point mass) with its axes;
+//! - [`static_scene`]: anchors with their cable numbers, the base axes, the
+//!   planned path, the static-workspace slices and the markers.
+
+use crate::foxglove::{
+    ArrowPrimitive, Color, FrameTransform, LinePrimitive, LineType, Point3, Pose, Quaternion,
+    SceneEntity, SceneUpdate, SpherePrimitive, TextPrimitive, Time, TriangleListPrimitive,
+};
+use crate::view::View;
+use cspr_core::kinematics::CableKinematics;
+use cspr_core::{PlatformKind, Robot};
+use nalgebra::{UnitQuaternion, Vector3};
+
+/// Display frame (z up).
+pub const WORLD_FRAME: &str = "world";
+/// The robot's fixed frame.
+pub const BASE_FRAME: &str = "base";
+/// The moving platform frame.
+pub const PLATFORM_FRAME: &str = "platform";
+
+const ANCHOR: Color = Color::rgb(0.25, 0.25, 0.25);
+const PATH: Color = Color::rgb(0.12, 0.47, 0.71);
+const WORKSPACE: Color = Color::rgb(0.17, 0.63, 0.17);
+const PLATFORM: Color = Color::rgb(0.55, 0.55, 0.6);
+const SLACK: Color = Color::rgb(1.0, 0.0, 1.0);
+const SINGULAR: Color = Color::rgb(0.5, 0.5, 0.5);
+
+/// How cable tensions map to colours: blue at `min_n`, red at `max_n`,
+/// magenta below `min_n` (slack or below the admissible minimum).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TensionScale {
+    pub min_n: f64,
+    pub max_n: f64,
+}
+
+impl TensionScale {
+    /// The admissible range of `robot`; without a tension limit the top of
+    /// the scale is `2 m |g|` (twice the platform's weight).
+    pub fn for_robot(robot: &Robot, min_tension_n: f64) -> TensionScale {
+        let max_n = if robot.max_tension_n.is_finite() {
+            robot.max_tension_n
+        } else {
+            2.0 * robot.mass_kg * robot.gravity_mps2.norm()
+        };
+        TensionScale {
+            min_n: min_tension_n,
+            max_n: max_n.max(min_tension_n + 1e-9),
+        }
+    }
+
+    pub fn color(&self, tension_n: f64) -> Color {
+        if tension_n < self.min_n {
+            return SLACK;
+        }
+        let r = ((tension_n - self.min_n) / (self.max_n - self.min_n)).clamp(0.0, 1.0);
+        Color::rgb(0.1 + 0.85 * r, 0.45 * (1.0 - r) + 0.1, 0.95 * (1.0 - r) + 0.05)
+    }
+}
+
+fn rgb8((r, g, b): (u8, u8, u8)) -> Color {
+    Color::rgb(r as f64 / 255.0, g as f64 / 255.0, b as f64 / 255.0)
+}
+
+/// Rotation `world ← base` that draws gravity as −z: the identity for
+/// z-up robots, a quarter turn for the planar robot's x-down plane.
+pub fn display_rotation(robot: &Robot) -> UnitQuaternion<f64> {
+    UnitQuaternion::rotation_between(&robot.down(), &-Vector3::z())
+        .unwrap_or_else(|| UnitQuaternion::from_axis_angle(&Vector3::x_axis(), std::f64::consts::PI))
+}
+
+/// The static transform `world → base`.
+pub fn base_transform(robot: &Robot, time: Time) -> FrameTransform {
+    FrameTransform {
+        timestamp: time,
+        parent_frame_id: WORLD_FRAME.into(),
+        child_frame_id: BASE_FRAME.into(),
+        translation: Vector3::zeros().into(),
+        rotation: display_rotation(robot).into(),
+    }
+}
+
+/// The platform pose as the transform `base → platform`.
+pub fn platform_transform(pose: &cspr_core::Pose, time: Time) -> FrameTransform {
+    FrameTransform {
+        timestamp: time,
+        parent_frame_id: BASE_FRAME.into(),
+        child_frame_id: PLATFORM_FRAME.into(),
+        translation: pose.position_m.into(),
+        rotation: pose.orientation.into(),
+    }
+}
+
+/// Three arrows along the frame's x (red), y (green), z (blue) axes.
+fn axes(length_m: f64) -> Vec<ArrowPrimitive> {
+    let turn = |axis: &nalgebra::Unit<Vector3<f64>>, a: f64| -> Quaternion {
+        UnitQuaternion::from_axis_angle(axis, a).into()
+    };
+    let rotations = [
+        (Quaternion::default(), Color::rgb(0.9, 0.1, 0.1)),
+        (turn(&Vector3::z_axis(), std::f64::consts::FRAC_PI_2), Color::rgb(0.1, 0.7, 0.1)),
+        (turn(&Vector3::y_axis(), -std::f64::consts::FRAC_PI_2), Color::rgb(0.1, 0.2, 0.9)),
+    ];
+    rotations
+        .into_iter()
+        .map(|(orientation, color)| ArrowPrimitive {
+            pose: Pose {
+                position: Vector3::zeros().into(),
+                orientation,
+            },
+            shaft_length: 0.8 * length_m,
+            shaft_diameter: 0.05 * length_m,
+            head_length: 0.2 * length_m,
+            head_diameter: 0.12 * length_m,
+            color,
+        })
+        .collect()
+}
+
+/// The cables and the platform at one sample. `tension_n` is `None` where
+/// the structure matrix is singular (cables drawn grey).
+pub fn robot_scene(
+    robot: &Robot,
+    kin: &CableKinematics,
+    tension_n: Option<&[f64]>,
+    scale: &TensionScale,
+    time: Time,
+) -> SceneUpdate {
+    let mut cables = SceneEntity::new(time, BASE_FRAME, "cables");
+    let mut line = LinePrimitive::new(LineType::List, Vec::new(), 3.0, SINGULAR);
+    for (j, c) in robot.cables.iter().enumerate() {
+        let color = tension_n.map_or(SINGULAR, |f| scale.color(f[j]));
+        line.points.push(c.base_m.into());
+        line.points.push((c.base_m + kin.rho_m[j]).into());
+        line.colors.extend([color, color]);
+    }
+    cables.lines.push(line);
+
+    let mut platform = SceneEntity::new(time, PLATFORM_FRAME, "platform");
+    platform.frame_locked = true;
+    let r = robot.platform_radius_m();
+    if robot.kind == PlatformKind::PointMass {
+        platform
+            .spheres
+            .push(SpherePrimitive::new(Vector3::zeros(), 0.06, PLATFORM));
+    } else {
+        let outline = attachment_polygon(robot);
+        if outline.len() >= 3 {
+            let mut tri = TriangleListPrimitive {
+                pose: Pose::default(),
+                points: Vec::new(),
+                color: PLATFORM.with_alpha(0.6),
+                colors: Vec::new(),
+                indices: Vec::new(),
+            };
+            for k in 1..outline.len() - 1 {
+                tri.points
+                    .extend([outline[0], outline[k], outline[k + 1]].map(Point3::from));
+            }
+            platform.triangles.push(tri);
+        }
+        platform.lines.push(LinePrimitive::new(
+            LineType::Loop,
+            outline.into_iter().map(Point3::from).collect(),
+            2.0,
+            PLATFORM,
+        ));
+        platform
+            .spheres
+            .push(SpherePrimitive::new(Vector3::zeros(), 0.2 * r, PLATFORM));
+        platform.arrows = axes(r);
+    }
+    SceneUpdate {
+        deletions: Vec::new(),
+        entities: vec![cables, platform],
+    }
+}
+
+/// The distinct attachment points in the platform frame, ordered by angle
+/// about their centroid in the platform's xy-plane (the plane of the
+/// Ch. 3 platform and of the Table 4.1 triangle).
+fn attachment_polygon(robot: &Robot) -> Vec<Vector3<f64>> {
+    let mut pts: Vec<Vector3<f64>> = Vec::new();
+    for c in &robot.cables {
+        if pts.iter().all(|p| (p - c.attach_m).norm() > 1e-9) {
+            pts.push(c.attach_m);
+        }
+    }
+    let c = pts.iter().sum::<Vector3<f64>>() / pts.len().max(1) as f64;
+    pts.sort_by(|a, b| {
+        let (a, b) = (a - c, b - c);
+        a.y.atan2(a.x).total_cmp(&b.y.atan2(b.x))
+    });
+    pts
+}
+
+/// What does not move: anchors, base axes, the planned path, the static
+/// workspace slices (each slice a loop, joined by vertical edges) and the
+/// markers with their labels.
+pub fn static_scene(robot: &Robot, view: &View, time: Time) -> SceneUpdate {
+    let mut anchors = SceneEntity::new(time, BASE_FRAME, "anchors");
+    let span = robot
+        .cables
+        .iter()
+        .map(|c| c.base_m.norm())
+        .fold(0.0, f64::max)
+        .max(0.5);
+    let up = -robot.down();
+    for (j, c) in robot.cables.iter().enumerate() {
+        anchors
+            .spheres
+            .push(SpherePrimitive::new(c.base_m, 0.03 * span, ANCHOR));
+        anchors.texts.push(TextPrimitive::label(
+            c.base_m + up * 0.06 * span,
+            format!("B{}", j + 1),
+            14.0,
+            ANCHOR,
+        ));
+    }
+    anchors.arrows = axes(0.25 * span);
+
+    let mut path = SceneEntity::new(time, BASE_FRAME, "path");
+    path.lines.push(LinePrimitive::new(
+        LineType::Strip,
+        view.path_m.iter().copied().map(Point3::from).collect(),
+        1.5,
+        PATH,
+    ));
+
+    let mut workspace = SceneEntity::new(time, BASE_FRAME, "static_workspace");
+    for s in &view.workspace {
+        workspace.lines.push(LinePrimitive::new(
+            LineType::Loop,
+            s.boundary_m.iter().copied().map(Point3::from).collect(),
+            1.5,
+            WORKSPACE,
+        ));
+    }
+    for pair in view.workspace.windows(2) {
+        let (a, b) = (&pair[0].boundary_m, &pair[1].boundary_m);
+        let step = (a.len() / 12).max(1);
+        let points = (0..a.len().min(b.len()))
+            .step_by(step)
+            .flat_map(|k| [Point3::from(a[k]), Point3::from(b[k])])
+            .collect();
+        workspace.lines.push(LinePrimitive::new(
+            LineType::List,
+            points,
+            1.0,
+            WORKSPACE.with_alpha(0.6),
+        ));
+    }
+    workspace.metadata.push(crate::foxglove::KeyValuePair {
+        key: "orientation".into(),
+        value: "slices traced at the trajectory's starting orientation".into(),
+    });
+
+    let mut markers = SceneEntity::new(time, BASE_FRAME, "markers");
+    for m in &view.markers {
+        let color = rgb8(m.kind.rgb());
+        markers
+            .spheres
+            .push(SpherePrimitive::new(m.position_m, 0.02 * span, color));
+        markers.texts.push(TextPrimitive::label(
+            m.position_m + up * 0.04 * span,
+            m.label.clone(),
+            12.0,
+            color,
+        ));
+    }
+    SceneUpdate {
+        deletions: Vec::new(),
+        entities: vec![anchors, path, workspace, markers],
+    }
+}
