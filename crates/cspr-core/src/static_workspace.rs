@@ -16,6 +16,18 @@ use nalgebra::{UnitQuaternion, Vector3};
 
 const BISECTIONS: usize = 40;
 
+/// Whether the platform can be held at rest at `p` with every tension ≥ 0.
+fn holds_at_rest(robot: &Robot, orientation: &UnitQuaternion<f64>, p: &Vector3<f64>) -> bool {
+    is_statically_feasible(
+        robot,
+        &Pose {
+            position_m: *p,
+            orientation: *orientation,
+        },
+        0.0,
+    )
+}
+
 /// Boundary points of the static workspace at `orientation` in the plane
 /// through `center` spanned by the orthonormal `u`, `v`, one per ray
 /// (`rays` evenly spaced angles), each at most `max_radius_m` from
@@ -28,16 +40,7 @@ pub fn slice(
     rays: usize,
     max_radius_m: f64,
 ) -> Option<Vec<Vector3<f64>>> {
-    let inside = |p: Vector3<f64>| {
-        is_statically_feasible(
-            robot,
-            &Pose {
-                position_m: p,
-                orientation: *orientation,
-            },
-            0.0,
-        )
-    };
+    let inside = |p: Vector3<f64>| holds_at_rest(robot, orientation, &p);
     if !inside(*center) {
         return None;
     }
@@ -70,14 +73,8 @@ pub fn slice_plane(robot: &Robot) -> (Vector3<f64>, Vector3<f64>) {
     if robot.kind == PlatformKind::Planar {
         return (Vector3::x(), Vector3::y());
     }
-    let down = robot.down();
-    let seed = if down.x.abs() < 0.9 {
-        Vector3::x()
-    } else {
-        Vector3::y()
-    };
-    let u = (seed - down * seed.dot(&down)).normalize();
-    (u, down.cross(&u))
+    // The unit circle about gravity spans the horizontal plane.
+    crate::trajectory::periodic::circle(&robot.down(), 1.0)
 }
 
 /// A point to trace a slice from: the first of `candidates` inside the
@@ -88,16 +85,7 @@ pub fn interior_point(
     orientation: &UnitQuaternion<f64>,
     candidates: &[Vector3<f64>],
 ) -> Option<Vector3<f64>> {
-    let inside = |p: &Vector3<f64>| {
-        is_statically_feasible(
-            robot,
-            &Pose {
-                position_m: *p,
-                orientation: *orientation,
-            },
-            0.0,
-        )
-    };
+    let inside = |p: &Vector3<f64>| holds_at_rest(robot, orientation, p);
     if let Some(p) = candidates.iter().find(|p| inside(p)) {
         return Some(*p);
     }

@@ -274,7 +274,12 @@ pub struct TextPrimitive {
 
 impl TextPrimitive {
     /// A billboard label at `at`, `font_px` pixels high.
-    pub fn label(at: impl Into<Vector3>, text: impl Into<String>, font_px: f64, color: Color) -> Self {
+    pub fn label(
+        at: impl Into<Vector3>,
+        text: impl Into<String>,
+        font_px: f64,
+        color: Color,
+    ) -> Self {
         TextPrimitive {
             pose: Pose::at(at),
             billboard: true,
@@ -399,7 +404,8 @@ pub fn cable_sample_schema() -> String {
         "sec": {"type": "integer", "minimum": 0},
         "nsec": {"type": "integer", "minimum": 0, "maximum": 999_999_999}},
         "required": ["sec", "nsec"]});
-    let per_cable = |d: &str| json!({"type": "array", "items": {"type": "number"}, "description": d});
+    let per_cable =
+        |d: &str| json!({"type": "array", "items": {"type": "number"}, "description": d});
     json!({
         "title": CABLE_SAMPLE,
         "description": "Cable tensions, lengths and length rates of a cable-suspended parallel robot at one sample (index 0 is cable 1).",

@@ -66,10 +66,10 @@ impl Recording {
 
     /// Record one verification sample (pass it to `verify`'s `on_sample`).
     pub fn record(&mut self, s: &Sample) {
-        if self.error.is_none() {
-            if let Err(e) = self.try_record(s) {
-                self.error = Some(e);
-            }
+        if self.error.is_none()
+            && let Err(e) = self.try_record(s)
+        {
+            self.error = Some(e);
         }
     }
 

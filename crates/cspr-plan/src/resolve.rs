@@ -140,7 +140,8 @@ pub fn verify_and_record(
         message: format!("writing trajectory.mcap: {e}"),
     };
     let view = View::new(&spec.robot, traj, markers);
-    let mut recording = Recording::start(&spec.robot, &view, spec.min_tension_n).map_err(mcap_error)?;
+    let mut recording =
+        Recording::start(&spec.robot, &view, spec.min_tension_n).map_err(mcap_error)?;
     let mut csv = report::csv_header(spec.robot.cables.len());
     let verification = verify(&spec.robot, traj, &opts, |s| {
         report::csv_row(&mut csv, s);

@@ -61,7 +61,11 @@ impl TensionScale {
             return SLACK;
         }
         let r = ((tension_n - self.min_n) / (self.max_n - self.min_n)).clamp(0.0, 1.0);
-        Color::rgb(0.1 + 0.85 * r, 0.45 * (1.0 - r) + 0.1, 0.95 * (1.0 - r) + 0.05)
+        Color::rgb(
+            0.1 + 0.85 * r,
+            0.45 * (1.0 - r) + 0.1,
+            0.95 * (1.0 - r) + 0.05,
+        )
     }
 }
 
@@ -72,8 +76,9 @@ fn rgb8((r, g, b): (u8, u8, u8)) -> Color {
 /// Rotation `world ← base` that draws gravity as −z: the identity for
 /// z-up robots, a quarter turn for the planar robot's x-down plane.
 pub fn display_rotation(robot: &Robot) -> UnitQuaternion<f64> {
-    UnitQuaternion::rotation_between(&robot.down(), &-Vector3::z())
-        .unwrap_or_else(|| UnitQuaternion::from_axis_angle(&Vector3::x_axis(), std::f64::consts::PI))
+    UnitQuaternion::rotation_between(&robot.down(), &-Vector3::z()).unwrap_or_else(|| {
+        UnitQuaternion::from_axis_angle(&Vector3::x_axis(), std::f64::consts::PI)
+    })
 }
 
 /// The static transform `world → base`.
@@ -105,8 +110,14 @@ fn axes(length_m: f64) -> Vec<ArrowPrimitive> {
     };
     let rotations = [
         (Quaternion::default(), Color::rgb(0.9, 0.1, 0.1)),
-        (turn(&Vector3::z_axis(), std::f64::consts::FRAC_PI_2), Color::rgb(0.1, 0.7, 0.1)),
-        (turn(&Vector3::y_axis(), -std::f64::consts::FRAC_PI_2), Color::rgb(0.1, 0.2, 0.9)),
+        (
+            turn(&Vector3::z_axis(), std::f64::consts::FRAC_PI_2),
+            Color::rgb(0.1, 0.7, 0.1),
+        ),
+        (
+            turn(&Vector3::y_axis(), -std::f64::consts::FRAC_PI_2),
+            Color::rgb(0.1, 0.2, 0.9),
+        ),
     ];
     rotations
         .into_iter()

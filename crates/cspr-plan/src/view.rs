@@ -125,9 +125,11 @@ fn workspace_slices(
     let heights: Vec<f64> = if robot.kind == cspr_core::PlatformKind::Planar {
         vec![mean.dot(&up)]
     } else {
-        let (lo, hi) = path.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), p| {
-            (lo.min(p.dot(&up)), hi.max(p.dot(&up)))
-        });
+        let (lo, hi) = path
+            .iter()
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), p| {
+                (lo.min(p.dot(&up)), hi.max(p.dot(&up)))
+            });
         if hi - lo < 1e-2 {
             vec![0.5 * (lo + hi)]
         } else {
@@ -144,7 +146,14 @@ fn workspace_slices(
                 vec![on_plane(centroid), on_plane(mean)]
             };
             let c = interior_point(robot, orientation, &candidates)?;
-            let boundary_m = slice(robot, orientation, &c, (&plane.0, &plane.1), SLICE_RAYS, max_radius)?;
+            let boundary_m = slice(
+                robot,
+                orientation,
+                &c,
+                (&plane.0, &plane.1),
+                SLICE_RAYS,
+                max_radius,
+            )?;
             Some(WorkspaceSlice {
                 height_m: h,
                 boundary_m,

@@ -26,7 +26,10 @@ fn planned(path: &PathBuf) -> (cspr_plan::Planned, Value) {
     let text = std::fs::read_to_string(path).unwrap();
     let value = cspr_plan::parse_json(&text).unwrap();
     let spec = cspr_plan::validate(&value).unwrap();
-    (cspr_plan::plan(&spec, &path.display().to_string()).unwrap(), value)
+    (
+        cspr_plan::plan(&spec, &path.display().to_string()).unwrap(),
+        value,
+    )
 }
 
 mod mcap_round_trip {
@@ -66,9 +69,16 @@ mod mcap_round_trip {
             let scenes = counts[TOPIC_ROBOT];
             assert_eq!(counts[TOPIC_CABLES], samples, "{}", path.display());
             assert_eq!(counts[TOPIC_WORKSPACE], 1);
-            assert_eq!(counts[TOPIC_TF], scenes + 1, "world→base once, then one per scene");
+            assert_eq!(
+                counts[TOPIC_TF],
+                scenes + 1,
+                "world→base once, then one per scene"
+            );
             let expected = (duration * SCENE_RATE_HZ).floor() as usize + 1;
-            assert!(scenes.abs_diff(expected) <= 1, "{scenes} scenes, expected ≈{expected}");
+            assert!(
+                scenes.abs_diff(expected) <= 1,
+                "{scenes} scenes, expected ≈{expected}"
+            );
         }
     }
 }
