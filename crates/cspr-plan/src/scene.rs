@@ -156,7 +156,13 @@ pub fn robot_scene(
 
     let mut platform = SceneEntity::new(time, PLATFORM_FRAME, "platform");
     platform.frame_locked = true;
-    let r = robot.platform_radius_m();
+    // Platform size: the farthest attachment from the centre of mass.
+    let r = robot
+        .cables
+        .iter()
+        .map(|c| c.attach_m.norm())
+        .fold(0.0, f64::max)
+        .max(0.05);
     if robot.kind == PlatformKind::PointMass {
         platform
             .spheres
