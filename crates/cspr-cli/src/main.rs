@@ -27,8 +27,8 @@ struct Cli {
 #[derive(Debug, Subcommand)]
 enum Command {
     /// Plan a trajectory from a JSON spec, verify it by inverse dynamics and
-    /// write plan.json, report.json, trajectory.csv and trajectory.mcap (open it in
-    /// Foxglove) into the output directory.
+    /// write plan.json, report.json, trajectory.csv, trajectory.mcap (open it in
+    /// Foxglove) and the SVG plots (tensions, motion, path) into the output directory.
     ///
     /// Exit status: 0 feasible, 3 planned but infeasible (report.json says
     /// where), 1 bad input or IO error.
@@ -63,12 +63,21 @@ fn run_plan(spec_path: &Path, out: &Path, quiet: bool) -> Result<bool, Failure> 
     let planned = cspr_plan::plan(&spec, &spec_path.display().to_string())
         .with_context(|| format!("spec {}", spec_path.display()))
         .map_err(Failure::Input)?;
-    let files = [
-        ("plan.json", output::json_bytes(&planned.plan)),
-        ("report.json", output::json_bytes(&planned.report)),
-        ("trajectory.csv", planned.csv.into_bytes()),
-        ("trajectory.mcap", planned.mcap),
+    let mut files = vec![
+        ("plan.json".to_string(), output::json_bytes(&planned.plan)),
+        (
+            "report.json".to_string(),
+            output::json_bytes(&planned.report),
+        ),
+        ("trajectory.csv".to_string(), planned.csv.into_bytes()),
+        ("trajectory.mcap".to_string(), planned.mcap),
     ];
+    files.extend(
+        planned
+            .plots
+            .into_iter()
+            .map(|(n, svg)| (n, svg.into_bytes())),
+    );
     output::write_all(out, &files).map_err(Failure::Input)?;
     if !quiet {
         println!("cspr plan {}", spec_path.display());

@@ -16,7 +16,7 @@ pub fn json_bytes(v: &impl serde::Serialize) -> Vec<u8> {
 /// Write `files` (name, contents) into `dir` atomically per file: all are
 /// staged first; if any staging fails, the staged files are removed and
 /// nothing in `dir` changes.
-pub fn write_all(dir: &Path, files: &[(&str, Vec<u8>)]) -> anyhow::Result<()> {
+pub fn write_all<N: AsRef<str>>(dir: &Path, files: &[(N, Vec<u8>)]) -> anyhow::Result<()> {
     std::fs::create_dir_all(dir)
         .with_context(|| format!("creating output directory {}", dir.display()))?;
     let pid = std::process::id();
@@ -31,6 +31,7 @@ pub fn write_all(dir: &Path, files: &[(&str, Vec<u8>)]) -> anyhow::Result<()> {
         Ok(tmp)
     };
     for (name, bytes) in files {
+        let name = name.as_ref();
         match stage(name, bytes) {
             Ok(tmp) => staged.push((tmp, dir.join(name))),
             Err(e) => {

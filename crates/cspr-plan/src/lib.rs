@@ -11,10 +11,12 @@
 //! - [`foxglove`]: Foxglove JSON schemas, messages and an MCAP writer (no file IO);
 //! - [`view`]: the overlays every picture shows (path, static workspace, markers);
 //! - [`scene`]: the robot drawn as Foxglove scene entities;
-//! - [`recording`]: `trajectory.mcap` from the verification's samples.
+//! - [`recording`]: `trajectory.mcap` from the verification's samples;
+//! - [`plots`]: SVG plots (tensions, motion, path, regions, transition sweeps).
 
 pub mod document;
 pub mod foxglove;
+pub mod plots;
 pub mod recording;
 pub mod report;
 pub mod resolve;

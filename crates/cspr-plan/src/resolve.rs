@@ -4,6 +4,7 @@
 use crate::document::{
     PLAN_FORMAT, PeriodicDoc, PlanDoc, RobotDoc, SpringsDoc, TrajectoryDoc, VerificationDoc,
 };
+use crate::plots::{Series, plan_plots};
 use crate::recording::Recording;
 use crate::report;
 use crate::spec::{PeriodicSpec, Spec, SpecError, TrajectorySpec};
@@ -23,6 +24,8 @@ pub struct Planned {
     pub mcap: Vec<u8>,
     /// The overlays drawn in the recording and the plots.
     pub view: View,
+    /// SVG plots `(file name, document)`.
+    pub plots: Vec<(String, String)>,
     pub summary: String,
     pub feasible: bool,
 }
@@ -121,38 +124,57 @@ pub struct Verified {
     pub csv: String,
     pub mcap: Vec<u8>,
     pub view: View,
+    /// SVG plots `(file name, document)`.
+    pub plots: Vec<(String, String)>,
 }
 
-/// Verify `traj` (any family) and record its samples as `trajectory.csv`
-/// and `trajectory.mcap`, with `markers` (targets, inserted points,
-/// transition starts/arrivals) drawn in the recording and the plots.
+/// Verify `traj` (any family) and record its samples as `trajectory.csv`,
+/// `trajectory.mcap` and the SVG plots (titled with `name`), with
+/// `markers` (targets, inserted points, transition starts/arrivals) drawn
+/// in the recording and the plots.
 pub fn verify_and_record(
     spec: &Spec,
     traj: &dyn Trajectory,
     markers: Vec<Marker>,
+    name: &str,
 ) -> Result<Verified, SpecError> {
     let opts = VerifyOptions {
         sample_rate_hz: spec.sample_rate_hz,
         min_tension_n: spec.min_tension_n,
     };
-    let mcap_error = |e: crate::foxglove::McapWriteError| SpecError {
-        path: String::new(),
-        message: format!("writing trajectory.mcap: {e}"),
-    };
+    fn output_error(e: impl std::fmt::Display) -> SpecError {
+        SpecError {
+            path: String::new(),
+            message: format!("building the outputs: {e}"),
+        }
+    }
     let view = View::new(&spec.robot, traj, markers);
     let mut recording =
-        Recording::start(&spec.robot, &view, spec.min_tension_n).map_err(mcap_error)?;
+        Recording::start(&spec.robot, &view, spec.min_tension_n).map_err(output_error)?;
     let mut csv = report::csv_header(spec.robot.cables.len());
+    let mut series = Series::new((traj.duration_s() * spec.sample_rate_hz).ceil() as usize + 1);
     let verification = verify(&spec.robot, traj, &opts, |s| {
         report::csv_row(&mut csv, s);
         recording.record(s);
+        series.push(s);
     });
+    let plots =
+        plan_plots(&series, &spec.robot, &view, &verification, name).map_err(output_error)?;
     Ok(Verified {
         verification,
         csv,
-        mcap: recording.finish().map_err(mcap_error)?,
+        mcap: recording.finish().map_err(output_error)?,
         view,
+        plots,
     })
+}
+
+/// The name plots are titled with: the spec file's stem.
+fn display_name(spec_file: &str) -> String {
+    std::path::Path::new(spec_file).file_stem().map_or_else(
+        || spec_file.to_string(),
+        |s| s.to_string_lossy().into_owned(),
+    )
 }
 
 /// Plan and verify `spec`. Errors are spec errors (exit 1).
@@ -165,7 +187,8 @@ pub fn plan(spec: &Spec, spec_file: &str) -> Result<Planned, SpecError> {
         csv,
         mcap,
         view,
-    } = verify_and_record(spec, &traj, Vec::new())?;
+        plots,
+    } = verify_and_record(spec, &traj, Vec::new(), &display_name(spec_file))?;
     if let Some(a) = v.above_anchor {
         return Err(SpecError {
             path: "trajectory".into(),
@@ -214,6 +237,7 @@ pub fn plan(spec: &Spec, spec_file: &str) -> Result<Planned, SpecError> {
         csv,
         mcap,
         view,
+        plots,
         summary,
         feasible: v.feasible,
     })

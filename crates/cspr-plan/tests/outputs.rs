@@ -1,6 +1,7 @@
 //! The outputs of `plan` for every shipped example, read back:
-//! - `mcap`: every channel's schema name and encodings, message counts
-//!   against the samples, every message valid under its channel's schema.
+//! - `mcap_round_trip`: every channel's schema name and encodings, message
+//!   counts against the samples, every message valid under its channel's schema;
+//! - `svg`: every plot is well-formed XML with the expected data series.
 
 use cspr_plan::foxglove::{
     CABLE_SAMPLE, FRAME_TRANSFORM, MESSAGE_ENCODING, SCENE_UPDATE, SCHEMA_ENCODING,
@@ -22,14 +23,11 @@ fn examples() -> Vec<PathBuf> {
     v
 }
 
-fn planned(path: &PathBuf) -> (cspr_plan::Planned, Value) {
+fn planned(path: &PathBuf) -> cspr_plan::Planned {
     let text = std::fs::read_to_string(path).unwrap();
     let value = cspr_plan::parse_json(&text).unwrap();
     let spec = cspr_plan::validate(&value).unwrap();
-    (
-        cspr_plan::plan(&spec, &path.display().to_string()).unwrap(),
-        value,
-    )
+    cspr_plan::plan(&spec, &path.display().to_string()).unwrap()
 }
 
 mod mcap_round_trip {
@@ -38,7 +36,7 @@ mod mcap_round_trip {
     #[test]
     fn every_example_reads_back_with_valid_messages() {
         for path in examples() {
-            let (p, _) = planned(&path);
+            let p = planned(&path);
             let samples = p.report["samples"].as_u64().unwrap() as usize;
             let duration = p.report["duration_s"].as_f64().unwrap();
             let mut counts: BTreeMap<String, usize> = BTreeMap::new();
@@ -79,6 +77,80 @@ mod mcap_round_trip {
                 scenes.abs_diff(expected) <= 1,
                 "{scenes} scenes, expected ≈{expected}"
             );
+        }
+    }
+}
+
+mod svg {
+    use super::*;
+    use cspr_plan::plots::CABLE_COLORS;
+
+    /// Polylines with more than 10 points (data, not axes, ticks or
+    /// legend swatches), counted per stroke colour.
+    fn data_lines(svg: &str) -> BTreeMap<String, usize> {
+        let doc = roxmltree::Document::parse(svg).expect("well-formed XML");
+        assert_eq!(doc.root_element().tag_name().name(), "svg");
+        let mut out = BTreeMap::new();
+        for n in doc.descendants().filter(|n| n.has_tag_name("polyline")) {
+            let points = n
+                .attribute("points")
+                .unwrap_or("")
+                .split_whitespace()
+                .count();
+            if points > 10 {
+                let stroke = n.attribute("stroke").unwrap_or("").to_ascii_uppercase();
+                *out.entry(stroke).or_default() += 1;
+            }
+        }
+        out
+    }
+
+    fn hex(j: usize) -> String {
+        let c = CABLE_COLORS[j];
+        format!("#{:02X}{:02X}{:02X}", c.0, c.1, c.2)
+    }
+
+    #[test]
+    fn every_example_plots_its_series() {
+        for path in examples() {
+            let p = planned(&path);
+            let name = path.display();
+            let plots: BTreeMap<&str, &str> = p
+                .plots
+                .iter()
+                .map(|(n, s)| (n.as_str(), s.as_str()))
+                .collect();
+            let n = p.plan.robot.cables.len();
+            let rigid = p.plan.robot.platform != "point_mass";
+
+            // One line per cable, each in its own colour.
+            let t = data_lines(plots["tensions.svg"]);
+            for j in 0..n {
+                assert_eq!(t.get(&hex(j)), Some(&1), "{name}: cable {} line", j + 1);
+            }
+            assert_eq!(t.values().sum::<usize>(), n, "{name}: tensions {t:?}");
+
+            // x, y, z per panel: velocity, acceleration (+ angular for rigid bodies).
+            let panels = if rigid { 4 } else { 2 };
+            let m = data_lines(plots["motion.svg"]);
+            for k in 0..3 {
+                assert_eq!(m.get(&hex(k)), Some(&panels), "{name}: motion {m:?}");
+            }
+
+            // The path in each view (planar: one plane), plus workspace outlines.
+            let views = if p.plan.robot.platform == "planar" {
+                1
+            } else {
+                2
+            };
+            let v = data_lines(plots["path.svg"]);
+            assert_eq!(v.get(&hex(0)), Some(&views), "{name}: path {v:?}");
+            let slices = p.view.workspace.len();
+            assert!(slices >= 1, "{name}: no static workspace slice");
+            // Slices drawn as loops in the top view / motion plane (the side
+            // view's edge-on outline has only 2 points per slice).
+            let outlines = v.get(&hex(2)).copied().unwrap_or(0);
+            assert_eq!(outlines, slices, "{name}: workspace {v:?}");
         }
     }
 }

@@ -1,0 +1,826 @@
+//! SVG plots of a result (plotters' SVG backend: text stays `<text>`, no
+//! fonts are rasterised, so nothing needs system fonts). Every function
+//! returns the SVG document; the CLI writes the files.
+//!
+//! | file | shows | thesis figures |
+//! |---|---|---|
+//! | `tensions.svg` | `f_j(t)` of every cable, the admissible minimum, segment boundaries, the verified minimum | 2.7, 5.6a, 6.7, 7.5 |
+//! | `motion.svg` | velocity and acceleration, translational and (rigid bodies) angular | 5.6b, 6.9, 7.6 |
+//! | `path.svg` | top and side views (planar: the plane) with anchors, static workspace, markers; planar platform at several instants | 5.4, 6.5, 7.7, 3.8, 3.10 |
+//! | `regions.svg` | attainable / intermediate-point regions as filled polygons with their points | 5.3, 5.5, 6.8 |
+//! | `sweep.svg` | `T_min(δ)` of each transition with the chosen optimum | 7.4 |
+//!
+//! Colours are fixed per cable (cable 1 blue, 2 orange, 3 green, …) and per
+//! marker kind, the same in every plot.
+
+use crate::view::{Marker, View};
+use cspr_core::feasibility::{Sample, Verification};
+use cspr_core::{PlatformKind, Robot};
+use nalgebra::{UnitQuaternion, Vector3};
+use plotters::coord::Shift;
+use plotters::coord::types::RangedCoordf64;
+use plotters::prelude::*;
+use std::ops::Range;
+
+/// Points kept per time series (the samples are thinned evenly to this).
+pub const MAX_PLOT_POINTS: usize = 4000;
+
+/// Cable colours (Tableau 10), cable `j` (from 0) is `CABLE_COLORS[j]`.
+pub const CABLE_COLORS: [RGBColor; 6] = [
+    RGBColor(31, 119, 180),
+    RGBColor(255, 127, 14),
+    RGBColor(44, 160, 44),
+    RGBColor(214, 39, 40),
+    RGBColor(148, 103, 189),
+    RGBColor(140, 86, 75),
+];
+/// Colours of the x, y, z components.
+const AXIS_COLORS: [RGBColor; 3] = [
+    RGBColor(31, 119, 180),
+    RGBColor(255, 127, 14),
+    RGBColor(44, 160, 44),
+];
+const PATH_COLOR: RGBColor = RGBColor(31, 119, 180);
+const WORKSPACE_COLOR: RGBColor = RGBColor(44, 160, 44);
+const ANCHOR_COLOR: RGBColor = RGBColor(60, 60, 60);
+const LIMIT_COLOR: RGBColor = RGBColor(200, 0, 0);
+const GUIDE_COLOR: RGBColor = RGBColor(150, 150, 150);
+const FONT: &str = "sans-serif";
+
+/// A plotting failure (only possible through a plotters bug: the SVG goes
+/// into a string).
+#[derive(Debug, thiserror::Error)]
+#[error("drawing a plot: {0}")]
+pub struct PlotError(String);
+
+fn perr<E: std::fmt::Debug>(e: E) -> PlotError {
+    PlotError(format!("{e:?}"))
+}
+
+type PlotResult<T = ()> = Result<T, PlotError>;
+
+/// Every chart here: an SVG with metres, seconds or newtons on both axes.
+/// The outline of edge-on slices (each a horizontal segment in the view):
+/// left ends top to bottom, then right ends back up.
+fn edge_on_outline(slices: &[Vec<(f64, f64)>]) -> Vec<(f64, f64)> {
+    let ends: Vec<((f64, f64), (f64, f64))> = slices
+        .iter()
+        .filter(|s| !s.is_empty())
+        .map(|s| {
+            let v = s.iter().map(|p| p.1).sum::<f64>() / s.len() as f64;
+            let lo = s.iter().map(|p| p.0).fold(f64::INFINITY, f64::min);
+            let hi = s.iter().map(|p| p.0).fold(f64::NEG_INFINITY, f64::max);
+            ((lo, v), (hi, v))
+        })
+        .collect();
+    ends.iter()
+        .map(|e| e.0)
+        .chain(ends.iter().rev().map(|e| e.1))
+        .collect()
+}
+
+type Chart<'a, 'b> = ChartContext<'a, SVGBackend<'b>, Cartesian2d<RangedCoordf64, RangedCoordf64>>;
+
+/// The samples a plot needs, thinned to at most [`MAX_PLOT_POINTS`].
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Series {
+    stride: usize,
+    seen: usize,
+    pub t_s: Vec<f64>,
+    pub position_m: Vec<Vector3<f64>>,
+    pub orientation: Vec<UnitQuaternion<f64>>,
+    pub velocity_mps: Vec<Vector3<f64>>,
+    pub acceleration_mps2: Vec<Vector3<f64>>,
+    pub angular_velocity_rps: Vec<Vector3<f64>>,
+    pub angular_acceleration_rps2: Vec<Vector3<f64>>,
+    /// Per sample, per cable; `None` where singular.
+    pub tension_n: Vec<Option<Vec<f64>>>,
+}
+
+impl Series {
+    /// A series for about `expected_samples` samples.
+    pub fn new(expected_samples: usize) -> Series {
+        Series {
+            stride: expected_samples.div_ceil(MAX_PLOT_POINTS).max(1),
+            ..Series::default()
+        }
+    }
+
+    /// Keep `s` if it falls on the stride (pass every sample).
+    pub fn push(&mut self, s: &Sample) {
+        self.seen += 1;
+        if !(self.seen - 1).is_multiple_of(self.stride) {
+            return;
+        }
+        let m = &s.motion;
+        self.t_s.push(s.t_s);
+        self.position_m.push(m.pose.position_m);
+        self.orientation.push(m.pose.orientation);
+        self.velocity_mps.push(m.velocity_mps);
+        self.acceleration_mps2.push(m.acceleration_mps2);
+        self.angular_velocity_rps.push(m.angular_velocity_rps);
+        self.angular_acceleration_rps2
+            .push(m.angular_acceleration_rps2);
+        self.tension_n
+            .push(s.tensions.map(|t| t.tension_n[..s.kin.n].to_vec()));
+    }
+}
+
+/// `[lo, hi]` of `values` padded by 5 %, never empty.
+fn padded(values: impl IntoIterator<Item = f64>) -> Range<f64> {
+    let (lo, hi) = values
+        .into_iter()
+        .filter(|v| v.is_finite())
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| {
+            (a.min(v), b.max(v))
+        });
+    if !lo.is_finite() {
+        return -1.0..1.0;
+    }
+    let pad = ((hi - lo) * 0.05).max(1e-3 * (1.0 + lo.abs().max(hi.abs())));
+    (lo - pad)..(hi + pad)
+}
+
+/// Widen `x` or `y` so one metre is as long on both axes of a `w × h` area.
+fn equal_aspect(x: Range<f64>, y: Range<f64>, w: f64, h: f64) -> (Range<f64>, Range<f64>) {
+    let (dx, dy) = (x.end - x.start, y.end - y.start);
+    let (cx, cy) = (0.5 * (x.start + x.end), 0.5 * (y.start + y.end));
+    let scale = (dx / w).max(dy / h);
+    let (hx, hy) = (0.5 * scale * w, 0.5 * scale * h);
+    ((cx - hx)..(cx + hx), (cy - hy)..(cy + hy))
+}
+
+fn legend_line(color: RGBColor) -> impl Fn((i32, i32)) -> PathElement<(i32, i32)> {
+    move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], color.stroke_width(2))
+}
+
+fn finish_legend<'a, 'b: 'a>(
+    chart: &mut Chart<'a, 'b>,
+    position: SeriesLabelPosition,
+) -> PlotResult {
+    chart
+        .configure_series_labels()
+        .position(position)
+        .background_style(WHITE.mix(0.85))
+        .border_style(BLACK.mix(0.5))
+        .label_font((FONT, 13))
+        .draw()
+        .map_err(perr)
+}
+
+/// Tensions of all cables against time (Figs. 2.7, 5.6a, 6.7, 7.5): one
+/// line per cable, the admissible minimum (and maximum, if in range),
+/// dashed segment boundaries, and the verified minimum as a dot.
+pub fn tensions_svg(series: &Series, v: &Verification, title: &str) -> PlotResult<String> {
+    let mut out = String::new();
+    {
+        let root = SVGBackend::with_string(&mut out, (960, 540)).into_drawing_area();
+        root.fill(&WHITE).map_err(perr)?;
+        let n = series
+            .tension_n
+            .iter()
+            .flatten()
+            .map(Vec::len)
+            .next()
+            .unwrap_or(0);
+        let all = series.tension_n.iter().flatten().flatten().copied();
+        let mut y = padded(all.chain([v.min_tension_limit_n, v.min_tension.value_n]));
+        if v.max_tension_limit_n.is_finite() && v.max_tension_limit_n < y.end * 1.5 {
+            y = padded([y.start, y.end, v.max_tension_limit_n]);
+        }
+        let x = 0.0..v.duration_s.max(1e-9);
+        let mut chart = ChartBuilder::on(&root)
+            .caption(title, (FONT, 22))
+            .margin(14)
+            .x_label_area_size(46)
+            .y_label_area_size(64)
+            .build_cartesian_2d(x.clone(), y.clone())
+            .map_err(perr)?;
+        chart
+            .configure_mesh()
+            .x_desc("time t [s]")
+            .y_desc("cable tension f [N]")
+            .axis_desc_style((FONT, 16))
+            .label_style((FONT, 13))
+            .light_line_style(WHITE.mix(0.0))
+            .draw()
+            .map_err(perr)?;
+        for s in v.segments.iter().skip(1) {
+            chart
+                .draw_series(DashedLineSeries::new(
+                    [(s.start_s, y.start), (s.start_s, y.end)],
+                    6,
+                    4,
+                    GUIDE_COLOR.stroke_width(1),
+                ))
+                .map_err(perr)?;
+        }
+        for j in 0..n {
+            let color = CABLE_COLORS[j % CABLE_COLORS.len()];
+            let pts = series
+                .t_s
+                .iter()
+                .zip(&series.tension_n)
+                .filter_map(|(t, f)| f.as_ref().map(|f| (*t, f[j])));
+            chart
+                .draw_series(LineSeries::new(pts, color.stroke_width(2)))
+                .map_err(perr)?
+                .label(format!("cable {}", j + 1))
+                .legend(legend_line(color));
+        }
+        chart
+            .draw_series(DashedLineSeries::new(
+                [
+                    (x.start, v.min_tension_limit_n),
+                    (x.end, v.min_tension_limit_n),
+                ],
+                8,
+                5,
+                LIMIT_COLOR.stroke_width(2),
+            ))
+            .map_err(perr)?
+            .label(format!("minimum {:.3} N", v.min_tension_limit_n))
+            .legend(legend_line(LIMIT_COLOR));
+        if v.max_tension_limit_n.is_finite() && v.max_tension_limit_n < y.end {
+            chart
+                .draw_series(DashedLineSeries::new(
+                    [
+                        (x.start, v.max_tension_limit_n),
+                        (x.end, v.max_tension_limit_n),
+                    ],
+                    8,
+                    5,
+                    LIMIT_COLOR.stroke_width(2),
+                ))
+                .map_err(perr)?
+                .label(format!("maximum {:.3} N", v.max_tension_limit_n))
+                .legend(legend_line(LIMIT_COLOR));
+        }
+        if v.min_tension.value_n.is_finite() {
+            let m = v.min_tension;
+            chart
+                .draw_series([Circle::new((m.t_s, m.value_n), 5, BLACK.filled())])
+                .map_err(perr)?
+                .label(format!(
+                    "verified min {:.4} N (cable {}, t = {:.3} s)",
+                    m.value_n, m.cable, m.t_s
+                ))
+                .legend(|(x, y)| Circle::new((x + 10, y), 4, BLACK.filled()));
+        }
+        finish_legend(&mut chart, SeriesLabelPosition::UpperRight)?;
+        root.present().map_err(perr)?;
+    }
+    Ok(out)
+}
+
+fn component_panel(
+    area: &DrawingArea<SVGBackend<'_>, Shift>,
+    t: &[f64],
+    values: &[Vector3<f64>],
+    title: &str,
+    y_desc: &str,
+    names: [&str; 3],
+    boundaries: &[f64],
+) -> PlotResult {
+    let x = padded(t.iter().copied());
+    let x = t.first().copied().unwrap_or(0.0)..x.end.max(1e-9);
+    let y = padded(values.iter().flat_map(|v| [v.x, v.y, v.z]));
+    let mut chart = ChartBuilder::on(area)
+        .caption(title, (FONT, 17))
+        .margin(10)
+        .x_label_area_size(40)
+        .y_label_area_size(60)
+        .build_cartesian_2d(x, y.clone())
+        .map_err(perr)?;
+    chart
+        .configure_mesh()
+        .x_desc("time t [s]")
+        .y_desc(y_desc)
+        .axis_desc_style((FONT, 14))
+        .label_style((FONT, 12))
+        .light_line_style(WHITE.mix(0.0))
+        .draw()
+        .map_err(perr)?;
+    for &b in boundaries {
+        chart
+            .draw_series(DashedLineSeries::new(
+                [(b, y.start), (b, y.end)],
+                6,
+                4,
+                GUIDE_COLOR.stroke_width(1),
+            ))
+            .map_err(perr)?;
+    }
+    for (k, name) in names.into_iter().enumerate() {
+        let color = AXIS_COLORS[k];
+        chart
+            .draw_series(LineSeries::new(
+                t.iter().zip(values).map(|(t, v)| (*t, v[k])),
+                color.stroke_width(2),
+            ))
+            .map_err(perr)?
+            .label(name)
+            .legend(legend_line(color));
+    }
+    finish_legend(&mut chart, SeriesLabelPosition::UpperRight)
+}
+
+/// Velocity and acceleration against time, translational and, for rigid
+/// platforms, angular in the body frame (Figs. 5.6b, 6.9, 7.6).
+pub fn motion_svg(
+    series: &Series,
+    robot: &Robot,
+    v: &Verification,
+    title: &str,
+) -> PlotResult<String> {
+    let mut out = String::new();
+    {
+        let rigid = robot.kind != PlatformKind::PointMass;
+        let h = if rigid { 820 } else { 460 };
+        let root = SVGBackend::with_string(&mut out, (1100, h)).into_drawing_area();
+        root.fill(&WHITE).map_err(perr)?;
+        let root = root.titled(title, (FONT, 22)).map_err(perr)?;
+        let rows = if rigid { 2 } else { 1 };
+        let panels = root.split_evenly((rows, 2));
+        let b: Vec<f64> = v.segments.iter().skip(1).map(|s| s.start_s).collect();
+        let t = &series.t_s;
+        let xyz = ["x", "y", "z"];
+        component_panel(
+            &panels[0],
+            t,
+            &series.velocity_mps,
+            "velocity",
+            "velocity v [m/s]",
+            xyz,
+            &b,
+        )?;
+        component_panel(
+            &panels[1],
+            t,
+            &series.acceleration_mps2,
+            "acceleration",
+            "acceleration a [m/s²]",
+            xyz,
+            &b,
+        )?;
+        if rigid {
+            let body = ["ω_x (body)", "ω_y (body)", "ω_z (body)"];
+            component_panel(
+                &panels[2],
+                t,
+                &series.angular_velocity_rps,
+                "angular velocity",
+                "ω [rad/s]",
+                body,
+                &b,
+            )?;
+            let body = ["ω̇_x (body)", "ω̇_y (body)", "ω̇_z (body)"];
+            component_panel(
+                &panels[3],
+                t,
+                &series.angular_acceleration_rps2,
+                "angular acceleration",
+                "ω̇ [rad/s²]",
+                body,
+                &b,
+            )?;
+        }
+        root.present().map_err(perr)?;
+    }
+    Ok(out)
+}
+
+/// A 2-D projection for the path views: plot `(h, v)` of a fixed-frame point.
+#[derive(Debug, Clone, Copy)]
+struct Projection {
+    h: fn(&Vector3<f64>) -> f64,
+    v: fn(&Vector3<f64>) -> f64,
+    h_desc: &'static str,
+    v_desc: &'static str,
+    title: &'static str,
+    /// Slices lie in the view plane (drawn as loops), else edge-on (the
+    /// workspace is drawn as the outline through the slices' extremes).
+    in_plane: bool,
+}
+
+const TOP: Projection = Projection {
+    h: |p| p.x,
+    v: |p| p.y,
+    h_desc: "x [m]",
+    v_desc: "y [m]",
+    title: "top view",
+    in_plane: true,
+};
+const SIDE: Projection = Projection {
+    h: |p| p.x,
+    v: |p| p.z,
+    h_desc: "x [m]",
+    v_desc: "z [m]",
+    title: "side view",
+    in_plane: false,
+};
+/// The Ch. 3 plane drawn upright: `y` across, `x` (down) downwards.
+const PLANE: Projection = Projection {
+    h: |p| p.y,
+    v: |p| -p.x,
+    h_desc: "y [m]",
+    v_desc: "−x [m] (x points down)",
+    title: "motion plane",
+    in_plane: true,
+};
+
+/// Instants at which the planar platform is drawn.
+const PLATFORM_INSTANTS: usize = 9;
+
+#[allow(clippy::too_many_arguments)]
+fn path_panel(
+    area: &DrawingArea<SVGBackend<'_>, Shift>,
+    size: (f64, f64),
+    proj: Projection,
+    robot: &Robot,
+    view: &View,
+    series: &Series,
+    legend: bool,
+) -> PlotResult {
+    let pt = |p: &Vector3<f64>| ((proj.h)(p), (proj.v)(p));
+    let anchors: Vec<(f64, f64)> = robot.cables.iter().map(|c| pt(&c.base_m)).collect();
+    let path: Vec<(f64, f64)> = view.path_m.iter().map(pt).collect();
+    let mut slices: Vec<Vec<(f64, f64)>> = view
+        .workspace
+        .iter()
+        .map(|s| s.boundary_m.iter().map(pt).collect())
+        .collect();
+    if !proj.in_plane {
+        slices = vec![edge_on_outline(&slices)];
+    }
+    let marks: Vec<(f64, f64)> = view.markers.iter().map(|m| pt(&m.position_m)).collect();
+    let all = || anchors.iter().chain(&path).chain(&marks);
+    let (x, y) = equal_aspect(
+        padded(all().map(|p| p.0)),
+        padded(all().map(|p| p.1)),
+        size.0 - 90.0,
+        size.1 - 90.0,
+    );
+    let mut chart = ChartBuilder::on(area)
+        .caption(proj.title, (FONT, 17))
+        .margin(10)
+        .x_label_area_size(40)
+        .y_label_area_size(56)
+        .build_cartesian_2d(x, y)
+        .map_err(perr)?;
+    chart
+        .configure_mesh()
+        .x_desc(proj.h_desc)
+        .y_desc(proj.v_desc)
+        .axis_desc_style((FONT, 14))
+        .label_style((FONT, 12))
+        .light_line_style(WHITE.mix(0.0))
+        .draw()
+        .map_err(perr)?;
+    for (i, s) in slices.iter().enumerate() {
+        let closed: Vec<(f64, f64)> = s.iter().chain(s.first()).copied().collect();
+        let series = chart
+            .draw_series(LineSeries::new(
+                closed,
+                WORKSPACE_COLOR.mix(0.8).stroke_width(1),
+            ))
+            .map_err(perr)?;
+        if i == 0 {
+            series
+                .label("static workspace")
+                .legend(legend_line(WORKSPACE_COLOR));
+        }
+    }
+    if robot.kind == PlatformKind::Planar {
+        draw_platform_instants(&mut chart, robot, series, &pt)?;
+    }
+    chart
+        .draw_series(LineSeries::new(path, PATH_COLOR.stroke_width(2)))
+        .map_err(perr)?
+        .label("path")
+        .legend(legend_line(PATH_COLOR));
+    chart
+        .draw_series(
+            anchors
+                .iter()
+                .map(|p| TriangleMarker::new(*p, 7, ANCHOR_COLOR.filled())),
+        )
+        .map_err(perr)?
+        .label("anchors")
+        .legend(|(x, y)| TriangleMarker::new((x + 10, y), 5, ANCHOR_COLOR.filled()));
+    chart
+        .draw_series(anchors.iter().enumerate().map(|(j, p)| {
+            Text::new(
+                format!("B{}", j + 1),
+                *p,
+                (FONT, 13).into_font().color(&ANCHOR_COLOR),
+            )
+        }))
+        .map_err(perr)?;
+    draw_markers(&mut chart, &view.markers, &marks)?;
+    if legend {
+        finish_legend(&mut chart, SeriesLabelPosition::UpperRight)?;
+    }
+    Ok(())
+}
+
+/// One legend entry per marker kind present; labels beside the points.
+fn draw_markers(chart: &mut Chart<'_, '_>, markers: &[Marker], at: &[(f64, f64)]) -> PlotResult {
+    let mut kinds: Vec<crate::view::MarkerKind> = markers.iter().map(|m| m.kind).collect();
+    kinds.dedup();
+    for kind in kinds {
+        let (r, g, b) = kind.rgb();
+        let color = RGBColor(r, g, b);
+        let pts: Vec<((f64, f64), &Marker)> = at
+            .iter()
+            .zip(markers)
+            .filter(|(_, m)| m.kind == kind)
+            .map(|(p, m)| (*p, m))
+            .collect();
+        chart
+            .draw_series(pts.iter().map(|(p, _)| Circle::new(*p, 5, color.filled())))
+            .map_err(perr)?
+            .label(kind.name())
+            .legend(move |(x, y)| Circle::new((x + 10, y), 4, color.filled()));
+        chart
+            .draw_series(
+                pts.iter().map(|(p, m)| {
+                    Text::new(m.label.clone(), *p, (FONT, 12).into_font().color(&color))
+                }),
+            )
+            .map_err(perr)?;
+    }
+    Ok(())
+}
+
+/// The planar platform (attachment segment/polygon) and its cables at
+/// [`PLATFORM_INSTANTS`] evenly spaced instants (Figs. 3.8, 3.10).
+fn draw_platform_instants(
+    chart: &mut Chart<'_, '_>,
+    robot: &Robot,
+    series: &Series,
+    pt: &dyn Fn(&Vector3<f64>) -> (f64, f64),
+) -> PlotResult {
+    let n = series.t_s.len();
+    if n == 0 {
+        return Ok(());
+    }
+    let body = RGBColor(90, 90, 100);
+    for k in 0..PLATFORM_INSTANTS {
+        let i = (k * (n - 1)) / (PLATFORM_INSTANTS - 1).max(1);
+        let (p, q) = (series.position_m[i], series.orientation[i]);
+        let attach: Vec<(f64, f64)> = robot
+            .cables
+            .iter()
+            .map(|c| pt(&(p + q * c.attach_m)))
+            .collect();
+        let cables: Vec<Vec<(f64, f64)>> = robot
+            .cables
+            .iter()
+            .zip(&attach)
+            .map(|(c, a)| vec![pt(&c.base_m), *a])
+            .collect();
+        for c in cables {
+            chart
+                .draw_series(LineSeries::new(c, GUIDE_COLOR.mix(0.5).stroke_width(1)))
+                .map_err(perr)?;
+        }
+        let mut outline = attach.clone();
+        outline.sort_by(|a, b| a.0.total_cmp(&b.0));
+        let s = chart
+            .draw_series(LineSeries::new(outline, body.stroke_width(3)))
+            .map_err(perr)?;
+        if k == 0 {
+            s.label(format!("platform at {PLATFORM_INSTANTS} instants"))
+                .legend(legend_line(body));
+        }
+    }
+    Ok(())
+}
+
+/// Top and side view of the path (Figs. 5.4, 6.5, 7.7) with the anchors,
+/// the static workspace slices and the markers; for a planar robot the
+/// motion plane with the platform drawn at several instants (Figs. 3.8, 3.10).
+pub fn path_svg(series: &Series, robot: &Robot, view: &View, title: &str) -> PlotResult<String> {
+    let mut out = String::new();
+    {
+        let planar = robot.kind == PlatformKind::Planar;
+        let (w, h) = if planar {
+            (720u32, 640u32)
+        } else {
+            (1200, 600)
+        };
+        let root = SVGBackend::with_string(&mut out, (w, h)).into_drawing_area();
+        root.fill(&WHITE).map_err(perr)?;
+        let root = root.titled(title, (FONT, 22)).map_err(perr)?;
+        let panel_h = h as f64 - 40.0;
+        if planar {
+            path_panel(&root, (w as f64, panel_h), PLANE, robot, view, series, true)?;
+        } else {
+            let (a, b) = root.split_horizontally(w / 2);
+            let half = (w as f64 / 2.0, panel_h);
+            path_panel(&a, half, TOP, robot, view, series, true)?;
+            path_panel(&b, half, SIDE, robot, view, series, false)?;
+        }
+        root.present().map_err(perr)?;
+    }
+    Ok(out)
+}
+
+/// A region to draw as a filled polygon (attainable or intermediate-point
+/// region, Figs. 5.3, 5.5, 6.8), in the horizontal plane.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Region {
+    pub label: String,
+    /// Boundary points `(x, y)` [m], in order.
+    pub boundary_m: Vec<(f64, f64)>,
+    pub rgb: (u8, u8, u8),
+}
+
+/// Regions as translucent filled polygons with the points of interest.
+pub fn regions_svg(
+    regions: &[Region],
+    points: &[Marker],
+    robot: &Robot,
+    title: &str,
+) -> PlotResult<String> {
+    let mut out = String::new();
+    {
+        let (w, h) = (760u32, 700u32);
+        let root = SVGBackend::with_string(&mut out, (w, h)).into_drawing_area();
+        root.fill(&WHITE).map_err(perr)?;
+        let anchors: Vec<(f64, f64)> = robot
+            .cables
+            .iter()
+            .map(|c| (c.base_m.x, c.base_m.y))
+            .collect();
+        let marks: Vec<(f64, f64)> = points
+            .iter()
+            .map(|m| (m.position_m.x, m.position_m.y))
+            .collect();
+        let all = || {
+            regions
+                .iter()
+                .flat_map(|r| r.boundary_m.iter())
+                .chain(&anchors)
+                .chain(&marks)
+        };
+        let (x, y) = equal_aspect(
+            padded(all().map(|p| p.0)),
+            padded(all().map(|p| p.1)),
+            w as f64 - 90.0,
+            h as f64 - 130.0,
+        );
+        let mut chart = ChartBuilder::on(&root)
+            .caption(title, (FONT, 22))
+            .margin(14)
+            .x_label_area_size(44)
+            .y_label_area_size(60)
+            .build_cartesian_2d(x, y)
+            .map_err(perr)?;
+        chart
+            .configure_mesh()
+            .x_desc("x [m]")
+            .y_desc("y [m]")
+            .axis_desc_style((FONT, 15))
+            .label_style((FONT, 12))
+            .light_line_style(WHITE.mix(0.0))
+            .draw()
+            .map_err(perr)?;
+        for r in regions {
+            let color = RGBColor(r.rgb.0, r.rgb.1, r.rgb.2);
+            chart
+                .draw_series([Polygon::new(r.boundary_m.clone(), color.mix(0.35).filled())])
+                .map_err(perr)?
+                .label(r.label.clone())
+                .legend(move |(x, y)| {
+                    Rectangle::new([(x, y - 5), (x + 20, y + 5)], color.mix(0.5).filled())
+                });
+            let closed: Vec<(f64, f64)> = r
+                .boundary_m
+                .iter()
+                .chain(r.boundary_m.first())
+                .copied()
+                .collect();
+            chart
+                .draw_series(LineSeries::new(closed, color.stroke_width(1)))
+                .map_err(perr)?;
+        }
+        chart
+            .draw_series(
+                anchors
+                    .iter()
+                    .map(|p| TriangleMarker::new(*p, 7, ANCHOR_COLOR.filled())),
+            )
+            .map_err(perr)?
+            .label("anchors")
+            .legend(|(x, y)| TriangleMarker::new((x + 10, y), 5, ANCHOR_COLOR.filled()));
+        draw_markers(&mut chart, points, &marks)?;
+        finish_legend(&mut chart, SeriesLabelPosition::UpperRight)?;
+        root.present().map_err(perr)?;
+    }
+    Ok(out)
+}
+
+/// One transition's `(δ, T_min)` curve (Fig. 7.4).
+#[derive(Debug, Clone, PartialEq)]
+pub struct SweepCurve {
+    pub label: String,
+    /// `(departure phase ω δ [rad], T_min [s])`; `None` where no feasible `T` was found.
+    pub points: Vec<(f64, Option<f64>)>,
+    /// The chosen optimum `(phase, T)`.
+    pub chosen: (f64, f64),
+}
+
+/// `T_min` against the departure phase for each transition, the chosen
+/// optimum marked (Fig. 7.4).
+pub fn sweep_svg(curves: &[SweepCurve], title: &str) -> PlotResult<String> {
+    let mut out = String::new();
+    {
+        let root = SVGBackend::with_string(&mut out, (960, 540)).into_drawing_area();
+        root.fill(&WHITE).map_err(perr)?;
+        let ts = curves
+            .iter()
+            .flat_map(|c| c.points.iter().filter_map(|p| p.1).chain([c.chosen.1]));
+        let y = padded(ts.chain([0.0]));
+        let x = padded(
+            curves
+                .iter()
+                .flat_map(|c| c.points.iter().map(|p| p.0))
+                .chain([0.0]),
+        );
+        let mut chart = ChartBuilder::on(&root)
+            .caption(title, (FONT, 22))
+            .margin(14)
+            .x_label_area_size(46)
+            .y_label_area_size(64)
+            .build_cartesian_2d(x, y)
+            .map_err(perr)?;
+        chart
+            .configure_mesh()
+            .x_desc("departure phase ωδ [rad]")
+            .y_desc("shortest feasible duration T_min [s]")
+            .axis_desc_style((FONT, 16))
+            .label_style((FONT, 13))
+            .light_line_style(WHITE.mix(0.0))
+            .draw()
+            .map_err(perr)?;
+        for (k, c) in curves.iter().enumerate() {
+            let color = CABLE_COLORS[k % CABLE_COLORS.len()];
+            // Break the line where no feasible T exists.
+            let mut runs: Vec<Vec<(f64, f64)>> = vec![Vec::new()];
+            for p in &c.points {
+                match (p.1, runs.last_mut()) {
+                    (Some(t), Some(r)) => r.push((p.0, t)),
+                    _ => runs.push(Vec::new()),
+                }
+            }
+            runs.retain(|r| !r.is_empty());
+            for (i, r) in runs.into_iter().enumerate() {
+                let s = chart
+                    .draw_series(LineSeries::new(r, color.stroke_width(2)))
+                    .map_err(perr)?;
+                if i == 0 {
+                    s.label(c.label.clone()).legend(legend_line(color));
+                }
+            }
+            chart
+                .draw_series([Cross::new(c.chosen, 7, color.stroke_width(3))])
+                .map_err(perr)?
+                .label(format!("{}: optimum T = {:.3} s", c.label, c.chosen.1))
+                .legend(move |(x, y)| Cross::new((x + 10, y), 5, color.stroke_width(2)));
+        }
+        finish_legend(&mut chart, SeriesLabelPosition::UpperRight)?;
+        root.present().map_err(perr)?;
+    }
+    Ok(out)
+}
+
+/// The plots `plan` writes for every trajectory: `(file name, SVG)`.
+pub fn plan_plots(
+    series: &Series,
+    robot: &Robot,
+    view: &View,
+    v: &Verification,
+    name: &str,
+) -> PlotResult<Vec<(String, String)>> {
+    Ok(vec![
+        (
+            "tensions.svg".into(),
+            tensions_svg(series, v, &format!("Cable tensions — {name}"))?,
+        ),
+        (
+            "motion.svg".into(),
+            motion_svg(series, robot, v, &format!("Platform motion — {name}"))?,
+        ),
+        (
+            "path.svg".into(),
+            path_svg(
+                series,
+                robot,
+                view,
+                &format!("Path and static workspace — {name}"),
+            )?,
+        ),
+    ])
+}
