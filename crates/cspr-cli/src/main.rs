@@ -42,6 +42,9 @@ enum Command {
         #[arg(short, long)]
         quiet: bool,
     },
+    /// Print the JSON Schema of the spec (point your editor at it for
+    /// completion and checks: `cspr schema > cspr-spec.schema.json`).
+    Schema,
 }
 
 /// A failure with its exit code.
@@ -102,6 +105,11 @@ fn main() -> ExitCode {
     };
     let result = match cli.command {
         Command::Plan { spec, out, quiet } => run_plan(&spec, &out, quiet),
+        Command::Schema => {
+            let schema = cspr_plan::schema::spec_schema();
+            print!("{}", String::from_utf8_lossy(&output::json_bytes(&schema)));
+            Ok(true)
+        }
     };
     match result {
         Ok(true) => ExitCode::SUCCESS,

@@ -265,3 +265,16 @@ fn usage_errors_exit_2() {
         Some(0)
     );
 }
+
+#[test]
+fn schema_prints_the_spec_schema() {
+    let out = cspr().arg("schema").output().unwrap();
+    assert_eq!(out.status.code(), Some(0));
+    let schema: Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(schema["title"], json!("cspr spec"));
+    assert_eq!(
+        schema["$schema"],
+        json!("https://json-schema.org/draft/2020-12/schema")
+    );
+    assert!(schema["properties"]["trajectory"].is_object());
+}

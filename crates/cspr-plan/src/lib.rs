@@ -12,7 +12,8 @@
 //! - [`view`]: the overlays every picture shows (path, static workspace, markers);
 //! - [`scene`]: the robot drawn as Foxglove scene entities;
 //! - [`recording`]: `trajectory.mcap` from the verification's samples;
-//! - [`plots`]: SVG plots (tensions, motion, path, regions, transition sweeps).
+//! - [`plots`]: SVG plots (tensions, motion, path, regions, transition sweeps);
+//! - [`schema`]: the spec's JSON Schema (`cspr schema`).
 
 pub mod document;
 pub mod foxglove;
@@ -21,6 +22,7 @@ pub mod recording;
 pub mod report;
 pub mod resolve;
 pub mod scene;
+pub mod schema;
 pub mod spec;
 pub mod view;
 

@@ -5,6 +5,7 @@
 use cspr_core::robot::{Cable, PlatformKind, Robot, RobotError};
 use cspr_core::{Pose, quat};
 use nalgebra::{Matrix3, UnitQuaternion, Vector3};
+use schemars::JsonSchema;
 use serde::Deserialize;
 use serde::de::DeserializeOwned;
 use serde_json::Value;
@@ -71,20 +72,36 @@ pub fn parse_json(text: &str) -> Result<Value, SpecError> {
 
 // ---------------------------------------------------------------- raw types
 
-#[derive(Debug, Deserialize)]
+/// A cspr spec: which robot, which trajectory, how densely to verify it.
+#[derive(Debug, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
-struct RawSpec {
+#[schemars(title = "cspr spec")]
+pub(crate) struct RawSpec {
+    /// Where editors find this schema (ignored by cspr), e.g. `cspr-spec.schema.json`.
+    #[serde(default, rename = "$schema")]
+    _schema: Option<String>,
+    /// A preset name, a preset with options, or a full robot description.
+    #[schemars(schema_with = "crate::schema::robot")]
     robot: Value,
+    /// The motion to plan; `type` selects the family.
+    #[schemars(schema_with = "crate::schema::trajectory")]
     trajectory: Value,
+    /// Verification sample rate [Hz] (default 1000).
     #[serde(default)]
+    #[schemars(range(min = 1, max = 100000))]
     sample_rate_hz: Option<f64>,
+    /// Smallest admissible cable tension [N] (default 0).
     #[serde(default)]
+    #[schemars(range(min = 0))]
     min_tension_n: Option<f64>,
 }
 
-#[derive(Debug, Deserialize)]
+/// A preset robot with options.
+#[derive(Debug, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
-struct RawPreset {
+#[schemars(rename = "Preset")]
+pub(crate) struct RawPreset {
+    #[schemars(schema_with = "crate::schema::preset_name")]
     preset: String,
     /// laval-6dof: distance of the centre of mass below the attachment plane [m].
     #[serde(default)]
@@ -92,48 +109,76 @@ struct RawPreset {
     /// laval-planar: platform half-span L [m].
     #[serde(default)]
     l_m: Option<f64>,
+    /// Largest admissible cable tension [N].
     #[serde(default)]
     max_tension_n: Option<f64>,
 }
 
-#[derive(Debug, Deserialize)]
+/// A robot described in full: as many cables as degrees of freedom (3, 3, 6).
+#[derive(Debug, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
-struct RawRobot {
+#[schemars(rename = "CustomRobot")]
+pub(crate) struct RawRobot {
     platform: RawPlatform,
+    /// One entry per cable, numbered from 1.
+    #[schemars(length(min = 3, max = 6))]
     cables: Vec<RawCable>,
+    /// Largest admissible cable tension [N] (default unlimited).
     #[serde(default)]
     max_tension_n: Option<f64>,
+    /// Magnitude of gravity [m/s²] (default 9.81; −z, or +x for planar robots).
     #[serde(default)]
     gravity_mps2: Option<f64>,
 }
 
-#[derive(Debug, Deserialize)]
+/// The moving platform.
+#[derive(Debug, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
+#[schemars(rename = "Platform")]
 struct RawPlatform {
     #[serde(rename = "type")]
+    #[schemars(schema_with = "crate::schema::platform_type")]
     kind: String,
+    /// Mass [kg].
     mass_kg: f64,
+    /// Inertia about the centre of mass, moving frame [kg·m²]: `I_zz`
+    /// (planar), `[I_xx, I_yy, I_zz]` or a 3×3 matrix (rigid).
     #[serde(default)]
+    #[schemars(schema_with = "crate::schema::inertia")]
     inertia_kgm2: Option<Value>,
 }
 
-#[derive(Debug, Deserialize)]
+/// One cable.
+#[derive(Debug, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
+#[schemars(rename = "Cable")]
 struct RawCable {
+    /// Base anchor `b_j`, fixed frame [m]: `[x, y, z]`, planar `[x, y]` (x down).
+    #[schemars(length(min = 2, max = 3))]
     base: Vec<f64>,
+    /// Platform attachment `a_j`, moving frame [m] (not for point masses).
     #[serde(default)]
+    #[schemars(length(min = 2, max = 3))]
     attach: Option<Vec<f64>>,
 }
 
-#[derive(Debug, Deserialize)]
+/// `p(t) = p_s + c cos ωt + s sin ωt` (Eq. 2.11); give one shape: `cos`/`sin`, `line`, `circle` or `ellipse`.
+#[derive(Debug, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
-struct RawPeriodic {
+#[schemars(rename = "Periodic")]
+pub(crate) struct RawPeriodic {
     #[serde(rename = "type")]
     _kind: String,
+    /// Centre `p_s` [m] (the equilibrium of the natural motion).
+    #[schemars(length(min = 2, max = 3))]
     center: Vec<f64>,
+    /// Cosine amplitude vector `c` [m].
     #[serde(default)]
+    #[schemars(length(min = 2, max = 3))]
     cos: Option<Vec<f64>>,
+    /// Sine amplitude vector `s` [m].
     #[serde(default)]
+    #[schemars(length(min = 2, max = 3))]
     sin: Option<Vec<f64>>,
     #[serde(default)]
     line: Option<RawLine>,
@@ -141,33 +186,44 @@ struct RawPeriodic {
     circle: Option<RawCircle>,
     #[serde(default)]
     ellipse: Option<RawEllipse>,
+    /// Number of periods (default 1).
     #[serde(default)]
     cycles: Option<f64>,
+    /// Frequency override [rad/s] (default: the natural frequency ω_n; turns the guarantee off).
     #[serde(default)]
     omega_rad_s: Option<f64>,
+    /// Period override [s] (instead of `omega_rad_s`).
     #[serde(default)]
     period_s: Option<f64>,
+    /// Constant orientation (rigid or planar platforms).
     #[serde(default)]
+    #[schemars(with = "Option<RawOrientation>")]
     orientation: Option<Value>,
 }
 
-#[derive(Debug, Deserialize)]
+/// A straight line through the centre.
+#[derive(Debug, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
+#[schemars(rename = "Line")]
 struct RawLine {
     direction: Vec<f64>,
     amplitude_m: f64,
 }
 
-#[derive(Debug, Deserialize)]
+/// A circle about the centre (horizontal unless `normal` is given).
+#[derive(Debug, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
+#[schemars(rename = "Circle")]
 struct RawCircle {
     radius_m: f64,
     #[serde(default)]
     normal: Option<Vec<f64>>,
 }
 
-#[derive(Debug, Deserialize)]
+/// The ellipse of Eq. 4.45.
+#[derive(Debug, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
+#[schemars(rename = "Ellipse")]
 struct RawEllipse {
     major_m: f64,
     minor_m: f64,
@@ -177,8 +233,10 @@ struct RawEllipse {
     vertical_m: f64,
 }
 
-#[derive(Debug, Deserialize)]
+/// An orientation: exactly one of `quaternion` [w, x, y, z], `tilt_torsion_rad` [φ, θ, σ] or `theta_rad` (planar).
+#[derive(Debug, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
+#[schemars(rename = "Orientation")]
 struct RawOrientation {
     #[serde(default)]
     quaternion: Option<Vec<f64>>,
@@ -270,6 +328,10 @@ fn vector(path: &str, v: &[f64], kind: PlatformKind) -> Result<Vector3<f64>, Spe
 }
 
 const PRESETS: &str = "`laval-3dof`, `laval-planar` or `laval-6dof`";
+/// The robot presets (see [`PRESETS`] for the message form).
+pub const PRESET_NAMES: [&str; 3] = ["laval-3dof", "laval-planar", "laval-6dof"];
+/// The platform types of a custom robot.
+pub const PLATFORM_TYPES: [&str; 3] = ["point_mass", "planar", "rigid"];
 
 fn preset(name: &str, raw: &RawPreset, path: &str) -> Result<Robot, SpecError> {
     let mut robot = match name {

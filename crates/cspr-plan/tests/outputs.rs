@@ -1,7 +1,9 @@
 //! The outputs of `plan` for every shipped example, read back:
 //! - `mcap_round_trip`: every channel's schema name and encodings, message
 //!   counts against the samples, every message valid under its channel's schema;
-//! - `svg`: every plot is well-formed XML with the expected data series.
+//! - `svg`: every plot is well-formed XML with the expected data series;
+//! - `schema`: every example validates against `cspr schema`; typos fail
+//!   with their path.
 
 use cspr_plan::foxglove::{
     CABLE_SAMPLE, FRAME_TRANSFORM, MESSAGE_ENCODING, SCENE_UPDATE, SCHEMA_ENCODING,
@@ -152,5 +154,86 @@ mod svg {
             let outlines = v.get(&hex(2)).copied().unwrap_or(0);
             assert_eq!(outlines, slices, "{name}: workspace {v:?}");
         }
+    }
+}
+
+mod schema {
+    use super::*;
+    use serde_json::json;
+
+    fn validator() -> jsonschema::Validator {
+        jsonschema::validator_for(&cspr_plan::schema::spec_schema()).unwrap()
+    }
+
+    #[test]
+    fn every_example_validates() {
+        let v = validator();
+        for path in examples() {
+            let spec: Value =
+                serde_json::from_str(&std::fs::read_to_string(&path).unwrap()).unwrap();
+            let errors: Vec<String> = v
+                .iter_errors(&spec)
+                .map(|e| format!("{}: {e}", e.instance_path()))
+                .collect();
+            assert!(errors.is_empty(), "{}: {errors:?}", path.display());
+        }
+    }
+
+    /// Whatever the schema rejects, `validate` rejects too (and the other way
+    /// round for these cases), at the same path.
+    #[test]
+    fn typos_and_wrong_values_fail_with_their_path() {
+        let v = validator();
+        let base = json!({"robot": "laval-3dof", "trajectory": {"type": "periodic",
+            "center": [0, 0, -1.2], "sin": [0.8, 0, 0], "cycles": 2}});
+        assert!(v.is_valid(&base));
+        let cases = [
+            ("/trajectory", json!({"cyles": 3}), "cyles"),
+            ("", json!({"sample_rate": 10}), "sample_rate"),
+            (
+                "/trajectory/circle",
+                json!({"circle": {"radius": 1.0}}),
+                "radius",
+            ),
+        ];
+        for (path, patch, word) in cases {
+            let mut spec = base.clone();
+            for (k, val) in patch.as_object().unwrap() {
+                if path.is_empty() {
+                    spec[k] = val.clone();
+                } else {
+                    spec["trajectory"][k] = val.clone();
+                }
+            }
+            let errors: Vec<(String, String)> = v
+                .iter_errors(&spec)
+                .map(|e| (e.instance_path().to_string(), e.to_string()))
+                .collect();
+            assert!(
+                errors.iter().any(|(p, m)| p == path && m.contains(word)),
+                "{path} {word}: {errors:?}"
+            );
+            assert!(
+                cspr_plan::validate(&spec).is_err(),
+                "validate accepts {spec}"
+            );
+        }
+        let mut bad_robot = base.clone();
+        bad_robot["robot"] = json!("laval-4dof");
+        assert!(
+            v.iter_errors(&bad_robot)
+                .any(|e| e.instance_path().to_string() == "/robot")
+        );
+        let mut bad_type = base.clone();
+        bad_type["trajectory"]["type"] = json!("periodical");
+        assert!(!v.is_valid(&bad_type));
+        let mut custom = base.clone();
+        custom["robot"] = json!({"platform": {"type": "point_mass", "mass_kg": 1.0},
+            "cables": [{"base": [1, 0, 0]}, {"base": [0, 1, 0]}, {"bsae": [0, -1, 0]}]});
+        assert!(
+            v.iter_errors(&custom)
+                .any(|e| e.to_string().contains("bsae")),
+            "custom robot typo"
+        );
     }
 }
