@@ -5,6 +5,7 @@
 //! error, 2 usage error.
 
 mod output;
+mod progress;
 
 use cspr_plan::spec;
 
@@ -104,7 +105,10 @@ fn main() -> ExitCode {
         }
     };
     let result = match cli.command {
-        Command::Plan { spec, out, quiet } => run_plan(&spec, &out, quiet),
+        Command::Plan { spec, out, quiet } => {
+            progress::install(quiet);
+            run_plan(&spec, &out, quiet)
+        }
         Command::Schema => {
             let schema = cspr_plan::schema::spec_schema();
             print!("{}", String::from_utf8_lossy(&output::json_bytes(&schema)));

@@ -49,6 +49,12 @@ fn every_example_plans_feasibly_with_documented_outputs() {
             String::from_utf8_lossy(&output.stderr)
         );
         assert!(stdout.contains("FEASIBLE"), "{stdout}");
+        // stderr is a pipe here: no progress bars, nothing at all.
+        assert!(
+            output.stderr.is_empty(),
+            "{}",
+            String::from_utf8_lossy(&output.stderr)
+        );
         let report = read_json(&out.path().join("report.json"));
         for key in [
             "feasible",

@@ -13,11 +13,13 @@
 //! - [`scene`]: the robot drawn as Foxglove scene entities;
 //! - [`recording`]: `trajectory.mcap` from the verification's samples;
 //! - [`plots`]: SVG plots (tensions, motion, path, regions, transition sweeps);
-//! - [`schema`]: the spec's JSON Schema (`cspr schema`).
+//! - [`schema`]: the spec's JSON Schema (`cspr schema`);
+//! - [`progress`]: progress of long computations, shown where the program chose.
 
 pub mod document;
 pub mod foxglove;
 pub mod plots;
+pub mod progress;
 pub mod recording;
 pub mod report;
 pub mod resolve;

@@ -152,12 +152,21 @@ pub fn verify_and_record(
     let mut recording =
         Recording::start(&spec.robot, &view, spec.min_tension_n).map_err(output_error)?;
     let mut csv = report::csv_header(spec.robot.cables.len());
-    let mut series = Series::new((traj.duration_s() * spec.sample_rate_hz).ceil() as usize + 1);
+    let samples = (traj.duration_s() * spec.sample_rate_hz).ceil() as u64 + 1;
+    let mut series = Series::new(samples as usize);
+    let task = crate::progress::task("verifying", samples);
+    let mut pending = 0;
     let verification = verify(&spec.robot, traj, &opts, |s| {
         report::csv_row(&mut csv, s);
         recording.record(s);
         series.push(s);
+        pending += 1;
+        if pending == 1024 {
+            task.advance(std::mem::take(&mut pending));
+        }
     });
+    task.advance(pending);
+    drop(task);
     let plots =
         plan_plots(&series, &spec.robot, &view, &verification, name).map_err(output_error)?;
     Ok(Verified {
