@@ -82,6 +82,12 @@ fn run_plan(spec_path: &Path, out: &Path, quiet: bool) -> Result<bool, Failure> 
             .into_iter()
             .map(|(n, svg)| (n, svg.into_bytes())),
     );
+    files.extend(
+        planned
+            .extra_files
+            .into_iter()
+            .map(|(n, text)| (n, text.into_bytes())),
+    );
     output::write_all(out, &files).map_err(Failure::Input)?;
     if !quiet {
         println!("cspr plan {}", spec_path.display());

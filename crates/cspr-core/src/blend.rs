@@ -195,6 +195,13 @@ fn right_jacobian(phi: &Vector3<f64>, dphi: &Vector3<f64>) -> (Matrix3<f64>, Mat
 /// `ω̇ = R_φᵀ ω̇_a − ω_φ × R_φᵀ ω_a + J_r(φ) φ̈ + J̇_r(φ) φ̇`.
 /// The blend is defined while the relative rotation stays below π.
 pub fn blend_motion(a: &Motion, b: &Motion, u: &BlendValue) -> Motion {
+    // Exactly the source before departure and the goal after arrival.
+    if *u == BlendValue::ZERO {
+        return *a;
+    }
+    if *u == BlendValue::ONE {
+        return *b;
+    }
     let s = b.pose.position_m - a.pose.position_m;
     let ds = b.velocity_mps - a.velocity_mps;
     let dds = b.acceleration_mps2 - a.acceleration_mps2;

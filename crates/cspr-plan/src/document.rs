@@ -2,10 +2,13 @@
 //! `cspr run` (and anything else) can rebuild exactly the trajectory that
 //! was verified.
 
+use cspr_core::blend::Blend;
+use cspr_core::motion::Pose;
 use cspr_core::robot::{Cable, PlatformKind, Robot, RobotError};
-use cspr_core::trajectory::{Periodic, Trajectory};
+use cspr_core::trajectory::{Periodic, Piece, Piecewise, Rest, Trajectory, Transition};
 use nalgebra::{Matrix3, Quaternion, UnitQuaternion, Vector3};
 use serde::{Deserialize, Serialize};
+use std::sync::Arc;
 
 /// Format tag written into every plan.
 pub const PLAN_FORMAT: &str = "cspr-plan/1";
@@ -157,14 +160,239 @@ impl PeriodicDoc {
 #[serde(tag = "type", rename_all = "snake_case")]
 pub enum TrajectoryDoc {
     Periodic(PeriodicDoc),
+    Sequence(SequenceDoc),
 }
 
 impl TrajectoryDoc {
-    /// Rebuild the trajectory this document describes.
+    /// Rebuild the trajectory this document describes. A document that
+    /// fails [`TrajectoryDoc::check`] builds to something that will not
+    /// verify, never to a panic.
     pub fn build(&self) -> Box<dyn Trajectory> {
         match self {
             TrajectoryDoc::Periodic(p) => Box::new(p.to_periodic()),
+            TrajectoryDoc::Sequence(s) => Box::new(s.to_piecewise()),
         }
+    }
+
+    /// Structural problems a hand-edited document may have (references out
+    /// of range, non-positive durations).
+    pub fn check(&self) -> Result<(), String> {
+        match self {
+            TrajectoryDoc::Periodic(_) => Ok(()),
+            TrajectoryDoc::Sequence(s) => s.check(),
+        }
+    }
+}
+
+/// A pose: position and `[w, x, y, z]` orientation.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PoseDoc {
+    pub position: [f64; 3],
+    pub orientation_quaternion: [f64; 4],
+}
+
+impl PoseDoc {
+    pub fn from_pose(p: &Pose) -> Self {
+        let q = p.orientation;
+        PoseDoc {
+            position: arr(&p.position_m),
+            orientation_quaternion: [q.w, q.i, q.j, q.k],
+        }
+    }
+
+    pub fn to_pose(&self) -> Pose {
+        let q = self.orientation_quaternion;
+        Pose {
+            position_m: vec3(&self.position),
+            orientation: UnitQuaternion::new_normalize(Quaternion::new(q[0], q[1], q[2], q[3])),
+        }
+    }
+}
+
+/// The blend polynomial `U(τ)` of the transitions.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum BlendDoc {
+    Quintic,
+    Septic,
+}
+
+impl From<Blend> for BlendDoc {
+    fn from(b: Blend) -> Self {
+        match b {
+            Blend::Quintic => BlendDoc::Quintic,
+            Blend::Septic => BlendDoc::Septic,
+        }
+    }
+}
+
+impl From<BlendDoc> for Blend {
+    fn from(b: BlendDoc) -> Self {
+        match b {
+            BlendDoc::Quintic => Blend::Quintic,
+            BlendDoc::Septic => Blend::Septic,
+        }
+    }
+}
+
+/// One of the motions of a sequence: the rest at the start, item `i`
+/// (from 0, as in `items`), or the rest at the end.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum MotionRef {
+    Start,
+    Item(usize),
+    End,
+}
+
+/// A transition of a sequence (Eqs. 7.7–7.8) with its chosen `δ` and `T`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TransitionDoc {
+    pub from: MotionRef,
+    pub to: MotionRef,
+    /// Global start time of the transition [s].
+    pub start_s: f64,
+    /// `δ`: departure time in the source's local time [s] (a whole number
+    /// of source periods after its arrival and cycles, plus the phase).
+    pub depart_s: f64,
+    /// Departure phase `δ_start = ω δ mod 2π` of Fig. 7.4 [rad] (0 from rest).
+    pub depart_phase_rad: f64,
+    /// `γ`: goal local time at departure [s] (0 unless the arrival phase was optimised).
+    pub goal_start_s: f64,
+    /// `T`, the optimised (minimum feasible) duration [s].
+    pub duration_s: f64,
+    /// Smallest tension along the transition alone [N].
+    pub min_tension_n: f64,
+    /// Feasibility was monotone in `T` at the chosen `δ` (Sec. 7.4.2 search).
+    pub monotone_in_duration: bool,
+    /// The `(δ, T_min)` curve written next to the plan.
+    pub curve_file: String,
+}
+
+/// A stretch of a sequence item played as is.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct HoldDoc {
+    pub item: usize,
+    pub start_s: f64,
+    /// The item's local time at the start of the stretch [s].
+    pub local_start_s: f64,
+    pub duration_s: f64,
+}
+
+/// One piece of a sequence, in time order.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "snake_case")]
+pub enum PieceDoc {
+    Transition(TransitionDoc),
+    Periodic(HoldDoc),
+}
+
+/// A transition sequence (Ch. 7): rest, periodic items, rest.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SequenceDoc {
+    pub blend: BlendDoc,
+    pub start: PoseDoc,
+    pub end: PoseDoc,
+    pub items: Vec<TrajectoryDoc>,
+    pub pieces: Vec<PieceDoc>,
+}
+
+impl SequenceDoc {
+    fn motion(&self, r: MotionRef) -> Arc<dyn Trajectory> {
+        let rest = |p: &PoseDoc| -> Arc<dyn Trajectory> {
+            Arc::new(Rest {
+                pose: p.to_pose(),
+                duration_s: 0.0,
+            })
+        };
+        match r {
+            MotionRef::Start => rest(&self.start),
+            MotionRef::End => rest(&self.end),
+            MotionRef::Item(i) => match self.items.get(i) {
+                Some(d) => Arc::from(d.build()),
+                None => rest(&self.start),
+            },
+        }
+    }
+
+    /// The piecewise trajectory of the sequence.
+    pub fn to_piecewise(&self) -> Piecewise {
+        let blend: Blend = self.blend.into();
+        let pieces: Vec<Piece> = self
+            .pieces
+            .iter()
+            .map(|p| match p {
+                PieceDoc::Transition(t) => Piece {
+                    kind: "transition".into(),
+                    trajectory: Arc::new(Transition {
+                        source: self.motion(t.from),
+                        goal: self.motion(t.to),
+                        depart_s: t.depart_s,
+                        goal_start_s: t.goal_start_s,
+                        duration_s: t.duration_s,
+                        blend,
+                    }),
+                    local_start_s: 0.0,
+                    duration_s: t.duration_s,
+                },
+                PieceDoc::Periodic(h) => Piece {
+                    kind: "periodic".into(),
+                    trajectory: self.motion(MotionRef::Item(h.item)),
+                    local_start_s: h.local_start_s,
+                    duration_s: h.duration_s,
+                },
+            })
+            .collect();
+        Piecewise::new(pieces).unwrap_or_else(|| {
+            Piecewise::new(vec![Piece {
+                kind: "rest".into(),
+                trajectory: self.motion(MotionRef::Start),
+                local_start_s: 0.0,
+                duration_s: 0.0,
+            }])
+            .expect("one piece")
+        })
+    }
+
+    fn check(&self) -> Result<(), String> {
+        if self.pieces.is_empty() {
+            return Err("a sequence needs at least one piece".into());
+        }
+        let item_ok = |i: usize| i < self.items.len();
+        for (k, p) in self.pieces.iter().enumerate() {
+            let (refs, duration) = match p {
+                PieceDoc::Transition(t) => (vec![t.from, t.to], t.duration_s),
+                PieceDoc::Periodic(h) => (vec![MotionRef::Item(h.item)], h.duration_s),
+            };
+            for r in refs {
+                if let MotionRef::Item(i) = r
+                    && !item_ok(i)
+                {
+                    return Err(format!(
+                        "pieces[{k}] refers to item {i}, but there are {} items",
+                        self.items.len()
+                    ));
+                }
+            }
+            if !(duration.is_finite() && duration >= 0.0) {
+                return Err(format!("pieces[{k}] has duration {duration}"));
+            }
+            if let PieceDoc::Transition(t) = p
+                && !(t.duration_s > 0.0)
+            {
+                return Err(format!(
+                    "pieces[{k}]: a transition needs a positive duration"
+                ));
+            }
+        }
+        for (i, item) in self.items.iter().enumerate() {
+            item.check().map_err(|e| format!("items[{i}]: {e}"))?;
+        }
+        Ok(())
     }
 }
 

@@ -5,6 +5,8 @@
 //!   validated into cspr-core values, errors naming the JSON path;
 //! - [`resolve`]: spec → trajectory (natural frequency, equilibrium
 //!   springs, guarantee) → verification → documents;
+//! - [`sequence`]: a `sequence` spec → optimised transitions (δ, T) →
+//!   one piecewise trajectory (Ch. 7);
 //! - [`document`]: `plan.json`, a typed document that rebuilds the verified
 //!   trajectory (used by `cspr run`);
 //! - [`report`]: `report.json`, `trajectory.csv`, the summary;
@@ -25,6 +27,7 @@ pub mod report;
 pub mod resolve;
 pub mod scene;
 pub mod schema;
+pub mod sequence;
 pub mod spec;
 pub mod view;
 

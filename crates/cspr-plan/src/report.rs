@@ -136,16 +136,7 @@ pub fn summary(
     g: &Guarantee,
     v: &Verification,
 ) -> String {
-    let mut s = String::new();
-    let r = &spec.robot;
-    let _ = writeln!(
-        s,
-        "robot       {} ({}, {} cables, {} kg)",
-        spec.robot_name,
-        r.kind.name(),
-        r.cables.len(),
-        r.mass_kg
-    );
+    let mut s = robot_line(spec);
     let freq = if springs.is_some() && g.conditions[2].1 {
         "natural"
     } else {
@@ -168,6 +159,25 @@ pub fn summary(
             k.omega_n_rps
         );
     }
+    verification_lines(&mut s, g, v);
+    s
+}
+
+/// The first summary line: which robot.
+pub fn robot_line(spec: &Spec) -> String {
+    let r = &spec.robot;
+    format!(
+        "robot       {} ({}, {} cables, {} kg)\n",
+        spec.robot_name,
+        r.kind.name(),
+        r.cables.len(),
+        r.mass_kg
+    )
+}
+
+/// The summary lines every trajectory shares: verdict, problems,
+/// guarantee, static workspace.
+pub fn verification_lines(s: &mut String, g: &Guarantee, v: &Verification) {
     let verdict = if v.feasible { "FEASIBLE" } else { "INFEASIBLE" };
     let _ = writeln!(
         s,
@@ -197,5 +207,4 @@ pub fn summary(
         100.0 * v.fraction_outside_static,
         v.cable_speed_max_mps
     );
-    s
 }

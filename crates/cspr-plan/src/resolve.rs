@@ -28,6 +28,9 @@ pub struct Planned {
     pub plots: Vec<(String, String)>,
     pub summary: String,
     pub feasible: bool,
+    /// Further outputs `(file name, contents)`, e.g. the `(δ, T_min)`
+    /// curve of each transition of a sequence.
+    pub extra_files: Vec<(String, String)>,
 }
 
 /// The analytic guarantee of the natural periodic family and its conditions.
@@ -37,7 +40,10 @@ pub struct Guarantee {
     pub conditions: Vec<(String, bool)>,
 }
 
-fn periodic_guarantee(p: &PeriodicSpec, springs: Option<&EquivalentSprings>) -> Guarantee {
+pub(crate) fn periodic_guarantee(
+    p: &PeriodicSpec,
+    springs: Option<&EquivalentSprings>,
+) -> Guarantee {
     let conditions = vec![
         (
             "equilibrium inside the static workspace (all k_j > 0, Eq. 2.17)".to_string(),
@@ -59,7 +65,7 @@ fn periodic_guarantee(p: &PeriodicSpec, springs: Option<&EquivalentSprings>) -> 
     }
 }
 
-fn springs_doc(s: &EquivalentSprings) -> SpringsDoc {
+pub(crate) fn springs_doc(s: &EquivalentSprings) -> SpringsDoc {
     SpringsDoc {
         stiffness_npm: s.stiffness_npm[..s.n].to_vec(),
         tension_n: s.tension_n[..s.n].to_vec(),
@@ -72,9 +78,10 @@ fn springs_doc(s: &EquivalentSprings) -> SpringsDoc {
 
 /// Resolve the periodic trajectory: the natural frequency from the
 /// equivalent springs at the centre, unless overridden.
-fn resolve_periodic(
+pub(crate) fn resolve_periodic(
     spec: &Spec,
     p: &PeriodicSpec,
+    path: &str,
 ) -> Result<(Periodic, Option<EquivalentSprings>), SpecError> {
     let (springs, omega) = match (
         at_equilibrium(&spec.robot, &p.center_pose()),
@@ -86,7 +93,7 @@ fn resolve_periodic(
         (Err(_), Some(w)) => (None, w),
         (Err(EquilibriumError::Slack { cable, tension_n }), None) => {
             return Err(SpecError {
-                path: "trajectory.center".into(),
+                path: format!("{path}.center"),
                 message: format!(
                     "the equilibrium is outside the static workspace: cable {cable} would be slack \
                      (holding it needs {tension_n:.4} N); move the centre inside the anchors' footprint, \
@@ -96,7 +103,7 @@ fn resolve_periodic(
         }
         (Err(EquilibriumError::Singular(s)), None) => {
             return Err(SpecError {
-                path: "trajectory.center".into(),
+                path: format!("{path}.center"),
                 message: format!(
                     "the structure matrix is singular at the centre (pivot ratio {:.2e}); move the centre away from the anchors' plane",
                     s.pivot_ratio
@@ -188,8 +195,14 @@ fn display_name(spec_file: &str) -> String {
 
 /// Plan and verify `spec`. Errors are spec errors (exit 1).
 pub fn plan(spec: &Spec, spec_file: &str) -> Result<Planned, SpecError> {
-    let TrajectorySpec::Periodic(p) = &spec.trajectory;
-    let (traj, springs) = resolve_periodic(spec, p)?;
+    match &spec.trajectory {
+        TrajectorySpec::Periodic(p) => plan_periodic(spec, p, spec_file),
+        TrajectorySpec::Sequence(s) => crate::sequence::plan_sequence(spec, s, spec_file),
+    }
+}
+
+fn plan_periodic(spec: &Spec, p: &PeriodicSpec, spec_file: &str) -> Result<Planned, SpecError> {
+    let (traj, springs) = resolve_periodic(spec, p, "trajectory")?;
     let guarantee = periodic_guarantee(p, springs.as_ref());
     let Verified {
         verification: v,
@@ -249,5 +262,6 @@ pub fn plan(spec: &Spec, spec_file: &str) -> Result<Planned, SpecError> {
         plots,
         summary,
         feasible: v.feasible,
+        extra_files: Vec::new(),
     })
 }

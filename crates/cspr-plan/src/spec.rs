@@ -2,6 +2,7 @@
 //! fields are errors), then `validate` into checked cspr-core values, with
 //! every error naming its JSON path and the fix.
 
+use cspr_core::blend::Blend;
 use cspr_core::robot::{Cable, PlatformKind, Robot, RobotError};
 use cspr_core::{Pose, quat};
 use nalgebra::{Matrix3, UnitQuaternion, Vector3};
@@ -246,6 +247,43 @@ struct RawOrientation {
     theta_rad: Option<f64>,
 }
 
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawSequence {
+    #[serde(rename = "type")]
+    _kind: String,
+    #[serde(default)]
+    start: Option<RawRest>,
+    items: Vec<Value>,
+    #[serde(default)]
+    end: Option<RawRest>,
+    #[serde(default)]
+    blend: Option<String>,
+    #[serde(default)]
+    search: Option<RawSearch>,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawRest {
+    position: Vec<f64>,
+    #[serde(default)]
+    orientation: Option<Value>,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawSearch {
+    #[serde(default)]
+    departure_phases: Option<usize>,
+    #[serde(default)]
+    arrival_phases: Option<usize>,
+    #[serde(default)]
+    min_duration_s: Option<f64>,
+    #[serde(default)]
+    max_duration_s: Option<f64>,
+}
+
 // ---------------------------------------------------------- checked values
 
 /// A validated spec.
@@ -263,6 +301,7 @@ pub struct Spec {
 #[derive(Debug, Clone)]
 pub enum TrajectorySpec {
     Periodic(PeriodicSpec),
+    Sequence(SequenceSpec),
 }
 
 /// A periodic translation at constant orientation.
@@ -285,6 +324,29 @@ impl PeriodicSpec {
             orientation: self.orientation,
         }
     }
+}
+
+/// A transition sequence (Ch. 7): from rest at `start`, through each
+/// periodic item for its cycles, back to rest at `end`.
+#[derive(Debug, Clone)]
+pub struct SequenceSpec {
+    pub start: Pose,
+    pub items: Vec<PeriodicSpec>,
+    pub end: Pose,
+    pub blend: Blend,
+    pub search: SearchSpec,
+}
+
+/// Settings of the δ/T search of every transition.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SearchSpec {
+    /// Departure phases swept per source period (default 360).
+    pub departure_phases: usize,
+    /// Arrival phases swept per goal period (default 1: the thesis' fixed arrival).
+    pub arrival_phases: usize,
+    /// Bounds on `T` [s]; `None`: 0.05 and 4 periods of the slower motion.
+    pub min_duration_s: Option<f64>,
+    pub max_duration_s: Option<f64>,
 }
 
 fn finite(path: &str, v: f64) -> Result<f64, SpecError> {
@@ -623,8 +685,7 @@ fn orientation(
     Ok(quat::from_tilt_torsion(tt[0], tt[1], tt[2]))
 }
 
-fn periodic(v: &Value, kind: PlatformKind) -> Result<PeriodicSpec, SpecError> {
-    let p = "trajectory";
+fn periodic(v: &Value, kind: PlatformKind, p: &str) -> Result<PeriodicSpec, SpecError> {
     let raw: RawPeriodic = from_value(v, p)?;
     let center_m = vector(&join(p, "center"), &raw.center, kind)?;
     let shapes = raw.line.is_some() as u8
@@ -717,23 +778,119 @@ fn periodic(v: &Value, kind: PlatformKind) -> Result<PeriodicSpec, SpecError> {
     })
 }
 
+fn rest_pose(raw: &RawRest, kind: PlatformKind, path: &str) -> Result<Pose, SpecError> {
+    Ok(Pose {
+        position_m: vector(&join(path, "position"), &raw.position, kind)?,
+        orientation: orientation(raw.orientation.as_ref(), kind, &join(path, "orientation"))?,
+    })
+}
+
+fn sequence(v: &Value, robot: &Robot) -> Result<SequenceSpec, SpecError> {
+    let p = "trajectory";
+    let kind = robot.kind;
+    let raw: RawSequence = from_value(v, p)?;
+    if raw.items.is_empty() {
+        return err(
+            join(p, "items"),
+            "a sequence needs at least one periodic item, e.g. [{\"type\": \"periodic\", ...}]",
+        );
+    }
+    let mut items = Vec::with_capacity(raw.items.len());
+    for (i, item) in raw.items.iter().enumerate() {
+        let ip = format!("{p}.items[{i}]");
+        match item.get("type").and_then(Value::as_str) {
+            Some("periodic") => items.push(periodic(item, kind, &ip)?),
+            _ => {
+                return err(
+                    join(&ip, "type"),
+                    "each sequence item is a periodic motion: set `\"type\": \"periodic\"`",
+                );
+            }
+        }
+    }
+    let start = match &raw.start {
+        Some(r) => rest_pose(r, kind, &join(p, "start"))?,
+        None => items[0].center_pose(),
+    };
+    let end = match &raw.end {
+        Some(r) => rest_pose(r, kind, &join(p, "end"))?,
+        None => items[items.len() - 1].center_pose(),
+    };
+    let blend = match raw.blend.as_deref() {
+        None | Some("quintic") => Blend::Quintic,
+        Some("septic") => Blend::Septic,
+        Some(other) => {
+            return err(
+                join(p, "blend"),
+                format!("unknown blend `{other}`; use `quintic` (Eq. 7.15) or `septic` (Eq. 7.17)"),
+            );
+        }
+    };
+    let sp = join(p, "search");
+    let rs = raw.search.unwrap_or(RawSearch {
+        departure_phases: None,
+        arrival_phases: None,
+        min_duration_s: None,
+        max_duration_s: None,
+    });
+    let count = |v: Option<usize>, name: &str, default: usize| match v {
+        Some(n) if !(1..=100_000).contains(&n) => {
+            err(join(&sp, name), "must be between 1 and 100000")
+        }
+        Some(n) => Ok(n),
+        None => Ok(default),
+    };
+    let search = SearchSpec {
+        departure_phases: count(rs.departure_phases, "departure_phases", 360)?,
+        arrival_phases: count(rs.arrival_phases, "arrival_phases", 1)?,
+        min_duration_s: rs
+            .min_duration_s
+            .map(|t| positive(&join(&sp, "min_duration_s"), t, "seconds"))
+            .transpose()?,
+        max_duration_s: rs
+            .max_duration_s
+            .map(|t| positive(&join(&sp, "max_duration_s"), t, "seconds"))
+            .transpose()?,
+    };
+    if let (Some(lo), Some(hi)) = (search.min_duration_s, search.max_duration_s)
+        && lo >= hi
+    {
+        return err(
+            join(&sp, "max_duration_s"),
+            "must be larger than `min_duration_s`",
+        );
+    }
+    Ok(SequenceSpec {
+        start,
+        items,
+        end,
+        blend,
+        search,
+    })
+}
+
+const TRAJECTORY_TYPES: &str = "`periodic` or `sequence`";
+
 /// Validate a parsed spec.
 pub fn validate(v: &Value) -> Result<Spec, SpecError> {
     let raw: RawSpec = from_value(v, "")?;
     let (robot_name, robot) = robot(&raw.robot)?;
     let ttype = raw.trajectory.get("type").and_then(Value::as_str);
     let trajectory = match ttype {
-        Some("periodic") => TrajectorySpec::Periodic(periodic(&raw.trajectory, robot.kind)?),
+        Some("periodic") => {
+            TrajectorySpec::Periodic(periodic(&raw.trajectory, robot.kind, "trajectory")?)
+        }
+        Some("sequence") => TrajectorySpec::Sequence(sequence(&raw.trajectory, &robot)?),
         Some(other) => {
             return err(
                 "trajectory.type",
-                format!("unknown trajectory type `{other}`; use `periodic`"),
+                format!("unknown trajectory type `{other}`; use {TRAJECTORY_TYPES}"),
             );
         }
         None => {
             return err(
                 "trajectory.type",
-                "missing trajectory `type`; use `periodic`",
+                format!("missing trajectory `type`; use {TRAJECTORY_TYPES}"),
             );
         }
     };
