@@ -11,10 +11,14 @@ use crate::document::{
     SequenceDoc, TrajectoryDoc, TransitionDoc, VerificationDoc,
 };
 use crate::report;
-use crate::resolve::{Guarantee, Planned, periodic_guarantee, resolve_periodic, springs_doc};
+use crate::resolve::{
+    Guarantee, Planned, Verified, periodic_guarantee, resolve_periodic, springs_doc,
+    verify_and_record,
+};
 use crate::spec::{SequenceSpec, Spec, SpecError};
+use crate::view::{Marker, MarkerKind};
 use cspr_core::dynamics::static_tensions;
-use cspr_core::feasibility::{VerifyOptions, verify};
+use cspr_core::feasibility::VerifyOptions;
 use cspr_core::motion::Pose;
 use cspr_core::trajectory::{Periodic, Piece, Piecewise, Rest, Trajectory, Transition};
 use cspr_core::transition_search::{CurvePoint, SearchOptions, optimise};
@@ -134,6 +138,7 @@ pub fn plan_sequence(
     let mut piece_docs = Vec::new();
     let mut extra_files = Vec::new();
     let mut transitions_report = Vec::new();
+    let mut markers = Vec::new();
     let mut t_global = 0.0;
     let mut arrival_local = 0.0;
     for k in 0..=n {
@@ -226,6 +231,18 @@ pub fn plan_sequence(
             curve_file: curve_file(k + 1),
         }));
         arrival_local = tr.arrive_s();
+        markers.push(Marker {
+            kind: MarkerKind::TransitionStart,
+            position_m: tr.motion(0.0).pose.position_m,
+            t_s: Some(t_global),
+            label: format!("T{}", k + 1),
+        });
+        markers.push(Marker {
+            kind: MarkerKind::TransitionArrival,
+            position_m: tr.motion(big_t).pose.position_m,
+            t_s: Some(t_global + big_t),
+            label: format!("A{}", k + 1),
+        });
         pieces.push(Piece {
             kind: "transition".into(),
             trajectory: Arc::new(tr),
@@ -236,8 +253,12 @@ pub fn plan_sequence(
     }
     let traj = Piecewise::new(pieces).expect("a sequence has at least two transitions");
 
-    let mut csv = report::csv_header(robot.cables.len());
-    let v = verify(robot, &traj, &verify_opts, |s| report::csv_row(&mut csv, s));
+    let Verified {
+        verification: v,
+        csv,
+        mcap,
+        view,
+    } = verify_and_record(spec, &traj, markers)?;
     if let Some(a) = v.above_anchor {
         return Err(SpecError {
             path: "trajectory.items".into(),
@@ -303,6 +324,8 @@ pub fn plan_sequence(
         plan,
         report: report_value,
         csv,
+        mcap,
+        view,
         summary,
         feasible: v.feasible,
         extra_files,
