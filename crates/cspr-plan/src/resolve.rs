@@ -186,7 +186,7 @@ pub fn verify_and_record(
 }
 
 /// The name plots are titled with: the spec file's stem.
-fn display_name(spec_file: &str) -> String {
+pub(crate) fn display_name(spec_file: &str) -> String {
     std::path::Path::new(spec_file).file_stem().map_or_else(
         || spec_file.to_string(),
         |s| s.to_string_lossy().into_owned(),

@@ -10,9 +10,10 @@ use crate::document::{
     HoldDoc, MotionRef, PLAN_FORMAT, PeriodicDoc, PieceDoc, PlanDoc, PoseDoc, RobotDoc,
     SequenceDoc, TrajectoryDoc, TransitionDoc, VerificationDoc,
 };
+use crate::plots::{SweepCurve, sweep_svg};
 use crate::report;
 use crate::resolve::{
-    Guarantee, Planned, Verified, periodic_guarantee, resolve_periodic, springs_doc,
+    Guarantee, Planned, Verified, display_name, periodic_guarantee, resolve_periodic, springs_doc,
     verify_and_record,
 };
 use crate::spec::{SequenceSpec, Spec, SpecError};
@@ -139,6 +140,7 @@ pub fn plan_sequence(
     let mut extra_files = Vec::new();
     let mut transitions_report = Vec::new();
     let mut markers = Vec::new();
+    let mut sweeps = Vec::new();
     let mut t_global = 0.0;
     let mut arrival_local = 0.0;
     for k in 0..=n {
@@ -203,6 +205,15 @@ pub fn plan_sequence(
         extra_files.push((file.clone(), curve_csv(&found.curve)));
         let phase = periods[k].map_or(0.0, |p| (TAU * delta / p).rem_euclid(TAU));
         let vmin = found.verification.min_tension;
+        sweeps.push(SweepCurve {
+            label: format!("{} → {}", name(src), name(dst)),
+            points: found
+                .curve
+                .iter()
+                .map(|c| (c.depart_phase_rad, c.min_duration.map(|d| d.duration_s)))
+                .collect(),
+            chosen: (phase, big_t),
+        });
         transitions_report.push(json!({
             "index": k + 1,
             "from": name(src),
@@ -258,7 +269,17 @@ pub fn plan_sequence(
         csv,
         mcap,
         view,
-    } = verify_and_record(spec, &traj, markers)?;
+        mut plots,
+    } = verify_and_record(spec, &traj, markers, &display_name(spec_file))?;
+    let sweep = sweep_svg(
+        &sweeps,
+        &format!("{}: T_min(δ) per transition", display_name(spec_file)),
+    )
+    .map_err(|e| SpecError {
+        path: String::new(),
+        message: format!("building the outputs: {e}"),
+    })?;
+    plots.push(("sweep.svg".to_string(), sweep));
     if let Some(a) = v.above_anchor {
         return Err(SpecError {
             path: "trajectory.items".into(),
@@ -326,6 +347,7 @@ pub fn plan_sequence(
         csv,
         mcap,
         view,
+        plots,
         summary,
         feasible: v.feasible,
         extra_files,
