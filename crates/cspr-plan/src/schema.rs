@@ -9,7 +9,9 @@
 //!
 //! A new trajectory family adds one line to [`trajectory`].
 
-use crate::spec::{PLATFORM_TYPES, PRESET_NAMES, RawPeriodic, RawPreset, RawRobot, RawSpec};
+use crate::spec::{
+    PLATFORM_TYPES, PRESET_NAMES, RawPeriodic, RawPreset, RawRobot, RawSequence, RawSpec,
+};
 use schemars::{JsonSchema, Schema, SchemaGenerator, json_schema};
 use serde_json::{Value, json};
 
@@ -34,7 +36,10 @@ fn branch(name: &str, schema: Schema) -> Value {
 
 /// `trajectory`: one of the families, by `type`.
 pub(crate) fn trajectory(g: &mut SchemaGenerator) -> Schema {
-    let families = [("periodic", RawPeriodic::json_schema(g))];
+    let families = [
+        ("periodic", RawPeriodic::json_schema(g)),
+        ("sequence", RawSequence::json_schema(g)),
+    ];
     let names: Vec<&str> = families.iter().map(|f| f.0).collect();
     let branches: Vec<Value> = families.into_iter().map(|(n, s)| branch(n, s)).collect();
     json_schema!({
@@ -59,6 +64,10 @@ pub(crate) fn robot(g: &mut SchemaGenerator) -> Schema {
             "else": custom,
         },
     })
+}
+
+pub(crate) fn blend(_: &mut SchemaGenerator) -> Schema {
+    json_schema!({"type": "string", "enum": ["quintic", "septic"]})
 }
 
 pub(crate) fn preset_name(_: &mut SchemaGenerator) -> Schema {

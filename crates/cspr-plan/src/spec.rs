@@ -247,39 +247,61 @@ struct RawOrientation {
     theta_rad: Option<f64>,
 }
 
-#[derive(Debug, Deserialize)]
+/// Ch. 7: from rest, through periodic items (each for its `cycles`), back to rest.
+#[derive(Debug, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
-struct RawSequence {
+#[schemars(rename = "Sequence")]
+pub(crate) struct RawSequence {
     #[serde(rename = "type")]
     _kind: String,
+    /// Rest pose at the start (default: the first item's centre).
     #[serde(default)]
     start: Option<RawRest>,
+    /// The periodic motions, in order (at least one).
+    #[schemars(with = "Vec<RawPeriodic>", length(min = 1))]
     items: Vec<Value>,
+    /// Rest pose at the end (default: the last item's centre).
     #[serde(default)]
     end: Option<RawRest>,
+    /// `U(τ)`: `quintic` (Eq. 7.15, default) or `septic` (Eq. 7.17, continuous jerk).
     #[serde(default)]
+    #[schemars(schema_with = "crate::schema::blend")]
     blend: Option<String>,
+    /// Settings of the δ/T search of every transition.
     #[serde(default)]
     search: Option<RawSearch>,
 }
 
-#[derive(Debug, Deserialize)]
+/// The platform at rest.
+#[derive(Debug, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
+#[schemars(rename = "Rest")]
 struct RawRest {
+    /// Position [m]: `[x, y, z]`, planar `[x, y]`.
+    #[schemars(length(min = 2, max = 3))]
     position: Vec<f64>,
     #[serde(default)]
+    #[schemars(with = "Option<RawOrientation>")]
     orientation: Option<Value>,
 }
 
-#[derive(Debug, Deserialize)]
+/// δ/T search of the transitions (Sec. 7.4.2, Fig. 7.4).
+#[derive(Debug, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
+#[schemars(rename = "TransitionSearch")]
 struct RawSearch {
+    /// Departure phases swept per source period (default 360).
     #[serde(default)]
+    #[schemars(range(min = 1, max = 100000))]
     departure_phases: Option<usize>,
+    /// Arrival phases swept per goal period (default 1: the thesis' fixed arrival).
     #[serde(default)]
+    #[schemars(range(min = 1, max = 100000))]
     arrival_phases: Option<usize>,
+    /// Shortest transition duration searched [s] (default 0.05 periods).
     #[serde(default)]
     min_duration_s: Option<f64>,
+    /// Longest transition duration searched [s] (default 4 periods).
     #[serde(default)]
     max_duration_s: Option<f64>,
 }
