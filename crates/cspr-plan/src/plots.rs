@@ -824,3 +824,90 @@ pub fn plan_plots(
         ),
     ])
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::view::MarkerKind;
+
+    fn elements(svg: &str, tag: &str) -> usize {
+        let doc = roxmltree::Document::parse(svg).expect("well-formed XML");
+        doc.descendants().filter(|n| n.has_tag_name(tag)).count()
+    }
+
+    fn texts(svg: &str) -> Vec<String> {
+        let doc = roxmltree::Document::parse(svg).unwrap();
+        doc.descendants()
+            .filter(|n| n.has_tag_name("text"))
+            .filter_map(|n| n.text().map(|t| t.trim().to_string()))
+            .collect()
+    }
+
+    #[test]
+    fn regions_are_filled_polygons_with_their_points() {
+        let square = |c: f64, r: f64| vec![(c - r, -r), (c + r, -r), (c + r, r), (c - r, r)];
+        let regions = [
+            Region {
+                label: "attainable".into(),
+                boundary_m: square(0.0, 0.5),
+                rgb: (44, 160, 44),
+            },
+            Region {
+                label: "intermediate points".into(),
+                boundary_m: square(0.8, 0.2),
+                rgb: (255, 127, 14),
+            },
+        ];
+        let points = [Marker {
+            kind: MarkerKind::Target,
+            position_m: Vector3::new(0.2, 0.1, -1.2),
+            t_s: None,
+            label: "P1".into(),
+        }];
+        let svg = regions_svg(&regions, &points, &Robot::laval_3dof(), "regions").unwrap();
+        // Two region fills (+ their legend swatches are rects, not polygons).
+        assert_eq!(
+            elements(&svg, "polygon"),
+            2 + 3 + 1,
+            "fills, anchor triangles, legend triangle"
+        );
+        let labels = texts(&svg);
+        for l in ["P1", "attainable", "intermediate points", "target"] {
+            assert!(labels.iter().any(|t| t == l), "{l} missing from {labels:?}");
+        }
+    }
+
+    #[test]
+    fn sweep_breaks_where_infeasible_and_marks_the_optimum() {
+        let pts: Vec<(f64, Option<f64>)> = (0..40)
+            .map(|k| {
+                let d = k as f64 * 0.15;
+                (
+                    d,
+                    (!(10..14).contains(&k)).then_some(1.0 + (d - 3.0).powi(2) * 0.1),
+                )
+            })
+            .collect();
+        let curve = SweepCurve {
+            label: "transition 1".into(),
+            points: pts,
+            chosen: (3.0, 1.0),
+        };
+        let svg = sweep_svg(&[curve], "sweep").unwrap();
+        let doc = roxmltree::Document::parse(&svg).unwrap();
+        let runs = doc
+            .descendants()
+            .filter(|n| n.has_tag_name("polyline"))
+            .filter(|n| {
+                n.attribute("points")
+                    .is_some_and(|p| p.split_whitespace().count() > 5)
+            })
+            .count();
+        assert_eq!(runs, 2, "the curve is split at the infeasible stretch");
+        assert!(
+            texts(&svg)
+                .iter()
+                .any(|t| t == "transition 1: optimum T = 1.000 s")
+        );
+    }
+}

@@ -297,3 +297,48 @@ pub fn static_scene(robot: &Robot, view: &View, time: Time) -> SceneUpdate {
         entities: vec![anchors, path, workspace, markers],
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use cspr_core::kinematics::cable_kinematics;
+    use cspr_core::{Motion, Pose};
+
+    /// The cable lines run from each anchor `b_j` to the attachment
+    /// `p + Q a_j`, and the platform frame sits at the pose.
+    #[test]
+    fn cables_join_anchors_to_attachments() {
+        let robot = Robot::laval_6dof(0.035);
+        let pose = Pose {
+            position_m: Vector3::new(0.1, -0.2, -1.3),
+            orientation: UnitQuaternion::from_euler_angles(0.1, -0.2, 0.3),
+        };
+        let kin = cable_kinematics(&robot, &Motion::rest(pose));
+        let scale = TensionScale::for_robot(&robot, 0.0);
+        let f = [1.0, 2.0, -0.5, 3.0, 4.0, 5.0];
+        let scene = robot_scene(&robot, &kin, Some(&f), &scale, Time::default());
+        let line = &scene.entities[0].lines[0];
+        assert_eq!(line.points.len(), 2 * robot.cables.len());
+        for (j, c) in robot.cables.iter().enumerate() {
+            let a = pose.position_m + pose.orientation * c.attach_m;
+            let (p0, p1) = (line.points[2 * j], line.points[2 * j + 1]);
+            assert!((Vector3::new(p0.x, p0.y, p0.z) - c.base_m).norm() < 1e-12);
+            assert!((Vector3::new(p1.x, p1.y, p1.z) - a).norm() < 1e-12);
+        }
+        // Cable 3 is slack: magenta; the others on the blue→red scale.
+        assert_eq!(line.colors[4], SLACK);
+        assert_ne!(line.colors[0], SLACK);
+        let tf = platform_transform(&pose, Time::default());
+        assert_eq!(tf.child_frame_id, PLATFORM_FRAME);
+        assert_eq!(tf.translation, pose.position_m.into());
+    }
+
+    /// The planar robot's plane (x down) is stood upright: gravity → −z.
+    #[test]
+    fn display_rotation_points_gravity_down() {
+        for robot in [Robot::laval_3dof(), Robot::laval_planar(1.0)] {
+            let down = display_rotation(&robot) * robot.down();
+            assert!((down + Vector3::z()).norm() < 1e-12, "{down:?}");
+        }
+    }
+}
