@@ -222,6 +222,80 @@ fn refine(
     (t, sign * v)
 }
 
+/// Whether cable `j`'s attachment is at or above its base anchor (along
+/// gravity): the robot would no longer hang from it.
+fn is_above_anchor(kin: &CableKinematics, j: usize, down: &nalgebra::Vector3<f64>) -> bool {
+    kin.rho_m[j].dot(down) <= 0.0
+}
+
+/// The outcome of [`screen`]: the sampled extremes, or the first violation.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Screen {
+    /// No sample violates a tension limit, is singular or above an anchor.
+    pub feasible: bool,
+    /// Extremes over the samples visited (all of them when `feasible`).
+    pub min_tension_n: f64,
+    pub max_tension_n: f64,
+}
+
+impl Screen {
+    /// Ratio of the largest to the smallest tension (∞ unless feasible with
+    /// a positive minimum), the objective of Sec. 6.4.2.
+    pub fn tension_ratio(&self) -> f64 {
+        if self.feasible && self.min_tension_n > 0.0 {
+            self.max_tension_n / self.min_tension_n
+        } else {
+            f64::INFINITY
+        }
+    }
+}
+
+/// The sample indices `0..=steps` of [`verify`], coarse to fine: every
+/// `2^k`-th sample first, then the ones halfway between, and so on, so that a
+/// violation anywhere is usually met after a handful of evaluations.
+fn coarse_to_fine(steps: usize) -> impl Iterator<Item = usize> {
+    let top = (steps.max(1)).next_power_of_two();
+    let levels = std::iter::successors(Some(top), |&s| (s > 1).then_some(s / 2));
+    levels.flat_map(move |stride| {
+        (0..=steps)
+            .step_by(stride)
+            .filter(move |&i| stride == top || i % (2 * stride) != 0)
+    })
+}
+
+/// A fast check of `traj` for searches (regions, intermediate points): the
+/// same samples, inverse dynamics and limits as [`verify`], visited coarse to
+/// fine and stopped at the first violation, without refinement between
+/// samples or statistics. A trajectory `verify` accepts always passes; a
+/// screened trajectory that is kept must still be verified.
+pub fn screen(robot: &Robot, traj: &dyn Trajectory, opts: &VerifyOptions) -> Screen {
+    let duration = traj.duration_s();
+    let dt = 1.0 / opts.sample_rate_hz;
+    let steps = (duration / dt).ceil().max(1.0) as usize;
+    let down = robot.down();
+    let mut out = Screen {
+        feasible: false,
+        min_tension_n: f64::INFINITY,
+        max_tension_n: f64::NEG_INFINITY,
+    };
+    for i in coarse_to_fine(steps) {
+        let (_, kin, ten) = evaluate(robot, traj, (i as f64 * dt).min(duration));
+        let Some(ten) = ten else { return out };
+        if (0..kin.n).any(|j| is_above_anchor(&kin, j, &down)) {
+            return out;
+        }
+        let (_, lo) = ten.min();
+        let (_, hi) = ten.max();
+        out.min_tension_n = out.min_tension_n.min(lo);
+        out.max_tension_n = out.max_tension_n.max(hi);
+        if lo < opts.min_tension_n || hi > robot.max_tension_n {
+            return out;
+        }
+    }
+    out.feasible = true;
+    out
+}
+
 /// A bracket to refine: cable, interval, `+1` minimum / `−1` maximum.
 type Candidate = (usize, f64, f64, f64);
 
@@ -275,7 +349,7 @@ pub fn verify(
         for j in 0..n {
             speed_max = speed_max.max(kin.rate_mps[j].abs());
             accel_max = accel_max.max(kin.accel_mps2[j].abs());
-            if above_anchor.is_none() && kin.rho_m[j].dot(&down) <= 0.0 {
+            if above_anchor.is_none() && is_above_anchor(&kin, j, &down) {
                 let p = motion.pose.position_m;
                 above_anchor = Some(AboveAnchor {
                     t_s: t,
@@ -420,5 +494,20 @@ pub fn verify(
         above_anchor,
         min_tension_limit_n: opts.min_tension_n,
         max_tension_limit_n: robot.max_tension_n,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn coarse_to_fine_visits_every_sample_once() {
+        for steps in [1, 2, 7, 64, 1000, 1025] {
+            let mut seen: Vec<usize> = coarse_to_fine(steps).collect();
+            assert_eq!(seen[0], 0);
+            seen.sort_unstable();
+            assert_eq!(seen, (0..=steps).collect::<Vec<_>>());
+        }
     }
 }

@@ -9,8 +9,9 @@
 //! | cable vectors, lengths, rates | [`kinematics`] | Eqs. 2.5, 4.1 |
 //! | inverse dynamics `M k = γ` | [`dynamics`] | Eqs. 2.5, 3.4–3.7, 4.2–4.8 |
 //! | equivalent springs, ω_n | [`equivalent_spring`] | Eqs. 2.7–2.17, 4.22–4.31 |
-//! | unit quaternions | [`quat`] | Eqs. 6.9–6.14, 6.45 |
-//! | trajectories | [`trajectory`] | Eqs. 2.11–2.12, 4.28–4.30, 4.45 |
+//! | unit quaternions, modified SLERP, ω = 2Eᵀq̇ | [`quat`] | Eqs. 6.9–6.22, 6.37–6.40, 6.45 |
+//! | basis motions s₁, s₂, recursion | [`basis`] | Eqs. 5.9–5.22, Table 5.1 |
+//! | trajectories | [`trajectory`] | Eqs. 2.11–2.12, 4.28–4.30, 4.45; point-to-point 5.23–5.30, 6.23–6.40 |
 //! | blend functions `U(τ)`, motion blend | [`blend`] | Eqs. 7.8–7.17 |
 //! | rest, transitions, piecewise sequences | [`trajectory`] | Eqs. 7.7–7.8 |
 //! | δ/T search of a transition | [`transition_search`] | Sec. 7.4.2, Fig. 7.4 |
@@ -18,6 +19,7 @@
 //! | static workspace slices | [`static_workspace`] | Sec. 2.3.2 |
 //! | forward simulation | [`sim`] | Eqs. 4.2–4.3 (fixed-frame form) |
 
+pub mod basis;
 pub mod blend;
 pub mod dynamics;
 pub mod equivalent_spring;

@@ -5,7 +5,9 @@
 use cspr_core::blend::Blend;
 use cspr_core::motion::Pose;
 use cspr_core::robot::{Cable, PlatformKind, Robot, RobotError};
-use cspr_core::trajectory::{Periodic, Piece, Piecewise, Rest, Trajectory, Transition};
+use cspr_core::trajectory::{
+    Leg, Periodic, Piece, Piecewise, PointToPoint, Rest, Trajectory, Transition,
+};
 use nalgebra::{Matrix3, Quaternion, UnitQuaternion, Vector3};
 use serde::{Deserialize, Serialize};
 use std::sync::Arc;
@@ -155,12 +157,180 @@ impl PeriodicDoc {
     }
 }
 
+fn quat4(q: &UnitQuaternion<f64>) -> [f64; 4] {
+    [q.w, q.i, q.j, q.k]
+}
+
+fn unquat4(q: &[f64; 4]) -> UnitQuaternion<f64> {
+    UnitQuaternion::new_normalize(Quaternion::new(q[0], q[1], q[2], q[3]))
+}
+
+/// One point of a point-to-point plan.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PointDoc {
+    /// `target` (from the spec), `intermediate` (inserted to reach the next
+    /// target) or `rest` (inserted so the trajectory ends at rest).
+    pub origin: String,
+    /// The spec's point number (from 1) for targets.
+    pub target: Option<usize>,
+    pub position: [f64; 3],
+    /// `[w, x, y, z]`.
+    pub quaternion: [f64; 4],
+    /// `[φ, θ, σ]` of the quaternion (thesis convention, Eq. 6.45).
+    pub tilt_torsion_rad: [f64; 3],
+}
+
+/// One leg of a point-to-point plan: everything needed to rebuild it.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct LegDoc {
+    /// Plan point numbers (from 1) of the leg's ends.
+    pub from: usize,
+    pub to: usize,
+    pub start_s: f64,
+    pub duration_s: f64,
+    pub omega_rad_s: f64,
+    /// `natural`, `override` or `search`.
+    pub frequency: String,
+    pub start_position: [f64; 3],
+    pub end_position: [f64; 3],
+    pub start_quaternion: [f64; 4],
+    pub end_quaternion: [f64; 4],
+    /// Horizontal acceleration carried in, `c̈_i(0)` (Eq. 5.26) [m/s²].
+    pub start_accel_mps2: [f64; 3],
+    /// Acceleration at the end of the leg [m/s²].
+    pub end_accel_mps2: [f64; 3],
+    /// The leg's minimum-tension margin [N].
+    pub min_tension_limit_n: f64,
+}
+
+impl LegDoc {
+    pub fn from_leg(
+        leg: &Leg,
+        from: usize,
+        to: usize,
+        start_s: f64,
+        frequency: &str,
+        min_tension_limit_n: f64,
+    ) -> Self {
+        LegDoc {
+            from,
+            to,
+            start_s,
+            duration_s: leg.duration_s(),
+            omega_rad_s: leg.omega_rps,
+            frequency: frequency.into(),
+            start_position: arr(&leg.start.position_m),
+            end_position: arr(&leg.end.position_m),
+            start_quaternion: quat4(&leg.start.orientation),
+            end_quaternion: quat4(&leg.end.orientation),
+            start_accel_mps2: arr(&leg.start_accel_mps2),
+            end_accel_mps2: arr(&leg.end_accel_mps2()),
+            min_tension_limit_n,
+        }
+    }
+
+    pub fn to_leg(&self) -> Leg {
+        Leg::new(
+            Pose {
+                position_m: vec3(&self.start_position),
+                orientation: unquat4(&self.start_quaternion),
+            },
+            Pose {
+                position_m: vec3(&self.end_position),
+                orientation: unquat4(&self.end_quaternion),
+            },
+            self.omega_rad_s,
+            vec3(&self.start_accel_mps2),
+        )
+    }
+}
+
+impl PointDoc {
+    pub fn new(pose: &Pose, origin: &str, target: Option<usize>) -> Self {
+        PointDoc {
+            origin: origin.into(),
+            target,
+            position: arr(&pose.position_m),
+            quaternion: quat4(&pose.orientation),
+            tilt_torsion_rad: cspr_core::quat::to_tilt_torsion(&pose.orientation),
+        }
+    }
+}
+
+/// A point-to-point trajectory (Ch. 5–6): every point (targets and inserted
+/// ones) and every leg.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PointToPointDoc {
+    pub return_to_rest: bool,
+    /// The final acceleration is zero (within 1e-9 m/s²).
+    pub ends_at_rest: bool,
+    pub duration_s: f64,
+    pub points: Vec<PointDoc>,
+    pub segments: Vec<LegDoc>,
+    /// Targets that could not be reached, rest points not found.
+    pub problems: Vec<String>,
+}
+
+impl PointToPointDoc {
+    /// The legs back to back. A document without legs builds to a
+    /// trajectory at a NaN pose, which never verifies.
+    pub fn to_trajectory(&self) -> PointToPoint {
+        let mut legs: Vec<Leg> = self.segments.iter().map(LegDoc::to_leg).collect();
+        if legs.is_empty() {
+            let nowhere = Pose::at(Vector3::repeat(f64::NAN));
+            legs.push(Leg::new(nowhere, nowhere, 1.0, Vector3::zeros()));
+        }
+        PointToPoint::new(legs)
+    }
+
+    /// Legs that exist, have positive finite frequencies, unit quaternions,
+    /// reference existing points and join up (end pose and acceleration of
+    /// each leg are the start of the next).
+    pub fn check(&self) -> Result<(), String> {
+        if self.segments.is_empty() {
+            return Err("a point-to-point plan needs at least one segment".into());
+        }
+        for (i, s) in self.segments.iter().enumerate() {
+            let n = i + 1;
+            if !(s.omega_rad_s.is_finite() && s.omega_rad_s > 0.0) {
+                return Err(format!("segment {n}: omega_rad_s must be positive"));
+            }
+            for q in [&s.start_quaternion, &s.end_quaternion] {
+                let norm = q.iter().map(|x| x * x).sum::<f64>().sqrt();
+                if !((norm - 1.0).abs() < 1e-6) {
+                    return Err(format!("segment {n}: quaternions must have unit norm"));
+                }
+            }
+            if s.from == 0 || s.to > self.points.len() || s.from >= s.to {
+                return Err(format!(
+                    "segment {n}: from/to must be plan point numbers in order"
+                ));
+            }
+            if let Some(next) = self.segments.get(i + 1) {
+                let gap = (vec3(&s.end_position) - vec3(&next.start_position)).norm()
+                    + (vec3(&s.end_accel_mps2) - vec3(&next.start_accel_mps2)).norm();
+                if !(gap < 1e-9) {
+                    return Err(format!(
+                        "segment {n} does not end where segment {} starts (pose or acceleration)",
+                        n + 1
+                    ));
+                }
+            }
+        }
+        Ok(())
+    }
+}
+
 /// The resolved trajectory, by family.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(tag = "type", rename_all = "snake_case")]
 pub enum TrajectoryDoc {
     Periodic(PeriodicDoc),
     Sequence(SequenceDoc),
+    PointToPoint(PointToPointDoc),
 }
 
 impl TrajectoryDoc {
@@ -171,6 +341,7 @@ impl TrajectoryDoc {
         match self {
             TrajectoryDoc::Periodic(p) => Box::new(p.to_periodic()),
             TrajectoryDoc::Sequence(s) => Box::new(s.to_piecewise()),
+            TrajectoryDoc::PointToPoint(p) => Box::new(p.to_trajectory()),
         }
     }
 
@@ -180,6 +351,7 @@ impl TrajectoryDoc {
         match self {
             TrajectoryDoc::Periodic(_) => Ok(()),
             TrajectoryDoc::Sequence(s) => s.check(),
+            TrajectoryDoc::PointToPoint(p) => p.check(),
         }
     }
 }

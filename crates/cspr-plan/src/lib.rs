@@ -7,6 +7,8 @@
 //!   springs, guarantee) → verification → documents;
 //! - [`sequence`]: a `sequence` spec → optimised transitions (δ, T) →
 //!   one piecewise trajectory (Ch. 7);
+//! - [`point_to_point`]: planning point-to-point legs, rest and
+//!   intermediate points (Ch. 5–6);
 //! - [`document`]: `plan.json`, a typed document that rebuilds the verified
 //!   trajectory (used by `cspr run`);
 //! - [`report`]: `report.json`, `trajectory.csv`, the summary;
@@ -21,6 +23,7 @@
 pub mod document;
 pub mod foxglove;
 pub mod plots;
+pub mod point_to_point;
 pub mod progress;
 pub mod recording;
 pub mod report;

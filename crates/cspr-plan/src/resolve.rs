@@ -186,7 +186,7 @@ pub fn verify_and_record(
 }
 
 /// The name plots are titled with: the spec file's stem.
-pub(crate) fn display_name(spec_file: &str) -> String {
+pub fn display_name(spec_file: &str) -> String {
     std::path::Path::new(spec_file).file_stem().map_or_else(
         || spec_file.to_string(),
         |s| s.to_string_lossy().into_owned(),
@@ -198,6 +198,34 @@ pub fn plan(spec: &Spec, spec_file: &str) -> Result<Planned, SpecError> {
     match &spec.trajectory {
         TrajectorySpec::Periodic(p) => plan_periodic(spec, p, spec_file),
         TrajectorySpec::Sequence(s) => crate::sequence::plan_sequence(spec, s, spec_file),
+        TrajectorySpec::PointToPoint(p) => crate::point_to_point::plan(spec, p, spec_file),
+    }
+}
+
+/// A platform that rises to an anchor is a spec error whose fix is `fix`.
+pub fn check_below_anchors(v: &Verification, fix: &str) -> Result<(), SpecError> {
+    match v.above_anchor {
+        Some(a) => Err(SpecError {
+            path: "trajectory".into(),
+            message: format!(
+                "the platform reaches the height of cable {}'s anchor at t = {:.4} s (position {:.3?}); \
+                 the robot must stay suspended below its anchors: {fix}",
+                a.cable, a.t_s, a.position_m
+            ),
+        }),
+        None => Ok(()),
+    }
+}
+
+/// The verification summary stored in `plan.json`.
+pub fn verification_doc(v: &Verification, feasible: bool, guaranteed: bool) -> VerificationDoc {
+    VerificationDoc {
+        verified: feasible,
+        guaranteed,
+        min_tension_n: v.min_tension.value_n,
+        max_tension_n: v.max_tension.value_n,
+        cable_speed_mps_max: v.cable_speed_max_mps,
+        cable_accel_mps2_max: v.cable_accel_max_mps2,
     }
 }
 
@@ -211,16 +239,10 @@ fn plan_periodic(spec: &Spec, p: &PeriodicSpec, spec_file: &str) -> Result<Plann
         view,
         plots,
     } = verify_and_record(spec, &traj, Vec::new(), &display_name(spec_file))?;
-    if let Some(a) = v.above_anchor {
-        return Err(SpecError {
-            path: "trajectory".into(),
-            message: format!(
-                "the platform reaches the height of cable {}'s anchor at t = {:.4} s (position {:.3?}); \
-                 the robot must stay suspended below its anchors: lower `trajectory.center` or reduce the vertical amplitude",
-                a.cable, a.t_s, a.position_m
-            ),
-        });
-    }
+    check_below_anchors(
+        &v,
+        "lower `trajectory.center` or reduce the vertical amplitude",
+    )?;
     let natural = p.omega_override_rps.is_none();
     let plan = PlanDoc {
         format: PLAN_FORMAT.into(),
@@ -235,14 +257,7 @@ fn plan_periodic(spec: &Spec, p: &PeriodicSpec, spec_file: &str) -> Result<Plann
             natural,
             springs.as_ref().map(springs_doc),
         )),
-        verification: VerificationDoc {
-            verified: v.feasible,
-            guaranteed: guarantee.holds,
-            min_tension_n: v.min_tension.value_n,
-            max_tension_n: v.max_tension.value_n,
-            cable_speed_mps_max: v.cable_speed_max_mps,
-            cable_accel_mps2_max: v.cable_accel_max_mps2,
-        },
+        verification: verification_doc(&v, v.feasible, guarantee.holds),
     };
     let report = report::report_json(&v, &guarantee, springs.is_some());
     let summary = report::summary(

@@ -272,6 +272,28 @@ pub(crate) struct RawSequence {
     search: Option<RawSearch>,
 }
 
+/// Targets reached at rest one after the other (Ch. 5–6).
+#[derive(Debug, Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields)]
+#[schemars(rename = "PointToPoint")]
+pub(crate) struct RawPointToPoint {
+    #[serde(rename = "type")]
+    _kind: String,
+    /// The targets, in order (at least 2); the first is the start, at rest.
+    #[schemars(with = "Vec<RawTarget>", length(min = 2))]
+    points: Vec<Value>,
+    /// Insert a point before the last target so the motion ends at rest (Eq. 5.27).
+    #[serde(default)]
+    return_to_rest: bool,
+    /// `"auto"`: insert intermediate points where a target cannot be reached directly; `"none"` (default).
+    #[serde(default)]
+    #[schemars(schema_with = "crate::schema::intermediate_points")]
+    intermediate_points: Option<String>,
+    /// The candidate grid for inserted points.
+    #[serde(default)]
+    search: Option<RawPointSearch>,
+}
+
 /// The platform at rest.
 #[derive(Debug, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
@@ -306,6 +328,53 @@ struct RawSearch {
     max_duration_s: Option<f64>,
 }
 
+/// One target pose; the timing and margin apply to the leg *into* it.
+#[derive(Debug, Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields)]
+#[schemars(rename = "Target")]
+struct RawTarget {
+    /// Position [m].
+    #[schemars(length(min = 3, max = 3))]
+    position: Vec<f64>,
+    /// Orientation as a unit quaternion [w, x, y, z] (rigid platforms).
+    #[serde(default)]
+    #[schemars(length(min = 4, max = 4))]
+    quaternion: Option<Vec<f64>>,
+    /// Orientation as tilt-and-torsion angles [φ, θ, σ] (Eq. 6.45, rigid platforms).
+    #[serde(default)]
+    #[schemars(length(min = 3, max = 3))]
+    tilt_torsion_rad: Option<Vec<f64>>,
+    /// Frequency of the leg into this point [rad/s] (default: natural, Eq. 5.30).
+    #[serde(default)]
+    omega_rad_s: Option<f64>,
+    /// Duration of the leg into this point [s] (instead of `omega_rad_s`).
+    #[serde(default)]
+    duration_s: Option<f64>,
+    /// Minimum tension along the leg into this point [N] (at least the spec's).
+    #[serde(default)]
+    min_tension_n: Option<f64>,
+}
+
+/// The grid searched for intermediate and rest points (Sec. 6.4.2).
+#[derive(Debug, Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields)]
+#[schemars(rename = "Search")]
+struct RawPointSearch {
+    /// Candidates [n_x, n_y, n_tilt] (default [25, 25, 7]).
+    #[serde(default)]
+    #[schemars(length(min = 3, max = 3))]
+    grid: Option<Vec<usize>>,
+    /// Largest tilt searched [rad] (default 0.6).
+    #[serde(default)]
+    tilt_max_rad: Option<f64>,
+    /// Heights tried for inserted points [m] (default: around the neighbours' mid-height).
+    #[serde(default)]
+    heights_m: Option<Vec<f64>>,
+    /// Screening sample rate [Hz] (default 200; the plan is verified at `sample_rate_hz`).
+    #[serde(default)]
+    sample_rate_hz: Option<f64>,
+}
+
 // ---------------------------------------------------------- checked values
 
 /// A validated spec.
@@ -324,6 +393,66 @@ pub struct Spec {
 pub enum TrajectorySpec {
     Periodic(PeriodicSpec),
     Sequence(SequenceSpec),
+    PointToPoint(PointToPointSpec),
+}
+
+/// How long the leg into a target lasts.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum LegTiming {
+    /// The natural frequency at the leg's mid-height (Eq. 5.30/6.30).
+    Natural,
+    /// An explicit segment frequency ω_i [rad/s] (`T_i = π/ω_i`).
+    Omega(f64),
+}
+
+/// One target of a point-to-point trajectory.
+#[derive(Debug, Clone, PartialEq)]
+pub struct TargetSpec {
+    pub pose: Pose,
+    /// Timing of the leg that arrives here (unused for the first point).
+    pub timing: LegTiming,
+    /// Minimum tension along the leg that arrives here [N] (at least the
+    /// spec's global `min_tension_n`).
+    pub min_tension_n: f64,
+}
+
+/// The grid of candidates searched for intermediate points (Sec. 6.4.2).
+#[derive(Debug, Clone, PartialEq)]
+pub struct PointSearch {
+    /// Candidates along x, y and the tilt θ (the tilt count is ignored for
+    /// a point mass).
+    pub grid: [usize; 3],
+    /// Largest tilt θ searched [rad] (from 0).
+    pub tilt_max_rad: f64,
+    /// Heights tried for the intermediate point, in order; `None`: the
+    /// mid-height of its neighbours, then ±0.1 m, ±0.2 m, ±0.3 m.
+    pub heights_m: Option<Vec<f64>>,
+    /// Sample rate of the search's screening [Hz] (the plan is verified at
+    /// the spec's `sample_rate_hz`).
+    pub sample_rate_hz: f64,
+}
+
+impl Default for PointSearch {
+    fn default() -> Self {
+        PointSearch {
+            grid: [25, 25, 7],
+            tilt_max_rad: 0.6,
+            heights_m: None,
+            sample_rate_hz: 200.0,
+        }
+    }
+}
+
+/// A point-to-point trajectory request (Ch. 5–6).
+#[derive(Debug, Clone, PartialEq)]
+pub struct PointToPointSpec {
+    pub targets: Vec<TargetSpec>,
+    /// Insert a point before the last target so that the final
+    /// acceleration is zero (Eq. 5.22/5.27).
+    pub return_to_rest: bool,
+    /// Insert intermediate points where a target cannot be reached directly.
+    pub auto_intermediate: bool,
+    pub search: PointSearch,
 }
 
 /// A periodic translation at constant orientation.
@@ -891,18 +1020,227 @@ fn sequence(v: &Value, robot: &Robot) -> Result<SequenceSpec, SpecError> {
     })
 }
 
-const TRAJECTORY_TYPES: &str = "`periodic` or `sequence`";
+const TRAJECTORY_TYPES: &str = "`periodic`, `sequence` or `point_to_point`";
 
+fn search(raw: Option<&RawPointSearch>, path: &str) -> Result<PointSearch, SpecError> {
+    let mut out = PointSearch::default();
+    let Some(raw) = raw else { return Ok(out) };
+    if let Some(g) = &raw.grid {
+        let p = join(path, "grid");
+        if g.len() != 3 || g.iter().any(|&n| !(1..=400).contains(&n)) {
+            return err(
+                p,
+                "expected 3 candidate counts [n_x, n_y, n_tilt], each between 1 and 400",
+            );
+        }
+        out.grid = [g[0], g[1], g[2]];
+    }
+    if let Some(t) = raw.tilt_max_rad {
+        let p = join(path, "tilt_max_rad");
+        let t = finite(&p, t)?;
+        if !(0.0..std::f64::consts::PI).contains(&t) {
+            return err(p, "must be between 0 and π rad");
+        }
+        out.tilt_max_rad = t;
+    }
+    if let Some(h) = &raw.heights_m {
+        let p = join(path, "heights_m");
+        if h.is_empty() {
+            return err(p, "give at least one height, or remove `heights_m`");
+        }
+        for (i, z) in h.iter().enumerate() {
+            finite(&format!("{p}[{i}]"), *z)?;
+        }
+        out.heights_m = Some(h.clone());
+    }
+    if let Some(r) = raw.sample_rate_hz {
+        let p = join(path, "sample_rate_hz");
+        let r = positive(&p, r, "Hz")?;
+        if !(10.0..=100_000.0).contains(&r) {
+            return err(p, "must be between 10 and 100000 Hz");
+        }
+        out.sample_rate_hz = r;
+    }
+    Ok(out)
+}
+
+fn target(
+    v: &Value,
+    robot: &Robot,
+    path: &str,
+    first: bool,
+    min_tension_n: f64,
+) -> Result<TargetSpec, SpecError> {
+    let raw: RawTarget = from_value(v, path)?;
+    let kind = robot.kind;
+    let position = vector(&join(path, "position"), &raw.position, kind)?;
+    let mut given = serde_json::Map::new();
+    if let Some(q) = &raw.quaternion {
+        given.insert("quaternion".into(), serde_json::json!(q));
+    }
+    if let Some(t) = &raw.tilt_torsion_rad {
+        given.insert("tilt_torsion_rad".into(), serde_json::json!(t));
+    }
+    if kind == PlatformKind::PointMass && !given.is_empty() {
+        return err(
+            path,
+            "a point mass has no orientation; remove `quaternion` / `tilt_torsion_rad`",
+        );
+    }
+    let orientation = if given.is_empty() {
+        UnitQuaternion::identity()
+    } else {
+        orientation(Some(&Value::Object(given)), kind, path)?
+    };
+    let pose = Pose {
+        position_m: position,
+        orientation,
+    };
+    for (j, c) in robot.cables.iter().enumerate() {
+        let rho = position + orientation * c.attach_m - c.base_m;
+        if rho.dot(&robot.down()) <= 0.0 {
+            return err(
+                join(path, "position"),
+                format!(
+                    "the platform would be at or above the anchor of cable {} (anchor height {:.3} m); \
+                     targets must hang below the anchors: lower this point",
+                    j + 1,
+                    c.base_m.z
+                ),
+            );
+        }
+    }
+    if first && (raw.omega_rad_s.is_some() || raw.duration_s.is_some()) {
+        return err(
+            path,
+            "the first point starts the trajectory; `omega_rad_s` / `duration_s` time the leg *into* a point, so set them on a later point",
+        );
+    }
+    let timing = match (raw.omega_rad_s, raw.duration_s) {
+        (Some(_), Some(_)) => return err(path, "give `omega_rad_s` or `duration_s`, not both"),
+        (Some(w), None) => LegTiming::Omega(positive(&join(path, "omega_rad_s"), w, "rad/s")?),
+        (None, Some(t)) => LegTiming::Omega(cspr_core::basis::segment_frequency_rps(positive(
+            &join(path, "duration_s"),
+            t,
+            "seconds",
+        )?)),
+        (None, None) => LegTiming::Natural,
+    };
+    let margin = match raw.min_tension_n {
+        None => min_tension_n,
+        Some(m) => {
+            let p = join(path, "min_tension_n");
+            let m = finite(&p, m)?;
+            if m < min_tension_n || m >= robot.max_tension_n {
+                return err(
+                    p,
+                    format!(
+                        "must be at least the spec's `min_tension_n` ({min_tension_n} N) and below the robot's maximum tension"
+                    ),
+                );
+            }
+            m
+        }
+    };
+    Ok(TargetSpec {
+        pose,
+        timing,
+        min_tension_n: margin,
+    })
+}
+
+fn point_to_point(
+    v: &Value,
+    robot: &Robot,
+    min_tension_n: f64,
+) -> Result<PointToPointSpec, SpecError> {
+    let p = "trajectory";
+    if robot.kind == PlatformKind::Planar {
+        return err(
+            "trajectory.type",
+            "point-to-point planning (Ch. 5–6) is for `point_mass` and `rigid` platforms; a planar robot can use `periodic`",
+        );
+    }
+    let raw: RawPointToPoint = from_value(v, p)?;
+    let ppath = join(p, "points");
+    if raw.points.len() < 2 {
+        return err(
+            ppath,
+            format!(
+                "a point-to-point trajectory needs at least 2 points, got {}",
+                raw.points.len()
+            ),
+        );
+    }
+    let mut targets: Vec<TargetSpec> = Vec::new();
+    for (i, v) in raw.points.iter().enumerate() {
+        let path = format!("{ppath}[{i}]");
+        let t = target(v, robot, &path, i == 0, min_tension_n)?;
+        if let Some(prev) = targets.last() {
+            let same_place = (t.pose.position_m - prev.pose.position_m).norm() < 1e-9;
+            let same_turn = t.pose.orientation.angle_to(&prev.pose.orientation) < 1e-9;
+            if same_place && same_turn {
+                return err(
+                    path,
+                    format!(
+                        "point {} has the same pose as point {}: a leg needs distinct ends; remove the duplicate",
+                        i + 1,
+                        i
+                    ),
+                );
+            }
+        }
+        targets.push(t);
+    }
+    let auto_intermediate = match raw.intermediate_points.as_deref() {
+        None | Some("none") => false,
+        Some("auto") => true,
+        Some(other) => {
+            return err(
+                join(p, "intermediate_points"),
+                format!("unknown value `{other}`; use \"auto\" or \"none\""),
+            );
+        }
+    };
+    Ok(PointToPointSpec {
+        targets,
+        return_to_rest: raw.return_to_rest,
+        auto_intermediate,
+        search: search(raw.search.as_ref(), &join(p, "search"))?,
+    })
+}
 /// Validate a parsed spec.
 pub fn validate(v: &Value) -> Result<Spec, SpecError> {
     let raw: RawSpec = from_value(v, "")?;
     let (robot_name, robot) = robot(&raw.robot)?;
+    let sample_rate_hz = raw
+        .sample_rate_hz
+        .map(|r| positive("sample_rate_hz", r, "Hz"))
+        .transpose()?
+        .unwrap_or(1000.0);
+    if !(1.0..=100_000.0).contains(&sample_rate_hz) {
+        return err("sample_rate_hz", "must be between 1 and 100000 Hz");
+    }
+    let min_tension_n = raw
+        .min_tension_n
+        .map(|t| finite("min_tension_n", t))
+        .transpose()?
+        .unwrap_or(0.0);
+    if min_tension_n < 0.0 {
+        return err("min_tension_n", "must be at least 0 N (cables cannot push)");
+    }
+    if min_tension_n >= robot.max_tension_n {
+        return err("min_tension_n", "must be below the robot's `max_tension_n`");
+    }
     let ttype = raw.trajectory.get("type").and_then(Value::as_str);
     let trajectory = match ttype {
         Some("periodic") => {
             TrajectorySpec::Periodic(periodic(&raw.trajectory, robot.kind, "trajectory")?)
         }
         Some("sequence") => TrajectorySpec::Sequence(sequence(&raw.trajectory, &robot)?),
+        Some("point_to_point") => {
+            TrajectorySpec::PointToPoint(point_to_point(&raw.trajectory, &robot, min_tension_n)?)
+        }
         Some(other) => {
             return err(
                 "trajectory.type",
@@ -923,17 +1261,6 @@ pub fn validate(v: &Value) -> Result<Spec, SpecError> {
         .unwrap_or(1000.0);
     if !(1.0..=100_000.0).contains(&sample_rate_hz) {
         return err("sample_rate_hz", "must be between 1 and 100000 Hz");
-    }
-    let min_tension_n = raw
-        .min_tension_n
-        .map(|t| finite("min_tension_n", t))
-        .transpose()?
-        .unwrap_or(0.0);
-    if min_tension_n < 0.0 {
-        return err("min_tension_n", "must be at least 0 N (cables cannot push)");
-    }
-    if min_tension_n >= robot.max_tension_n {
-        return err("min_tension_n", "must be below the robot's `max_tension_n`");
     }
     Ok(Spec {
         robot_name,

@@ -4,11 +4,13 @@
 
 pub mod periodic;
 pub mod piecewise;
+pub mod point_to_point;
 pub mod rest;
 pub mod transition;
 
 pub use periodic::Periodic;
 pub use piecewise::{Piece, Piecewise};
+pub use point_to_point::{Leg, PointToPoint};
 pub use rest::Rest;
 pub use transition::Transition;
 

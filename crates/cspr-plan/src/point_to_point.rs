@@ -1,0 +1,705 @@
+//! Planning a point-to-point trajectory (thesis Ch. 5–6): a leg per pair of
+//! consecutive points at the natural frequency of its mid-height (or the
+//! spec's override), the rest point before the last target (Eq. 5.27), and
+//! intermediate points where a target cannot be reached directly
+//! (Sec. 5.5.1, 6.4.2).
+//!
+//! Legs are planned one at a time from the first point, as in the thesis:
+//! the acceleration each leg carries in is fixed by the legs before it
+//! (Eq. 5.26). Candidate intermediate points are screened with
+//! [`cspr_core::feasibility::screen`] in parallel; the whole plan is then
+//! verified by `verify` like any other trajectory.
+
+use crate::document::{
+    LegDoc, PLAN_FORMAT, PlanDoc, PointDoc, PointToPointDoc, RobotDoc, TrajectoryDoc,
+};
+use crate::report;
+use crate::resolve::{
+    Guarantee, Planned, Verified, check_below_anchors, display_name, verification_doc,
+    verify_and_record,
+};
+use crate::spec::{LegTiming, PointSearch, PointToPointSpec, Spec, SpecError, TargetSpec};
+use crate::view::{Marker, MarkerKind};
+use cspr_core::Trajectory;
+use cspr_core::basis;
+use cspr_core::dynamics::is_statically_feasible;
+use cspr_core::feasibility::{Verification, VerifyOptions, screen};
+use cspr_core::quat;
+use cspr_core::trajectory::point_to_point::natural_frequency_rps;
+use cspr_core::trajectory::{Leg, PointToPoint};
+use cspr_core::{PlatformKind, Pose, Robot};
+use nalgebra::Vector3;
+use rayon::prelude::*;
+use serde_json::json;
+use std::fmt::Write as _;
+
+/// Where a planned point comes from.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum PointOrigin {
+    /// Target `index` of the spec (0-based).
+    Target(usize),
+    /// Inserted because the next target could not be reached directly.
+    Intermediate,
+    /// Inserted before the last target so the final acceleration is zero.
+    Rest,
+}
+
+impl PointOrigin {
+    pub fn name(self) -> &'static str {
+        match self {
+            PointOrigin::Target(_) => "target",
+            PointOrigin::Intermediate => "intermediate",
+            PointOrigin::Rest => "rest",
+        }
+    }
+}
+
+/// How a leg's frequency was chosen.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Frequency {
+    /// Natural frequency at the mid-height (Eq. 5.30/6.30).
+    Natural,
+    /// The spec's `omega_rad_s` / `duration_s`.
+    Override,
+    /// Chosen by the rest-point search (the two last legs need different
+    /// frequencies, Eq. 5.22: `h ≠ 1`).
+    Searched,
+}
+
+impl Frequency {
+    pub fn name(self) -> &'static str {
+        match self {
+            Frequency::Natural => "natural",
+            Frequency::Override => "override",
+            Frequency::Searched => "search",
+        }
+    }
+}
+
+/// One planned point.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PlannedPoint {
+    pub pose: Pose,
+    pub origin: PointOrigin,
+}
+
+/// One planned leg, from `points[k]` to `points[k + 1]`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PlannedLeg {
+    pub leg: Leg,
+    pub frequency: Frequency,
+    /// The leg's minimum-tension margin [N].
+    pub min_tension_n: f64,
+}
+
+/// A planned point-to-point trajectory, before verification.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PointToPointPlan {
+    pub points: Vec<PlannedPoint>,
+    pub legs: Vec<PlannedLeg>,
+    /// Targets that could not be reached, rest points not found.
+    pub problems: Vec<String>,
+}
+
+impl PointToPointPlan {
+    pub fn trajectory(&self) -> PointToPoint {
+        PointToPoint::new(self.legs.iter().map(|l| l.leg).collect())
+    }
+}
+
+/// Two legs through a candidate point, screened.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PairScore {
+    pub first: Leg,
+    pub second: Leg,
+    /// Ratio of the largest to the smallest tension over both legs
+    /// (the objective of Sec. 6.4.2); ∞ when infeasible.
+    pub ratio: f64,
+    pub min_tension_n: f64,
+}
+
+fn screen_opts(search: &PointSearch, min_tension_n: f64) -> VerifyOptions {
+    VerifyOptions {
+        sample_rate_hz: search.sample_rate_hz,
+        min_tension_n,
+    }
+}
+
+/// Screen two consecutive legs; the second starts with the first's end
+/// acceleration. `None` unless both pass.
+pub fn screen_pair(
+    robot: &Robot,
+    first: Leg,
+    end: Pose,
+    omega_second: f64,
+    opts: &VerifyOptions,
+) -> Option<PairScore> {
+    let a = screen(robot, &first, opts);
+    if !a.feasible {
+        return None;
+    }
+    let second = Leg::new(first.end, end, omega_second, first.end_accel_mps2());
+    let b = screen(robot, &second, opts);
+    if !b.feasible {
+        return None;
+    }
+    let (lo, hi) = (
+        a.min_tension_n.min(b.min_tension_n),
+        a.max_tension_n.max(b.max_tension_n),
+    );
+    Some(PairScore {
+        first,
+        second,
+        ratio: if lo > 0.0 { hi / lo } else { f64::INFINITY },
+        min_tension_n: lo,
+    })
+}
+
+/// The natural frequency of a leg between heights `z_a` and `z_b`.
+pub fn natural_omega(robot: &Robot, z_a: f64, z_b: f64, path: &str) -> Result<f64, SpecError> {
+    natural_frequency_rps(robot, 0.5 * (z_a + z_b)).map_err(|e| SpecError {
+        path: path.into(),
+        message: format!(
+            "no natural frequency for the leg into this point ({e}) at mid-height {:.3} m; \
+             set `omega_rad_s` or `duration_s` on this point",
+            0.5 * (z_a + z_b)
+        ),
+    })
+}
+
+fn leg_omega(
+    robot: &Robot,
+    from: &Pose,
+    target: &TargetSpec,
+    path: &str,
+) -> Result<(f64, Frequency), SpecError> {
+    match target.timing {
+        LegTiming::Omega(w) => Ok((w, Frequency::Override)),
+        LegTiming::Natural => Ok((
+            natural_omega(robot, from.position_m.z, target.pose.position_m.z, path)?,
+            Frequency::Natural,
+        )),
+    }
+}
+
+/// The orientation of a searched point at `(x, y)` with tilt `θ`: tilt axis
+/// along the position, `φ = atan2(y, x)`, no torsion (Sec. 6.4.2). Point
+/// masses keep the identity.
+pub fn searched_orientation(
+    robot: &Robot,
+    x: f64,
+    y: f64,
+    tilt: f64,
+) -> nalgebra::UnitQuaternion<f64> {
+    if robot.kind == PlatformKind::PointMass || tilt == 0.0 {
+        nalgebra::UnitQuaternion::identity()
+    } else {
+        quat::from_tilt_torsion(y.atan2(x), tilt, 0.0)
+    }
+}
+
+/// Evenly spaced values from `lo` to `hi` (one value: `lo`).
+pub fn linspace(lo: f64, hi: f64, n: usize) -> impl Iterator<Item = f64> + Clone {
+    let step = if n > 1 {
+        (hi - lo) / (n - 1) as f64
+    } else {
+        0.0
+    };
+    (0..n).map(move |i| lo + step * i as f64)
+}
+
+/// The horizontal search window: the base anchors' centroid ± 1.2 times
+/// their largest horizontal distance from it.
+pub fn search_window(robot: &Robot) -> ([f64; 2], [f64; 2]) {
+    let n = robot.cables.len() as f64;
+    let c = robot.cables.iter().map(|c| c.base_m).sum::<Vector3<f64>>() / n;
+    let r = robot
+        .cables
+        .iter()
+        .map(|k| (k.base_m.x - c.x).hypot(k.base_m.y - c.y))
+        .fold(0.0, f64::max)
+        * 1.2;
+    ([c.x - r, c.x + r], [c.y - r, c.y + r])
+}
+
+/// The candidate intermediate poses at height `z`: an `n_x × n_y × n_θ`
+/// grid over the search window and tilts `0..=tilt_max` (Sec. 6.4.2).
+pub fn candidate_grid(robot: &Robot, search: &PointSearch, z: f64) -> Vec<Pose> {
+    let (wx, wy) = search_window(robot);
+    let [nx, ny, nt] = search.grid;
+    let nt = if robot.kind == PlatformKind::PointMass {
+        1
+    } else {
+        nt
+    };
+    let mut out = Vec::with_capacity(nx * ny * nt);
+    for x in linspace(wx[0], wx[1], nx) {
+        for y in linspace(wy[0], wy[1], ny) {
+            for t in linspace(0.0, search.tilt_max_rad, nt) {
+                out.push(Pose {
+                    position_m: Vector3::new(x, y, z),
+                    orientation: searched_orientation(robot, x, y, t),
+                });
+            }
+        }
+    }
+    out
+}
+
+/// The best (lowest tension ratio, then lowest index) of `candidates` as an
+/// intermediate point between `from` (carrying `accel`) and `to`, both legs
+/// at their natural frequencies. Screens in parallel.
+pub fn best_intermediate(
+    robot: &Robot,
+    from: &Pose,
+    accel: &Vector3<f64>,
+    to: &Pose,
+    candidates: &[Pose],
+    opts: &VerifyOptions,
+) -> Option<(usize, PairScore)> {
+    candidates
+        .par_iter()
+        .enumerate()
+        .filter_map(|(i, c)| {
+            let w1 =
+                natural_frequency_rps(robot, 0.5 * (from.position_m.z + c.position_m.z)).ok()?;
+            let w2 = natural_frequency_rps(robot, 0.5 * (c.position_m.z + to.position_m.z)).ok()?;
+            let first = Leg::new(*from, *c, w1, *accel);
+            screen_pair(robot, first, *to, w2, opts).map(|s| (i, s))
+        })
+        .min_by(|a, b| a.1.ratio.total_cmp(&b.1.ratio).then(a.0.cmp(&b.0)))
+}
+
+/// Heights tried for an inserted point between `z_a` and `z_b`.
+fn heights(search: &PointSearch, z_a: f64, z_b: f64, offsets: &[f64]) -> Vec<f64> {
+    match &search.heights_m {
+        Some(h) => h.clone(),
+        None => offsets.iter().map(|o| 0.5 * (z_a + z_b) + o).collect(),
+    }
+}
+
+/// Search an intermediate point between `from` and `to`: the first height
+/// (in the order of [`PointSearch::heights_m`]) with a feasible candidate,
+/// and on it the candidate with the lowest tension ratio.
+pub fn search_intermediate(
+    robot: &Robot,
+    from: &Pose,
+    accel: &Vector3<f64>,
+    to: &Pose,
+    search: &PointSearch,
+    min_tension_n: f64,
+) -> Option<PairScore> {
+    let opts = screen_opts(search, min_tension_n);
+    let offsets = [0.0, -0.1, 0.1, -0.2, 0.2, -0.3, 0.3];
+    heights(search, from.position_m.z, to.position_m.z, &offsets)
+        .into_iter()
+        .find_map(|z| {
+            let cands = candidate_grid(robot, search, z);
+            best_intermediate(robot, from, accel, to, &cands, &opts).map(|(_, s)| s)
+        })
+}
+
+/// Frequency ratios tried for the last leg when placing the rest point
+/// (Eq. 5.22 needs `ω_{n−1} ≠ ω_{n−2}`).
+const REST_FREQUENCY_RATIOS: [f64; 7] = [1.0, 0.8, 1.25, 0.7, 1.4, 0.6, 1.6];
+
+/// The rest point before `to`: for each height `z*` and last-leg frequency,
+/// `c*` from Eq. 5.27 so that the final acceleration is zero; for a rigid
+/// platform also each tilt `θ*` (tilt axis along `c*`, no torsion, Sec.
+/// 6.4.2). Returns the feasible choice with the lowest tension ratio.
+pub fn search_rest_point(
+    robot: &Robot,
+    from: &Pose,
+    accel: &Vector3<f64>,
+    to: &Pose,
+    search: &PointSearch,
+    min_tension_n: f64,
+) -> Option<PairScore> {
+    let opts = screen_opts(search, min_tension_n);
+    let offsets: Vec<f64> = linspace(-0.4, 0.3, 15).collect();
+    let (za, zb) = (from.position_m.z, to.position_m.z);
+    let tilts: Vec<f64> = if robot.kind == PlatformKind::PointMass {
+        vec![0.0]
+    } else {
+        linspace(0.0, search.tilt_max_rad, search.grid[2]).collect()
+    };
+    let mut cands = Vec::new();
+    for z in heights(search, za, zb, &offsets) {
+        let (Ok(wa), Ok(wb)) = (
+            natural_frequency_rps(robot, 0.5 * (za + z)),
+            natural_frequency_rps(robot, 0.5 * (z + zb)),
+        ) else {
+            continue;
+        };
+        for r in REST_FREQUENCY_RATIOS {
+            let wb = wb * r;
+            let (p, q) = (from.position_m, to.position_m);
+            let (Some(x), Some(y)) = (
+                basis::rest_point(p.x, accel.x, wa, q.x, wb),
+                basis::rest_point(p.y, accel.y, wa, q.y, wb),
+            ) else {
+                continue;
+            };
+            for &t in &tilts {
+                let pose = Pose {
+                    position_m: Vector3::new(x, y, z),
+                    orientation: searched_orientation(robot, x, y, t),
+                };
+                cands.push((pose, wa, wb));
+            }
+        }
+    }
+    cands
+        .par_iter()
+        .enumerate()
+        .filter_map(|(i, (c, wa, wb))| {
+            let first = Leg::new(*from, *c, *wa, *accel);
+            screen_pair(robot, first, *to, *wb, &opts).map(|s| (i, s))
+        })
+        .min_by(|a, b| a.1.ratio.total_cmp(&b.1.ratio).then(a.0.cmp(&b.0)))
+        .map(|(_, s)| s)
+}
+
+/// Plan the legs of `spec`. Errors name the spec field to fix.
+pub fn plan_legs(robot: &Robot, spec: &PointToPointSpec) -> Result<PointToPointPlan, SpecError> {
+    let targets = &spec.targets;
+    let mut points = vec![PlannedPoint {
+        pose: targets[0].pose,
+        origin: PointOrigin::Target(0),
+    }];
+    let mut legs: Vec<PlannedLeg> = Vec::new();
+    let mut problems = Vec::new();
+    let mut accel = Vector3::zeros();
+    let last = targets.len() - 1;
+    for (k, target) in targets.iter().enumerate().skip(1) {
+        let path = format!("trajectory.points[{k}]");
+        let from = points[points.len() - 1].pose;
+        let (w, frequency) = leg_omega(robot, &from, target, &path)?;
+        let direct = Leg::new(from, target.pose, w, accel);
+        let margin = target.min_tension_n;
+        let mut inserted = None;
+        if spec.return_to_rest && k == last && direct.end_accel_mps2().norm() > 1e-9 {
+            match search_rest_point(robot, &from, &accel, &target.pose, &spec.search, margin) {
+                Some(pair) => inserted = Some((pair, PointOrigin::Rest)),
+                None => problems.push(format!(
+                    "no rest point before the last target (point {}) was found on the search grid: \
+                     the trajectory ends with a non-zero acceleration; move the last target or the one before it, \
+                     or widen `trajectory.search`",
+                    k + 1
+                )),
+            }
+        } else if spec.auto_intermediate
+            && !screen(robot, &direct, &screen_opts(&spec.search, margin)).feasible
+        {
+            match search_intermediate(robot, &from, &accel, &target.pose, &spec.search, margin) {
+                Some(pair) => inserted = Some((pair, PointOrigin::Intermediate)),
+                None => problems.push(format!(
+                    "target {} (`{path}`) cannot be reached from point {}, and no intermediate point was found on the search grid; \
+                     move the target, give other `trajectory.search` heights, or lower its `min_tension_n`",
+                    k + 1,
+                    k
+                )),
+            }
+        }
+        match inserted {
+            Some((pair, origin)) => {
+                points.push(PlannedPoint {
+                    pose: pair.first.end,
+                    origin,
+                });
+                let second_freq = if origin == PointOrigin::Rest
+                    && natural_omega(
+                        robot,
+                        pair.second.start.position_m.z,
+                        target.pose.position_m.z,
+                        &path,
+                    )
+                    .is_ok_and(|w| (w - pair.second.omega_rps).abs() > 1e-12)
+                {
+                    Frequency::Searched
+                } else {
+                    Frequency::Natural
+                };
+                legs.push(PlannedLeg {
+                    leg: pair.first,
+                    frequency: Frequency::Natural,
+                    min_tension_n: margin,
+                });
+                legs.push(PlannedLeg {
+                    leg: pair.second,
+                    frequency: second_freq,
+                    min_tension_n: margin,
+                });
+                accel = pair.second.end_accel_mps2();
+            }
+            None => {
+                legs.push(PlannedLeg {
+                    leg: direct,
+                    frequency,
+                    min_tension_n: margin,
+                });
+                accel = direct.end_accel_mps2();
+            }
+        }
+        points.push(PlannedPoint {
+            pose: target.pose,
+            origin: PointOrigin::Target(k),
+        });
+    }
+    Ok(PointToPointPlan {
+        points,
+        legs,
+        problems,
+    })
+}
+
+/// Plan, verify and document a point-to-point spec (`cspr plan`).
+pub fn plan(spec: &Spec, p: &PointToPointSpec, spec_file: &str) -> Result<Planned, SpecError> {
+    let robot = &spec.robot;
+    let planned = plan_legs(robot, p)?;
+    let traj = planned.trajectory();
+    let markers = planned
+        .points
+        .iter()
+        .zip(traj.starts_s().iter().copied().chain([traj.duration_s()]))
+        .enumerate()
+        .map(|(i, (pt, t))| Marker {
+            kind: match pt.origin {
+                PointOrigin::Target(_) => MarkerKind::Target,
+                _ => MarkerKind::Intermediate,
+            },
+            position_m: pt.pose.position_m,
+            t_s: Some(t),
+            label: format!("P{}", i + 1),
+        })
+        .collect();
+    let Verified {
+        verification: mut v,
+        csv,
+        mcap,
+        view,
+        plots,
+    } = verify_and_record(spec, &traj, markers, &display_name(spec_file))?;
+    check_below_anchors(
+        &v,
+        "lower the points near the anchors, or give the legs near them a higher frequency",
+    )?;
+    let mut problems = planned.problems.clone();
+    let mut leg_ok = Vec::with_capacity(planned.legs.len());
+    for (i, (leg, check)) in planned.legs.iter().zip(&v.segments).enumerate() {
+        let ok = check.min_tension.value_n >= leg.min_tension_n;
+        if !ok {
+            problems.push(format!(
+                "leg {} (point {} → {}): minimum tension {:.4} N (cable {} at t = {:.4} s) is below its margin {:.4} N",
+                i + 1,
+                i + 1,
+                i + 2,
+                check.min_tension.value_n,
+                check.min_tension.cable,
+                check.min_tension.t_s,
+                leg.min_tension_n
+            ));
+        }
+        leg_ok.push(ok);
+    }
+    // The plan's verdict: the verification, each leg's own margin, and
+    // every target reached as asked.
+    let feasible = v.feasible && leg_ok.iter().all(|&ok| ok) && planned.problems.is_empty();
+    v.feasible = feasible;
+    let ends_at_rest = traj.end_accel_mps2().norm() <= 1e-9;
+    let doc = PointToPointDoc {
+        return_to_rest: p.return_to_rest,
+        ends_at_rest,
+        duration_s: traj.duration_s(),
+        points: planned
+            .points
+            .iter()
+            .map(|pt| {
+                let target = match pt.origin {
+                    PointOrigin::Target(k) => Some(k + 1),
+                    _ => None,
+                };
+                PointDoc::new(&pt.pose, pt.origin.name(), target)
+            })
+            .collect(),
+        segments: planned
+            .legs
+            .iter()
+            .zip(traj.starts_s())
+            .enumerate()
+            .map(|(i, (l, &t0))| {
+                LegDoc::from_leg(
+                    &l.leg,
+                    i + 1,
+                    i + 2,
+                    t0,
+                    l.frequency.name(),
+                    l.min_tension_n,
+                )
+            })
+            .collect(),
+        problems: problems.clone(),
+    };
+    let guarantee = Guarantee {
+        holds: false,
+        conditions: vec![(
+            "point-to-point trajectories have no analytic tension guarantee (Ch. 5–6); every leg is verified numerically".into(),
+            false,
+        )],
+    };
+    let start_inside = is_statically_feasible(robot, &planned.points[0].pose, 0.0);
+    let mut report = report::report_json(&v, &guarantee, start_inside);
+    if let Some(segs) = report["segments"].as_array_mut() {
+        for (i, seg) in segs.iter_mut().enumerate() {
+            let leg = &planned.legs[i];
+            let to = &planned.points[i + 1];
+            seg["from_point"] = json!(i + 1);
+            seg["to_point"] = json!(i + 2);
+            seg["to_origin"] = json!(to.origin.name());
+            seg["omega_rad_s"] = json!(leg.leg.omega_rps);
+            seg["frequency"] = json!(leg.frequency.name());
+            seg["min_tension_limit_n"] = json!(leg.min_tension_n);
+            seg["feasible"] = json!(leg_ok[i]);
+            seg["jerk_max_mps3"] = json!(max_jerk(&leg.leg));
+        }
+    }
+    report["point_to_point"] = json!({
+        "targets": p.targets.len(),
+        "legs": planned.legs.len(),
+        "inserted_points": doc.points.iter().enumerate().filter(|(_, pt)| pt.origin != "target")
+            .map(|(i, pt)| json!({"point": i + 1, "origin": pt.origin, "position": pt.position, "tilt_torsion_rad": pt.tilt_torsion_rad}))
+            .collect::<Vec<_>>(),
+        "ends_at_rest": ends_at_rest,
+        "final_accel_mps2": doc.segments.last().map(|s| s.end_accel_mps2),
+    });
+    if let Some(list) = report["problems"].as_array_mut() {
+        list.extend(problems.iter().map(|p| json!(p)));
+    }
+    let summary = summary(spec, &planned, &doc, &v, &guarantee, &problems);
+    let plan = PlanDoc {
+        format: PLAN_FORMAT.into(),
+        spec_file: spec_file.into(),
+        robot: RobotDoc::from_robot(&spec.robot_name, robot),
+        sample_rate_hz: spec.sample_rate_hz,
+        min_tension_n: spec.min_tension_n,
+        duration_s: traj.duration_s(),
+        trajectory: TrajectoryDoc::PointToPoint(doc),
+        verification: verification_doc(&v, feasible, false),
+    };
+    Ok(Planned {
+        plan,
+        report,
+        csv,
+        mcap,
+        view,
+        plots,
+        summary,
+        feasible,
+        extra_files: Vec::new(),
+    })
+}
+
+/// Largest translational jerk along a leg (sampled every 1/200 of it) [m/s³].
+fn max_jerk(leg: &Leg) -> f64 {
+    linspace(0.0, leg.duration_s(), 201)
+        .map(|t| leg.jerk(t).0.norm())
+        .fold(0.0, f64::max)
+}
+
+fn summary(
+    spec: &Spec,
+    planned: &PointToPointPlan,
+    doc: &PointToPointDoc,
+    v: &Verification,
+    guarantee: &Guarantee,
+    problems: &[String],
+) -> String {
+    let mut s = report::robot_line(spec);
+    let inserted = doc.points.iter().filter(|p| p.origin != "target").count();
+    let _ = writeln!(
+        s,
+        "trajectory  point_to_point, {} points ({} inserted), {} legs, {:.3} s, {}",
+        doc.points.len(),
+        inserted,
+        doc.segments.len(),
+        doc.duration_s,
+        if doc.ends_at_rest {
+            "ends at rest"
+        } else {
+            "ends with non-zero acceleration"
+        }
+    );
+    for (i, (leg, check)) in planned.legs.iter().zip(&v.segments).enumerate() {
+        let to = &doc.points[i + 1];
+        let _ = writeln!(
+            s,
+            "  leg {:>2}    {:>2} → {:>2} ({:<12}) ω = {:.4} rad/s ({}), T = {:.3} s, min tension {:.4} N",
+            i + 1,
+            i + 1,
+            i + 2,
+            to.origin,
+            leg.leg.omega_rps,
+            leg.frequency.name(),
+            leg.leg.duration_s(),
+            check.min_tension.value_n
+        );
+    }
+    for p in problems {
+        let _ = writeln!(s, "  problem   {p}");
+    }
+    report::verification_lines(&mut s, guarantee, v);
+    s
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::spec::{TrajectorySpec, parse_json, validate};
+
+    fn example(name: &str) -> Spec {
+        let path = format!("{}/../../examples/{name}", env!("CARGO_MANIFEST_DIR"));
+        validate(&parse_json(&std::fs::read_to_string(path).unwrap()).unwrap()).unwrap()
+    }
+
+    fn p2p(spec: &Spec) -> &PointToPointSpec {
+        match &spec.trajectory {
+            TrajectorySpec::PointToPoint(p) => p,
+            _ => panic!("not a point-to-point spec"),
+        }
+    }
+
+    /// plan.json rebuilds exactly the verified trajectory: every leg's
+    /// parameters and every inserted point survive the JSON round trip.
+    #[test]
+    fn plan_document_round_trips() {
+        let spec = example("3dof-star-point-to-point.json");
+        let planned = plan(&spec, p2p(&spec), "star.json").unwrap();
+        let text = serde_json::to_string(&planned.plan).unwrap();
+        let back: PlanDoc = serde_json::from_str(&text).unwrap();
+        assert_eq!(back, planned.plan);
+        let original = plan_legs(&spec.robot, p2p(&spec)).unwrap().trajectory();
+        let rebuilt = back.trajectory.build();
+        assert_eq!(rebuilt.duration_s(), original.duration_s());
+        for i in 0..=2000 {
+            let t = original.duration_s() * i as f64 / 2000.0;
+            let (a, b) = (original.motion(t), rebuilt.motion(t));
+            assert!((a.pose.position_m - b.pose.position_m).norm() < 1e-12);
+            assert!((a.acceleration_mps2 - b.acceleration_mps2).norm() < 1e-9);
+        }
+    }
+
+    /// With `return_to_rest` the final acceleration is zero and the rest
+    /// point comes from Eq. 5.27.
+    #[test]
+    fn return_to_rest_zeroes_the_final_acceleration() {
+        let spec = example("3dof-star-point-to-point.json");
+        let legs = plan_legs(&spec.robot, p2p(&spec)).unwrap();
+        let traj = legs.trajectory();
+        assert!(traj.end_accel_mps2().norm() < 1e-9);
+        let n = legs.points.len();
+        assert_eq!(legs.points[n - 2].origin, PointOrigin::Rest);
+        let end = traj.motion(traj.duration_s());
+        assert!(end.acceleration_mps2.norm() < 1e-9);
+        assert!(end.velocity_mps.norm() < 1e-9);
+    }
+}
