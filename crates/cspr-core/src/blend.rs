@@ -210,17 +210,17 @@ pub fn blend_motion(a: &Motion, b: &Motion, u: &BlendValue) -> Motion {
     m.velocity_mps += s * u.du + ds * u.u;
     m.acceleration_mps2 += s * u.ddu + ds * (2.0 * u.du) + dds * u.u;
 
-    let qa = a.pose.orientation;
-    let qb = quat::shortest_arc(&qa, &b.pose.orientation);
-    let d = qa.inverse() * qb;
-    let psi = quat::log(&d) * 2.0;
-    if psi.norm() == 0.0
+    if a.pose.orientation == b.pose.orientation
         && a.angular_velocity_rps == b.angular_velocity_rps
         && a.angular_acceleration_rps2 == b.angular_acceleration_rps2
     {
         // Same orientation motion on both sides (e.g. constant orientations).
         return m;
     }
+    let qa = a.pose.orientation;
+    let qb = quat::shortest_arc(&qa, &b.pose.orientation);
+    let d = qa.inverse() * qb;
+    let psi = quat::log(&d) * 2.0;
     let (wa, dwa) = (a.angular_velocity_rps, a.angular_acceleration_rps2);
     let wa_in_d = d.inverse() * wa;
     let w_d = b.angular_velocity_rps - wa_in_d;

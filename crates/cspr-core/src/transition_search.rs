@@ -7,8 +7,9 @@
 //! For each `δ` the duration is found by a scan over a geometric grid of
 //! `T` (ascending, to the first feasible grid point) followed by bisection
 //! between that point and the infeasible one below it. Feasibility need not
-//! be monotone in `T`; the grid points above the first feasible one are
-//! checked too and a non-monotone `δ` is flagged in the curve. The scan
+//! be monotone in `T`; the grid points above the first feasible one (up to
+//! [`MONOTONE_WINDOW`] times it) are checked too and a non-monotone `δ` is
+//! flagged in the curve. The scan
 //! uses a fast screening check (uniform samples, coarse-to-fine order,
 //! early exit); the chosen `(δ, T)` is then re-bracketed with the full
 //! [`verify`] (dense sampling plus refinement of every extremum), so the
@@ -25,6 +26,11 @@ use std::f64::consts::TAU;
 use std::sync::Arc;
 use thiserror::Error;
 
+/// The monotonicity check covers the grid points up to this factor above
+/// the first feasible one (longer transitions are slower blends, and the
+/// check there costs the most).
+pub const MONOTONE_WINDOW: f64 = 2.0;
+
 /// Search settings.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct SearchOptions {
@@ -39,8 +45,11 @@ pub struct SearchOptions {
     pub max_duration_s: Seconds,
     /// Points of the geometric `T` grid.
     pub duration_grid: usize,
-    /// Relative bisection tolerance on `T`.
+    /// Relative bisection tolerance on `T` of the chosen transition.
     pub tolerance: f64,
+    /// Relative bisection tolerance on `T` of each point of the `δ` sweep
+    /// (the curve; the best point is then refined to `tolerance`).
+    pub sweep_tolerance: f64,
     /// Departure phases swept across one source period (360 in Fig. 7.4 terms: 1°).
     pub departure_phases: usize,
     /// Arrival phases swept across one goal period; 1 keeps the thesis'
@@ -54,12 +63,13 @@ impl SearchOptions {
     pub fn for_period(verify: VerifyOptions, period_s: Seconds) -> SearchOptions {
         SearchOptions {
             verify,
-            screen_rate_hz: 200.0,
+            screen_rate_hz: 100.0,
             screen_min_samples: 64,
             min_duration_s: 0.05 * period_s,
             max_duration_s: 4.0 * period_s,
             duration_grid: 24,
             tolerance: 1e-4,
+            sweep_tolerance: 1e-3,
             departure_phases: 360,
             arrival_phases: 1,
         }
@@ -150,6 +160,8 @@ fn check_options(opts: &SearchOptions) -> Result<(), SearchError> {
         && opts.duration_grid >= 2
         && opts.tolerance > 0.0
         && opts.tolerance < 0.5
+        && opts.sweep_tolerance >= opts.tolerance
+        && opts.sweep_tolerance < 0.5
         && opts.screen_rate_hz > 0.0
         && opts.departure_phases >= 1
         && opts.arrival_phases >= 1;
@@ -157,7 +169,8 @@ fn check_options(opts: &SearchOptions) -> Result<(), SearchError> {
         Ok(())
     } else {
         Err(SearchError::Options(
-            "need 0 < min_duration_s < max_duration_s, a grid of at least 2, 0 < tolerance < 0.5",
+            "need 0 < min_duration_s < max_duration_s, a grid of at least 2, \
+             0 < tolerance ≤ sweep_tolerance < 0.5",
         ))
     }
 }
@@ -177,11 +190,20 @@ fn bisect(mut lo: f64, mut hi: f64, tol: f64, feasible: &mut impl FnMut(f64) -> 
 
 /// The shortest screened-feasible `T` for the departure and arrival times of
 /// `template` (its own duration is ignored): grid scan, bisection, and the
-/// monotonicity check over the grid points above.
+/// monotonicity check over the grid points above (within [`MONOTONE_WINDOW`]).
 pub fn min_duration(
     robot: &Robot,
     template: &Transition,
     opts: &SearchOptions,
+) -> Option<DurationSearch> {
+    min_duration_to(robot, template, opts, opts.tolerance)
+}
+
+fn min_duration_to(
+    robot: &Robot,
+    template: &Transition,
+    opts: &SearchOptions,
+    tolerance: f64,
 ) -> Option<DurationSearch> {
     let g = opts.duration_grid;
     let ratio = (opts.max_duration_s / opts.min_duration_s).powf(1.0 / (g - 1) as f64);
@@ -191,9 +213,12 @@ pub fn min_duration(
     let t = if first == 0 {
         grid(0)
     } else {
-        bisect(grid(first - 1), grid(first), opts.tolerance, &mut feasible)
+        bisect(grid(first - 1), grid(first), tolerance, &mut feasible)
     };
-    let monotone = (first + 1..g).all(|i| feasible(grid(i)));
+    let window = grid(first) * MONOTONE_WINDOW;
+    let monotone = (first + 1..g)
+        .take_while(|&i| grid(i) <= window)
+        .all(|i| feasible(grid(i)));
     Some(DurationSearch {
         duration_s: t,
         monotone,
@@ -293,7 +318,8 @@ pub fn optimise(
         1
     };
     let at = |k: usize, n: usize, p: Option<Seconds>| p.map_or(0.0, |p| p * k as f64 / n as f64);
-    let t_of = |d: f64, g: f64| min_duration(robot, &template(d, g), opts);
+    let t_of = |d: f64, g: f64| min_duration_to(robot, &template(d, g), opts, opts.sweep_tolerance);
+    let t_fine = |d: f64, g: f64| min_duration(robot, &template(d, g), opts);
     let cost = |r: &Option<DurationSearch>| r.map_or(f64::INFINITY, |r| r.duration_s);
 
     // Arrival phase: coarse joint sweep to pick γ (thesis: γ = 0).
@@ -334,6 +360,9 @@ pub fn optimise(
         });
     };
     let mut depart = best.depart_s;
+    if let Some(fine) = t_fine(depart, best_g) {
+        found = fine;
+    }
 
     // Golden-section refinement of δ between the neighbouring sweep points.
     if let Some(p) = source_period_s {
@@ -341,7 +370,7 @@ pub fn optimise(
         let (mut a, mut b) = (depart - h, depart + h);
         let gr = (5f64.sqrt() - 1.0) / 2.0;
         let mut eval = |d: f64| {
-            let r = t_of(d.rem_euclid(p), best_g);
+            let r = t_fine(d.rem_euclid(p), best_g);
             if let Some(r) = r
                 && r.duration_s < found.duration_s
             {
