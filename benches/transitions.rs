@@ -7,7 +7,7 @@ use criterion::{Criterion, criterion_group, criterion_main};
 use cspr_core::blend::Blend;
 use cspr_core::equivalent_spring::at_equilibrium;
 use cspr_core::feasibility::VerifyOptions;
-use cspr_core::trajectory::{Periodic, Trajectory, periodic};
+use cspr_core::trajectory::{Periodic, periodic};
 use cspr_core::transition_search::{SearchOptions, optimise, stop_to_rest};
 use cspr_core::{Pose, Robot};
 use nalgebra::{UnitQuaternion, Vector3};
@@ -39,7 +39,7 @@ fn transitions(c: &mut Criterion) {
     let robot = Robot::laval_3dof();
     // Items 1 and 2 of examples/3dof-sequence.json.
     let a = ellipse(&robot, Vector3::new(0.0, 0.0, -1.2), 0.9, 0.5, 0.0, 0.0);
-    let b = ellipse(&robot, Vector3::new(0.05, 0.0, -1.0), 0.8, 0.3, 1.0472, 0.3);
+    let b = ellipse(&robot, Vector3::new(0.05, 0.0, -1.0), 0.8, 0.3, 1.0, 0.3);
     let verify = VerifyOptions {
         sample_rate_hz: 1000.0,
         min_tension_n: 0.05,
