@@ -2,7 +2,8 @@
 //! parallel robots.
 //!
 //! Exit codes: 0 feasible, 3 planned but infeasible, 1 bad input or IO
-//! error, 2 usage error.
+//! error, 2 usage error. `cspr run`: 0 completed, 3 refused by the safety
+//! supervisor, 4 stopped safely on request, 5 aborted on fault, 1, 2 as above.
 
 mod output;
 mod progress;
@@ -46,6 +47,106 @@ enum Command {
     /// Print the JSON Schema of the spec (point your editor at it for
     /// completion and checks: `cspr schema > cspr-spec.schema.json`).
     Schema,
+    /// Stream a verified plan to the winches at a fixed rate, with the
+    /// safety supervisor: verified stop trajectories to rest on SIGINT/SIGTERM,
+    /// drive faults, missing acknowledgements or missed deadlines.
+    ///
+    /// Exit status: 0 completed, 3 refused before moving (the message says
+    /// why), 4 stopped safely on request, 5 aborted on fault (link lost,
+    /// drive fault, deadline misses), 1 bad input or IO error.
+    Run(RunCmd),
+    /// Emulate the winches on a pseudo-terminal (cspr serial protocol, or
+    /// slcan with CiA 402 drives); prints the pty path for `cspr run`.
+    WinchSim(WinchSimCmd),
+}
+
+#[derive(Debug, clap::Args)]
+struct RunCmd {
+    /// The plan (plan.json written by `cspr plan`).
+    plan: PathBuf,
+    /// `sim`, `serial:PATH[?baud=N]`, `slcan:PATH[?baud=N]` or `socketcan:IFACE`.
+    #[arg(short, long, default_value = "sim")]
+    transport: cspr_rt::transport::TransportSpec,
+    /// Loop rate [Hz].
+    #[arg(short, long, default_value_t = 500.0)]
+    rate: f64,
+    /// Re-verify against the robot (and winches) of this spec instead of the plan's.
+    #[arg(long)]
+    spec: Option<PathBuf>,
+    /// Write the MCAP log here.
+    #[arg(long)]
+    log: Option<PathBuf>,
+    /// Skip the start-pose check against the drives' positions.
+    #[arg(long)]
+    assume_at_start: bool,
+    /// Start-pose tolerance per cable [mm].
+    #[arg(long, default_value_t = 2.0)]
+    start_tolerance_mm: f64,
+    /// Spacing of the precomputed stop departures [ms].
+    #[arg(long, default_value_t = 100.0)]
+    stop_grid_ms: f64,
+    /// Longest stop trajectory searched [s].
+    #[arg(long, default_value_t = 12.0)]
+    max_stop_s: f64,
+    /// Missed deadlines within --miss-window-s that trigger a stop.
+    #[arg(long, default_value_t = 10)]
+    max_misses: u32,
+    #[arg(long, default_value_t = 1.0)]
+    miss_window_s: f64,
+    /// Missing acknowledgements for this long trigger a stop [ms].
+    #[arg(long, default_value_t = 100.0)]
+    ack_timeout_ms: f64,
+    /// mlockall, SCHED_FIFO and (with --cpu) CPU pinning.
+    #[arg(long)]
+    realtime: bool,
+    /// SCHED_FIFO priority with --realtime.
+    #[arg(long, default_value_t = 80)]
+    priority: i32,
+    /// Pin the loop to this CPU with --realtime.
+    #[arg(long)]
+    cpu: Option<usize>,
+    #[arg(short, long)]
+    quiet: bool,
+}
+
+#[derive(Debug, clap::Args)]
+struct WinchSimCmd {
+    /// `serial` (cspr protocol) or `slcan` (CiA 402 drives behind an slcan adapter).
+    #[arg(long, default_value = "serial")]
+    protocol: String,
+    /// Take the cable count, winch limits and start pose from this plan.
+    #[arg(long)]
+    plan: Option<PathBuf>,
+    /// Number of winches (without --plan).
+    #[arg(long)]
+    cables: Option<usize>,
+    /// Start positions [counts], comma-separated (overrides --plan's start pose).
+    #[arg(long, value_delimiter = ',', allow_hyphen_values = true)]
+    initial_counts: Option<Vec<i32>>,
+    /// Fault: close the link after N setpoints (serial) or SYNCs (slcan).
+    #[arg(long)]
+    drop_after: Option<u64>,
+    /// Fault: delay every reply by this many milliseconds.
+    #[arg(long)]
+    delay_ms: Option<u64>,
+    /// Fault: report a drive fault after N setpoints, as `N` (winch 1) or `N:WINCH`.
+    #[arg(long)]
+    fault_after: Option<String>,
+    /// Fault: corrupt the reply to setpoint N.
+    #[arg(long)]
+    corrupt_at: Option<u64>,
+    /// Loop rate assumed on CAN, which carries no timestamps [Hz].
+    #[arg(long, default_value_t = 500.0)]
+    can_rate: f64,
+    /// Write every setpoint received (CSV) here when the session ends.
+    #[arg(long)]
+    record: Option<PathBuf>,
+    /// Exit when the first session ends (BYE, or slcan close).
+    #[arg(long)]
+    once: bool,
+    /// Also write the pty path into this file.
+    #[arg(long)]
+    path_file: Option<PathBuf>,
 }
 
 /// A failure with its exit code.
@@ -53,6 +154,105 @@ enum Command {
 enum Failure {
     /// Bad input or IO error: exit 1.
     Input(anyhow::Error),
+    /// `cspr run` / `winch-sim` ended with this code.
+    Code(u8),
+}
+
+fn run_run(c: RunCmd) -> Result<bool, Failure> {
+    use cspr_rt::session;
+    let args = session::RunArgs {
+        plan: c.plan,
+        transport: c.transport,
+        spec: c.spec,
+        config: cspr_rt::runner::RunConfig {
+            rate_hz: c.rate,
+            max_misses: c.max_misses,
+            miss_window_s: c.miss_window_s,
+            ack_timeout_s: c.ack_timeout_ms * 1e-3,
+        },
+        log: c.log,
+        assume_at_start: c.assume_at_start,
+        start_tolerance_m: c.start_tolerance_mm * 1e-3,
+        stop_grid_s: c.stop_grid_ms * 1e-3,
+        max_stop_s: c.max_stop_s,
+        realtime: c.realtime.then_some(session::Realtime {
+            priority: c.priority,
+            cpu: c.cpu,
+        }),
+        quiet: c.quiet,
+    };
+    match session::run(&args) {
+        Ok(report) => {
+            let code = report.outcome.exit_code();
+            let msg = report.outcome.describe();
+            if code == 0 {
+                if !c.quiet {
+                    println!("outcome     {msg}");
+                }
+                Ok(true)
+            } else {
+                eprintln!("{msg}");
+                Err(Failure::Code(code))
+            }
+        }
+        Err(e) => {
+            eprintln!("error: {e}");
+            Err(Failure::Code(e.exit_code()))
+        }
+    }
+}
+
+fn run_winch_sim(c: WinchSimCmd) -> Result<bool, Failure> {
+    use cspr_rt::emulator::{Faults, Protocol};
+    let protocol = match c.protocol.as_str() {
+        "serial" => Protocol::Serial,
+        "slcan" => Protocol::Slcan,
+        other => {
+            return Err(Failure::Input(anyhow::anyhow!(
+                "--protocol `{other}`: use `serial` or `slcan`"
+            )));
+        }
+    };
+    let fault_after = match c.fault_after.as_deref() {
+        None => None,
+        Some(s) => {
+            let (n, w) = s.split_once(':').unwrap_or((s, "1"));
+            match (n.parse(), w.parse()) {
+                (Ok(n), Ok(w)) => Some((n, w)),
+                _ => {
+                    return Err(Failure::Input(anyhow::anyhow!(
+                        "--fault-after `{s}`: give N or N:WINCH (winches numbered from 1)"
+                    )));
+                }
+            }
+        }
+    };
+    let args = cspr_rt::session::SimArgs {
+        protocol,
+        plan: c.plan,
+        cables: c.cables,
+        initial: c.initial_counts,
+        faults: Faults {
+            drop_after: c.drop_after,
+            delay: c.delay_ms.map(std::time::Duration::from_millis),
+            fault_after,
+            corrupt_at: c.corrupt_at,
+        },
+        can_rate_hz: c.can_rate,
+        record: c.record,
+        once: c.once,
+        path_file: c.path_file,
+    };
+    match cspr_rt::session::winch_sim(&args) {
+        Ok(end) => {
+            println!("winch-sim: {end:?}");
+            Ok(true)
+        }
+        Err(e) => {
+            eprintln!("error: {e}");
+            Err(Failure::Code(e.exit_code()))
+        }
+    }
 }
 
 fn read_spec(path: &Path) -> anyhow::Result<spec::Spec> {
@@ -120,6 +320,8 @@ fn main() -> ExitCode {
             print!("{}", String::from_utf8_lossy(&output::json_bytes(&schema)));
             Ok(true)
         }
+        Command::Run(c) => run_run(c),
+        Command::WinchSim(c) => run_winch_sim(c),
     };
     match result {
         Ok(true) => ExitCode::SUCCESS,
@@ -128,5 +330,6 @@ fn main() -> ExitCode {
             eprintln!("error: {e:#}");
             ExitCode::from(1)
         }
+        Err(Failure::Code(c)) => ExitCode::from(c),
     }
 }

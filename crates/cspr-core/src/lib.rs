@@ -18,6 +18,7 @@
 //! | verification | [`feasibility`] | Sec. 2.3.2 (guarantee) |
 //! | static workspace slices | [`static_workspace`] | Sec. 2.3.2 |
 //! | forward simulation | [`sim`] | Eqs. 4.2–4.3 (fixed-frame form) |
+//! | winch length ↔ counts | [`winch`] | (hardware, not in the thesis) |
 
 pub mod basis;
 pub mod blend;
@@ -32,6 +33,7 @@ pub mod sim;
 pub mod static_workspace;
 pub mod trajectory;
 pub mod transition_search;
+pub mod winch;
 
 pub use motion::{Motion, Pose, Seconds};
 pub use robot::{Cable, PlatformKind, Robot};

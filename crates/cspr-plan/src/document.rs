@@ -8,6 +8,7 @@ use cspr_core::robot::{Cable, PlatformKind, Robot, RobotError};
 use cspr_core::trajectory::{
     Leg, Periodic, Piece, Piecewise, PointToPoint, Rest, Trajectory, Transition,
 };
+use cspr_core::winch::WinchModel;
 use nalgebra::{Matrix3, Quaternion, UnitQuaternion, Vector3};
 use serde::{Deserialize, Serialize};
 use std::sync::Arc;
@@ -28,6 +29,48 @@ pub struct RobotDoc {
     /// `None` when unlimited.
     pub max_tension_n: Option<f64>,
     pub cables: Vec<CableDoc>,
+    /// One winch per cable, when the spec gave them (`cspr run` needs them
+    /// to convert lengths into winch positions and to check winch limits).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub winches: Option<Vec<WinchDoc>>,
+}
+
+/// A winch as stored in a plan (limits `None` when unlimited).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct WinchDoc {
+    pub metres_per_count: f64,
+    pub direction: i8,
+    pub home_length_m: f64,
+    pub max_speed_mps: Option<f64>,
+    pub max_accel_mps2: Option<f64>,
+    pub max_tension_n: Option<f64>,
+}
+
+impl WinchDoc {
+    pub fn from_model(w: &WinchModel) -> Self {
+        let lim = |x: f64| x.is_finite().then_some(x);
+        WinchDoc {
+            metres_per_count: w.metres_per_count,
+            direction: w.direction,
+            home_length_m: w.home_length_m,
+            max_speed_mps: lim(w.max_speed_mps),
+            max_accel_mps2: lim(w.max_accel_mps2),
+            max_tension_n: lim(w.max_tension_n),
+        }
+    }
+
+    pub fn to_model(&self) -> WinchModel {
+        let lim = |x: Option<f64>| x.unwrap_or(f64::INFINITY);
+        WinchModel {
+            metres_per_count: self.metres_per_count,
+            direction: if self.direction < 0 { -1 } else { 1 },
+            home_length_m: self.home_length_m,
+            max_speed_mps: lim(self.max_speed_mps),
+            max_accel_mps2: lim(self.max_accel_mps2),
+            max_tension_n: lim(self.max_tension_n),
+        }
+    }
 }
 
 /// One cable of a [`RobotDoc`].
@@ -64,7 +107,21 @@ impl RobotDoc {
                     attach: arr(&c.attach_m),
                 })
                 .collect(),
+            winches: None,
         }
+    }
+
+    /// This robot with its winches.
+    pub fn with_winches(mut self, winches: Option<&[WinchModel]>) -> Self {
+        self.winches = winches.map(|w| w.iter().map(WinchDoc::from_model).collect());
+        self
+    }
+
+    /// The winch models, when the plan has them.
+    pub fn winch_models(&self) -> Option<Vec<WinchModel>> {
+        self.winches
+            .as_ref()
+            .map(|w| w.iter().map(WinchDoc::to_model).collect())
     }
 
     pub fn to_robot(&self) -> Result<Robot, RobotError> {
@@ -342,6 +399,23 @@ impl TrajectoryDoc {
             TrajectoryDoc::Periodic(p) => Box::new(p.to_periodic()),
             TrajectoryDoc::Sequence(s) => Box::new(s.to_piecewise()),
             TrajectoryDoc::PointToPoint(p) => Box::new(p.to_trajectory()),
+        }
+    }
+
+    /// Where a stop of this trajectory comes to rest when the trajectory
+    /// does not itself start at rest: the equilibrium centre `p_s` of a
+    /// periodic motion (`None`: the trajectory starts at rest and its start
+    /// pose is the rest pose).
+    pub fn rest_pose(&self) -> Option<Pose> {
+        match self {
+            TrajectoryDoc::Periodic(p) => {
+                let t = p.to_periodic();
+                Some(Pose {
+                    position_m: t.center_m,
+                    orientation: t.orientation,
+                })
+            }
+            TrajectoryDoc::Sequence(_) | TrajectoryDoc::PointToPoint(_) => None,
         }
     }
 

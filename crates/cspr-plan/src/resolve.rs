@@ -247,7 +247,8 @@ fn plan_periodic(spec: &Spec, p: &PeriodicSpec, spec_file: &str) -> Result<Plann
     let plan = PlanDoc {
         format: PLAN_FORMAT.into(),
         spec_file: spec_file.into(),
-        robot: RobotDoc::from_robot(&spec.robot_name, &spec.robot),
+        robot: RobotDoc::from_robot(&spec.robot_name, &spec.robot)
+            .with_winches(spec.winches.as_deref()),
         sample_rate_hz: spec.sample_rate_hz,
         min_tension_n: spec.min_tension_n,
         duration_s: traj.duration_s(),

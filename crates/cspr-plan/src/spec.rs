@@ -4,6 +4,7 @@
 
 use cspr_core::blend::Blend;
 use cspr_core::robot::{Cable, PlatformKind, Robot, RobotError};
+use cspr_core::winch::WinchModel;
 use cspr_core::{Pose, quat};
 use nalgebra::{Matrix3, UnitQuaternion, Vector3};
 use schemars::JsonSchema;
@@ -113,6 +114,10 @@ pub(crate) struct RawPreset {
     /// Largest admissible cable tension [N].
     #[serde(default)]
     max_tension_n: Option<f64>,
+    /// One winch per cable (`cspr run` converts lengths into winch counts
+    /// and checks the winch limits).
+    #[serde(default)]
+    winches: Option<Vec<RawWinch>>,
 }
 
 /// A robot described in full: as many cables as degrees of freedom (3, 3, 6).
@@ -130,6 +135,45 @@ pub(crate) struct RawRobot {
     /// Magnitude of gravity [m/s²] (default 9.81; −z, or +x for planar robots).
     #[serde(default)]
     gravity_mps2: Option<f64>,
+    /// One winch per cable (`cspr run` converts lengths into winch counts
+    /// and checks the winch limits).
+    #[serde(default)]
+    winches: Option<Vec<RawWinch>>,
+}
+
+/// One cable's winch: the resolution as `metres_per_count`, or as a drum
+/// (`drum_radius_m`, `counts_per_rev`, optional `gear_ratio`).
+#[derive(Debug, Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields)]
+#[schemars(rename = "Winch")]
+struct RawWinch {
+    /// Cable paid out per encoder count [m] (instead of the drum fields).
+    #[serde(default)]
+    metres_per_count: Option<f64>,
+    /// Drum radius [m].
+    #[serde(default)]
+    drum_radius_m: Option<f64>,
+    /// Encoder counts per motor revolution.
+    #[serde(default)]
+    counts_per_rev: Option<f64>,
+    /// Motor turns per drum turn (default 1).
+    #[serde(default)]
+    gear_ratio: Option<f64>,
+    /// 1: counts grow as the cable pays out; -1: they shrink (default 1).
+    #[serde(default)]
+    #[schemars(range(min = -1, max = 1))]
+    direction: Option<i64>,
+    /// Cable length at count 0, the home position [m].
+    home_length_m: f64,
+    /// Largest cable speed [m/s] (default unlimited).
+    #[serde(default)]
+    max_speed_mps: Option<f64>,
+    /// Largest cable acceleration [m/s²] (default unlimited).
+    #[serde(default)]
+    max_accel_mps2: Option<f64>,
+    /// Largest tension the winch holds [N] (default unlimited).
+    #[serde(default)]
+    max_tension_n: Option<f64>,
 }
 
 /// The moving platform.
@@ -383,6 +427,8 @@ pub struct Spec {
     /// Preset name, or `custom`.
     pub robot_name: String,
     pub robot: Robot,
+    /// One winch per cable, when the spec gives them (`robot.winches`).
+    pub winches: Option<Vec<WinchModel>>,
     pub trajectory: TrajectorySpec,
     pub sample_rate_hz: f64,
     pub min_tension_n: f64,
@@ -731,7 +777,86 @@ fn custom_robot(raw: RawRobot, path: &str) -> Result<Robot, SpecError> {
     })
 }
 
-fn robot(v: &Value) -> Result<(String, Robot), SpecError> {
+fn winch(raw: &RawWinch, path: &str) -> Result<WinchModel, SpecError> {
+    let drum =
+        raw.drum_radius_m.is_some() || raw.counts_per_rev.is_some() || raw.gear_ratio.is_some();
+    let metres_per_count = match (raw.metres_per_count, drum) {
+        (Some(m), false) => positive(&join(path, "metres_per_count"), m, "metres")?,
+        (None, true) => {
+            let (Some(r), Some(n)) = (raw.drum_radius_m, raw.counts_per_rev) else {
+                return err(
+                    path,
+                    "a drum winch needs `drum_radius_m` and `counts_per_rev` (and optionally `gear_ratio`)",
+                );
+            };
+            WinchModel::drum_metres_per_count(
+                positive(&join(path, "drum_radius_m"), r, "metres")?,
+                positive(&join(path, "counts_per_rev"), n, "counts")?,
+                positive(
+                    &join(path, "gear_ratio"),
+                    raw.gear_ratio.unwrap_or(1.0),
+                    "motor turns per drum turn",
+                )?,
+            )
+        }
+        _ => {
+            return err(
+                path,
+                "give the resolution as `metres_per_count`, or as `drum_radius_m` + `counts_per_rev` (+ `gear_ratio`), not both",
+            );
+        }
+    };
+    let direction = match raw.direction.unwrap_or(1) {
+        1 => 1,
+        -1 => -1,
+        other => {
+            return err(
+                join(path, "direction"),
+                format!("must be 1 (counts grow as the cable pays out) or -1, got {other}"),
+            );
+        }
+    };
+    let limit = |field: &str, v: Option<f64>, unit: &str| {
+        v.map(|x| positive(&join(path, field), x, unit))
+            .transpose()
+            .map(|x| x.unwrap_or(f64::INFINITY))
+    };
+    Ok(WinchModel {
+        metres_per_count,
+        direction,
+        home_length_m: finite(&join(path, "home_length_m"), raw.home_length_m)?,
+        max_speed_mps: limit("max_speed_mps", raw.max_speed_mps, "m/s")?,
+        max_accel_mps2: limit("max_accel_mps2", raw.max_accel_mps2, "m/s²")?,
+        max_tension_n: limit("max_tension_n", raw.max_tension_n, "newtons")?,
+    })
+}
+
+fn winches(
+    raw: Option<&[RawWinch]>,
+    cables: usize,
+    path: &str,
+) -> Result<Option<Vec<WinchModel>>, SpecError> {
+    let Some(raw) = raw else { return Ok(None) };
+    let path = join(path, "winches");
+    if raw.len() != cables {
+        return err(
+            path,
+            format!(
+                "give one winch per cable: {cables} entries, got {}",
+                raw.len()
+            ),
+        );
+    }
+    raw.iter()
+        .enumerate()
+        .map(|(i, w)| winch(w, &format!("{path}[{i}]")))
+        .collect::<Result<Vec<_>, _>>()
+        .map(Some)
+}
+
+type RobotAndWinches = (String, Robot, Option<Vec<WinchModel>>);
+
+fn robot(v: &Value) -> Result<RobotAndWinches, SpecError> {
     match v {
         Value::String(name) => {
             let raw = RawPreset {
@@ -739,9 +864,10 @@ fn robot(v: &Value) -> Result<(String, Robot), SpecError> {
                 d_m: None,
                 l_m: None,
                 max_tension_n: None,
+                winches: None,
             };
             preset(name, &raw, "robot")
-                .map(|r| (name.clone(), r))
+                .map(|r| (name.clone(), r, None))
                 .map_err(|mut e| {
                     e.path = "robot".into();
                     e
@@ -749,12 +875,17 @@ fn robot(v: &Value) -> Result<(String, Robot), SpecError> {
         }
         Value::Object(map) if map.contains_key("preset") => {
             let raw: RawPreset = from_value(v, "robot")?;
-            Ok((raw.preset.clone(), preset(&raw.preset, &raw, "robot")?))
+            let robot = preset(&raw.preset, &raw, "robot")?;
+            let w = winches(raw.winches.as_deref(), robot.cables.len(), "robot")?;
+            Ok((raw.preset.clone(), robot, w))
         }
-        Value::Object(_) => Ok((
-            "custom".into(),
-            custom_robot(from_value(v, "robot")?, "robot")?,
-        )),
+        Value::Object(_) => {
+            let mut raw: RawRobot = from_value(v, "robot")?;
+            let raw_winches = raw.winches.take();
+            let robot = custom_robot(raw, "robot")?;
+            let w = winches(raw_winches.as_deref(), robot.cables.len(), "robot")?;
+            Ok(("custom".into(), robot, w))
+        }
         _ => err(
             "robot",
             format!("expected a preset name ({PRESETS}) or a robot object"),
@@ -1212,7 +1343,7 @@ fn point_to_point(
 /// Validate a parsed spec.
 pub fn validate(v: &Value) -> Result<Spec, SpecError> {
     let raw: RawSpec = from_value(v, "")?;
-    let (robot_name, robot) = robot(&raw.robot)?;
+    let (robot_name, robot, winches) = robot(&raw.robot)?;
     let sample_rate_hz = raw
         .sample_rate_hz
         .map(|r| positive("sample_rate_hz", r, "Hz"))
@@ -1265,6 +1396,7 @@ pub fn validate(v: &Value) -> Result<Spec, SpecError> {
     Ok(Spec {
         robot_name,
         robot,
+        winches,
         trajectory,
         sample_rate_hz,
         min_tension_n,
@@ -1313,5 +1445,39 @@ mod tests {
             "cables": [{"base": [1, 0, 0]}, {"base": [0, 1, 0]}, {"base": [0, 1]}]},
             "trajectory": {"type": "periodic", "center": [0, 0, -1], "sin": [0.1, 0, 0]}});
         assert_eq!(check(v).unwrap_err().path, "robot.cables[2].base");
+    }
+
+    fn with_winches(winches: Value) -> Value {
+        let mut v = base();
+        v["robot"] = json!({"preset": "laval-3dof", "winches": winches});
+        v
+    }
+
+    #[test]
+    fn winches_are_optional_and_validated() {
+        assert!(check(base()).unwrap().winches.is_none());
+        let w = json!({"drum_radius_m": 0.05, "counts_per_rev": 4096, "gear_ratio": 10,
+            "home_length_m": 1.5, "max_speed_mps": 3.0});
+        let s = check(with_winches(json!([w, w, w]))).unwrap();
+        let w0 = s.winches.unwrap()[0];
+        assert_eq!(w0.direction, 1);
+        assert_eq!(w0.max_speed_mps, 3.0);
+        assert!(w0.max_accel_mps2.is_infinite());
+        assert_eq!(
+            check(with_winches(json!([w, w]))).unwrap_err().path,
+            "robot.winches"
+        );
+        let mut bad = w.clone();
+        bad["direction"] = json!(2);
+        assert_eq!(
+            check(with_winches(json!([w, w, bad]))).unwrap_err().path,
+            "robot.winches[2].direction"
+        );
+        let mut both = w.clone();
+        both["metres_per_count"] = json!(1e-6);
+        assert_eq!(
+            check(with_winches(json!([both, w, w]))).unwrap_err().path,
+            "robot.winches[0]"
+        );
     }
 }

@@ -1,0 +1,422 @@
+//! `cspr run` and `cspr winch-sim` end to end: load and check the plan,
+//! prepare the program and its stops, open the transport, check the start
+//! pose, set up real-time scheduling, log, run, report. The CLI only parses
+//! arguments and maps the result to an exit code.
+
+use crate::clock::MonotonicClock;
+use crate::emulator::{self, Emulator, Faults, Protocol};
+use crate::log::{self, McapLog};
+use crate::program::Program;
+use crate::runner::{self, RunConfig, RunReport};
+use crate::supervisor::{self, PrepareOptions, Refusal};
+use crate::sys;
+use crate::transport::canopen::CanOpenTransport;
+use crate::transport::serial::SerialTransport;
+use crate::transport::sim::{SimFaults, SimTransport};
+use crate::transport::slcan::SlcanBus;
+use crate::transport::socketcan::SocketCanBus;
+use crate::transport::{Transport, TransportSpec};
+use cspr_core::feasibility::VerifyOptions;
+use cspr_core::robot::Robot;
+use cspr_core::trajectory::Trajectory;
+use cspr_core::winch::WinchModel;
+use cspr_plan::document::{PLAN_FORMAT, PlanDoc};
+use cspr_plan::spec;
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+
+/// Why `cspr run` did not run.
+#[derive(Debug, thiserror::Error)]
+pub enum SessionError {
+    /// Bad input or IO (exit 1).
+    #[error("{0}")]
+    Input(String),
+    /// The supervisor refused the plan (exit 3).
+    #[error("refused: {0}")]
+    Refused(#[from] Refusal),
+}
+
+impl SessionError {
+    pub fn exit_code(&self) -> u8 {
+        match self {
+            SessionError::Input(_) => 1,
+            SessionError::Refused(_) => 3,
+        }
+    }
+}
+
+/// `--realtime` settings.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Realtime {
+    pub priority: i32,
+    pub cpu: Option<usize>,
+}
+
+/// Everything `cspr run` takes.
+#[derive(Debug, Clone)]
+pub struct RunArgs {
+    pub plan: PathBuf,
+    pub transport: TransportSpec,
+    /// Re-verify against (and take the winches of) the robot in this spec.
+    pub spec: Option<PathBuf>,
+    pub config: RunConfig,
+    pub log: Option<PathBuf>,
+    pub assume_at_start: bool,
+    pub start_tolerance_m: f64,
+    pub stop_grid_s: f64,
+    pub max_stop_s: f64,
+    pub realtime: Option<Realtime>,
+    pub quiet: bool,
+}
+
+/// A loaded plan: its document and the robot to run it on.
+#[derive(Debug)]
+pub struct Loaded {
+    pub doc: PlanDoc,
+    pub robot: Robot,
+    pub winches: Vec<WinchModel>,
+    /// True when the winch model is the ideal default (no `winches` in the robot).
+    pub ideal_winches: bool,
+}
+
+fn input<E: std::fmt::Display>(what: impl std::fmt::Display) -> impl FnOnce(E) -> SessionError {
+    move |e| SessionError::Input(format!("{what}: {e}"))
+}
+
+/// Read `plan.json` (and the robot override), refusing unverified plans.
+pub fn load(plan: &Path, spec_path: Option<&Path>) -> Result<Loaded, SessionError> {
+    let what = format!("plan {}", plan.display());
+    let text = std::fs::read_to_string(plan).map_err(input(format!("reading {what}")))?;
+    let value = spec::parse_json(&text).map_err(input(&what))?;
+    let doc: PlanDoc = spec::from_value(&value, "").map_err(input(&what))?;
+    if doc.format != PLAN_FORMAT {
+        return Err(SessionError::Input(format!(
+            "{what}: at `format`: `{}` is not a plan this version reads (`{PLAN_FORMAT}`); re-plan with `cspr plan`",
+            doc.format
+        )));
+    }
+    let robot = match spec_path {
+        Some(p) => {
+            let what = format!("spec {}", p.display());
+            let text = std::fs::read_to_string(p).map_err(input(format!("reading {what}")))?;
+            let v = spec::parse_json(&text).map_err(input(&what))?;
+            let s = spec::validate(&v).map_err(input(&what))?;
+            Some((s.robot, s.winches))
+        }
+        None => None,
+    };
+    from_doc(doc, robot).map_err(|e| match e {
+        SessionError::Input(m) => SessionError::Input(format!("{what}: {m}")),
+        r => r,
+    })
+}
+
+/// Check a plan document and pick the robot to run it on: `robot` (from
+/// a spec) or the plan's own, with its winches (ideal ones when it has none).
+pub fn from_doc(
+    doc: PlanDoc,
+    robot: Option<(Robot, Option<Vec<WinchModel>>)>,
+) -> Result<Loaded, SessionError> {
+    if !doc.verification.verified {
+        return Err(Refusal::NotVerified.into());
+    }
+    let (robot, winches) = match robot {
+        Some(r) => r,
+        None => (
+            doc.robot.to_robot().map_err(input("at `robot`"))?,
+            doc.robot.winch_models(),
+        ),
+    };
+    let n = robot.cables.len();
+    if n != doc.robot.cables.len() {
+        return Err(SessionError::Input(format!(
+            "the robot has {n} cables but the plan's has {}",
+            doc.robot.cables.len()
+        )));
+    }
+    if let Some(w) = &winches
+        && w.len() != n
+    {
+        return Err(SessionError::Input(format!(
+            "{} winches for {n} cables",
+            w.len()
+        )));
+    }
+    let ideal_winches = winches.is_none();
+    let winches = winches.unwrap_or_else(|| vec![WinchModel::ideal(); n]);
+    Ok(Loaded {
+        doc,
+        robot,
+        winches,
+        ideal_winches,
+    })
+}
+
+/// Build and check the program (main trajectory + verified stops).
+pub fn prepare(
+    loaded: &Loaded,
+    stop_grid_s: f64,
+    max_stop_s: f64,
+) -> Result<Program, SessionError> {
+    let plan: Arc<dyn Trajectory> = Arc::from(loaded.doc.trajectory.build());
+    let mut opts = PrepareOptions::new(VerifyOptions {
+        sample_rate_hz: loaded.doc.sample_rate_hz,
+        min_tension_n: loaded.doc.min_tension_n,
+    });
+    opts.stop_grid_s = stop_grid_s;
+    opts.max_stop_s = max_stop_s;
+    Ok(supervisor::prepare(
+        plan,
+        loaded.doc.trajectory.rest_pose(),
+        &loaded.robot,
+        &loaded.winches,
+        &opts,
+    )?)
+}
+
+/// Winch limits in counts/s and counts/s² (for simulated drives).
+pub fn count_limits(winches: &[WinchModel]) -> (Vec<f64>, Vec<f64>) {
+    (
+        winches
+            .iter()
+            .map(|w| w.max_speed_mps / w.metres_per_count)
+            .collect(),
+        winches
+            .iter()
+            .map(|w| w.max_accel_mps2 / w.metres_per_count)
+            .collect(),
+    )
+}
+
+fn open_transport(
+    spec: &TransportSpec,
+    program: &Program,
+    rate_hz: f64,
+) -> Result<Box<dyn Transport>, SessionError> {
+    let n = program.n_cables();
+    let io = |e: crate::transport::StartError| SessionError::Input(e.0);
+    Ok(match spec {
+        TransportSpec::Sim => {
+            let (speed, accel) = count_limits(&program.winches);
+            Box::new(SimTransport::new(
+                &program.start_counts()[..n],
+                &speed,
+                &accel,
+                1.0 / rate_hz,
+                SimFaults::default(),
+            ))
+        }
+        TransportSpec::Serial { path, baud } => {
+            Box::new(SerialTransport::open(path, *baud, n).map_err(io)?)
+        }
+        TransportSpec::Slcan { path, baud } => Box::new(CanOpenTransport::new(
+            SlcanBus::open(path, *baud).map_err(io)?,
+            n,
+        )),
+        TransportSpec::SocketCan { iface } => Box::new(CanOpenTransport::new(
+            SocketCanBus::open(iface).map_err(io)?,
+            n,
+        )),
+    })
+}
+
+fn realtime(rt: &Realtime) -> Result<(), SessionError> {
+    let fix = "run as root, or grant the capability (e.g. `setcap cap_sys_nice,cap_ipc_lock+ep $(which cspr)`) \
+               or raise the limits in /etc/security/limits.conf (rtprio, memlock); or run without --realtime";
+    sys::lock_memory().map_err(|e| {
+        SessionError::Input(format!("--realtime: mlockall failed ({e}): locking memory needs CAP_IPC_LOCK or a memlock limit; {fix}"))
+    })?;
+    sys::set_fifo_priority(rt.priority).map_err(|e| {
+        SessionError::Input(format!(
+            "--realtime: SCHED_FIFO priority {} failed ({e}): needs CAP_SYS_NICE or an rtprio limit ≥ {}; {fix}",
+            rt.priority, rt.priority
+        ))
+    })?;
+    if let Some(cpu) = rt.cpu {
+        sys::pin_to_cpu(cpu)
+            .map_err(|e| SessionError::Input(format!("--cpu {cpu}: pinning failed ({e})")))?;
+    }
+    Ok(())
+}
+
+/// `cspr run`: returns the run's report (its outcome gives the exit code).
+pub fn run(args: &RunArgs) -> Result<RunReport, SessionError> {
+    let say = |s: String| {
+        if !args.quiet {
+            println!("{s}");
+        }
+    };
+    let loaded = load(&args.plan, args.spec.as_deref())?;
+    if !(1.0..=20_000.0).contains(&args.config.rate_hz) {
+        return Err(SessionError::Input(format!(
+            "--rate {} Hz: give a rate between 1 and 20000 Hz",
+            args.config.rate_hz
+        )));
+    }
+    say(format!(
+        "cspr run {} ({} s planned, {} cables, {} Hz){}",
+        args.plan.display(),
+        loaded.doc.duration_s,
+        loaded.robot.cables.len(),
+        args.config.rate_hz,
+        if loaded.ideal_winches {
+            "; no winch model in the robot: positions in µm of cable length, no winch limits"
+        } else {
+            ""
+        }
+    ));
+    let program = prepare(&loaded, args.stop_grid_s, args.max_stop_s)?;
+    let longest = program
+        .stops
+        .iter()
+        .map(|s| s.duration_s)
+        .fold(0.0, f64::max);
+    say(format!(
+        "verified    {:.3} s from rest to rest; {} stop trajectories to rest (every {:.0} ms, longest {:.2} s)",
+        program.main.duration_s(),
+        program.stops.len(),
+        args.stop_grid_s * 1e3,
+        longest
+    ));
+    let mut transport = open_transport(&args.transport, &program, args.config.rate_hz)?;
+    let reported = transport.start().map_err(|e| SessionError::Input(e.0))?;
+    supervisor::check_start(
+        &program,
+        reported.as_ref(),
+        args.assume_at_start,
+        args.start_tolerance_m,
+    )?;
+    sys::install_stop_handler()
+        .map_err(|e| SessionError::Input(format!("installing the SIGINT/SIGTERM handler: {e}")))?;
+    if let Some(rt) = &args.realtime {
+        realtime(rt)?;
+    }
+    let (mut tx, rx) = log::ring(1 << 15);
+    let logger = match &args.log {
+        Some(p) => Some(McapLog::start(p, rx).map_err(SessionError::Input)?),
+        None => None,
+    };
+    say(format!("running     on {}", transport.name()));
+    let report = runner::run(
+        &program,
+        &args.config,
+        &mut MonotonicClock,
+        transport.as_mut(),
+        Some(&mut tx),
+        sys::stop_signal,
+    );
+    let finish = transport.finish();
+    let summary = report.stats.summary();
+    say(format!("timing      {summary}"));
+    if report.send_dropped > 0 {
+        say(format!(
+            "link        {} setpoints did not fit and were dropped",
+            report.send_dropped
+        ));
+    }
+    if let Some(l) = logger {
+        let outcome = report.outcome.describe();
+        let records = l
+            .finish(&outcome, &summary, tx.dropped)
+            .map_err(SessionError::Input)?;
+        say(format!(
+            "log         {} ({records} records, {} dropped)",
+            args.log
+                .as_ref()
+                .map_or(String::new(), |p| p.display().to_string()),
+            tx.dropped
+        ));
+    }
+    if let Err(e) = finish
+        && report.outcome == runner::Outcome::Completed
+    {
+        return Err(SessionError::Input(format!("closing the link: {e}")));
+    }
+    Ok(report)
+}
+
+/// Everything `cspr winch-sim` takes.
+#[derive(Debug, Clone)]
+pub struct SimArgs {
+    pub protocol: Protocol,
+    /// Take cable count, limits and start positions from this plan.
+    pub plan: Option<PathBuf>,
+    pub cables: Option<usize>,
+    pub initial: Option<Vec<i32>>,
+    pub faults: Faults,
+    pub can_rate_hz: f64,
+    pub record: Option<PathBuf>,
+    pub once: bool,
+    /// Write the pty path here too (for scripts).
+    pub path_file: Option<PathBuf>,
+}
+
+/// `cspr winch-sim`: serve until the session ends.
+pub fn winch_sim(args: &SimArgs) -> Result<emulator::End, SessionError> {
+    let (n, initial, speed, accel) = match &args.plan {
+        Some(p) => {
+            let loaded = load(p, None)?;
+            let n = loaded.robot.cables.len();
+            // The start pose of the program as run: prepare it like `cspr run`.
+            let program = prepare(&loaded, f64::INFINITY, 12.0)?;
+            let (s, a) = count_limits(&loaded.winches);
+            (n, program.start_counts()[..n].to_vec(), s, a)
+        }
+        None => {
+            let n = args.cables.unwrap_or(3);
+            (
+                n,
+                vec![0; n],
+                vec![f64::INFINITY; n],
+                vec![f64::INFINITY; n],
+            )
+        }
+    };
+    if let Some(c) = args.cables
+        && c != n
+    {
+        return Err(SessionError::Input(format!(
+            "--cables {c} disagrees with the plan's {n} cables"
+        )));
+    }
+    if !(1..=cspr_core::robot::MAX_CABLES).contains(&n) {
+        return Err(SessionError::Input(format!("--cables {n}: give 1 to 6")));
+    }
+    let initial = match &args.initial {
+        Some(v) if v.len() != n => {
+            return Err(SessionError::Input(format!(
+                "--initial-counts has {} values for {n} cables",
+                v.len()
+            )));
+        }
+        Some(v) => v.clone(),
+        None => initial,
+    };
+    let emu = Emulator::open(emulator::Options {
+        protocol: args.protocol,
+        n,
+        initial,
+        max_speed: speed,
+        max_accel: accel,
+        can_period_s: 1.0 / args.can_rate_hz,
+        faults: args.faults,
+        record: args.record.clone(),
+        once: args.once,
+    })
+    .map_err(SessionError::Input)?;
+    let kind = match args.protocol {
+        Protocol::Serial => "serial",
+        Protocol::Slcan => "slcan",
+    };
+    println!("{}", emu.path());
+    println!(
+        "winch-sim: {n} winches ({kind}); run `cspr run PLAN --transport {kind}:{}`",
+        emu.path()
+    );
+    if let Some(f) = &args.path_file {
+        std::fs::write(f, emu.path()).map_err(input(format!("writing {}", f.display())))?;
+    }
+    use std::io::Write;
+    let _ = std::io::stdout().flush();
+    emu.run().map_err(SessionError::Input)
+}

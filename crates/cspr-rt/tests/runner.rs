@@ -1,0 +1,366 @@
+//! The loop on a stepped clock with simulated winches:
+//!
+//! - a clean run completes, every tick on time, every setpoint acknowledged;
+//! - deadline misses are counted, the schedule shifts, the policy stops;
+//! - SIGINT mid-trajectory (outside the static workspace) runs the
+//!   precomputed stop to rest, departing at the next grid time;
+//! - drive fault, missing acknowledgements and link loss;
+//! - the commanded positions stay continuous through a stop;
+//! - every stop trajectory joins the main trajectory and ends at rest;
+//! - refusals: unverified plan, winch speed limit, start pose mismatch.
+
+mod support;
+
+use cspr_core::dynamics::is_statically_feasible;
+use cspr_core::kinematics::cable_kinematics;
+use cspr_rt::clock::SteppedClock;
+use cspr_rt::log::{self, Event, Record, StopReason};
+use cspr_rt::program::Program;
+use cspr_rt::runner::{self, Outcome, RunConfig, RunReport};
+use cspr_rt::session::{self, SessionError};
+use cspr_rt::supervisor::{self, Refusal, is_at_rest};
+use cspr_rt::transport::sim::{SimFaults, SimTransport};
+use std::sync::OnceLock;
+
+const RATE: f64 = 250.0;
+
+fn program() -> &'static Program {
+    static P: OnceLock<Program> = OnceLock::new();
+    P.get_or_init(|| support::program(0.5))
+}
+
+fn sim(p: &Program, faults: SimFaults) -> SimTransport {
+    let n = p.n_cables();
+    let (speed, accel) = session::count_limits(&p.winches);
+    SimTransport::new(&p.start_counts()[..n], &speed, &accel, 1.0 / RATE, faults)
+}
+
+fn cfg() -> RunConfig {
+    RunConfig {
+        rate_hz: RATE,
+        ..RunConfig::default()
+    }
+}
+
+/// Run with a stepped clock; returns the report and every logged record.
+fn run_with(
+    cfg: &RunConfig,
+    clock: &mut SteppedClock,
+    faults: SimFaults,
+    signal_at_tick: Option<u64>,
+) -> (RunReport, Vec<Record>) {
+    let p = program();
+    let mut t = sim(p, faults);
+    let (mut tx, mut rx) = log::ring(1 << 16);
+    let mut calls = 0u64;
+    let report = runner::run(p, cfg, clock, &mut t, Some(&mut tx), || {
+        calls += 1;
+        signal_at_tick.filter(|&k| calls >= k).map(|_| libc::SIGINT)
+    });
+    let mut records = Vec::new();
+    while let Ok(r) = rx.pop() {
+        records.push(r);
+    }
+    assert_eq!(tx.dropped, 0);
+    (report, records)
+}
+
+fn events(records: &[Record]) -> Vec<Event> {
+    records
+        .iter()
+        .filter_map(|r| match r {
+            Record::Event { event, .. } => Some(*event),
+            _ => None,
+        })
+        .collect()
+}
+
+fn ticks(records: &[Record]) -> Vec<log::TickRecord> {
+    records
+        .iter()
+        .filter_map(|r| match r {
+            Record::Tick(t) => Some(*t),
+            _ => None,
+        })
+        .collect()
+}
+
+/// Largest change of commanded position between consecutive ticks [counts].
+fn max_step(ticks: &[log::TickRecord], n: usize) -> i64 {
+    ticks
+        .windows(2)
+        .flat_map(|w| {
+            (0..n).map(move |j| (i64::from(w[1].counts[j]) - i64::from(w[0].counts[j])).abs())
+        })
+        .max()
+        .unwrap()
+}
+
+#[test]
+fn clean_run_completes_on_time() {
+    let mut clock = SteppedClock::new(vec![], 1_000);
+    let (r, rec) = run_with(&cfg(), &mut clock, SimFaults::default(), None);
+    assert_eq!(r.outcome, Outcome::Completed);
+    let expected = (program().main.duration_s() * RATE).ceil() as u64 + 1;
+    assert!(
+        (r.stats.ticks as i64 - expected as i64).abs() <= 1,
+        "{} vs {expected}",
+        r.stats.ticks
+    );
+    assert_eq!(r.stats.deadline_misses, 0);
+    assert_eq!(r.stats.lateness.max(), 0);
+    // The stepped clock charges 1 µs per `now` call: one call inside the tick.
+    assert_eq!(r.stats.compute.max(), 1_000);
+    assert_eq!(r.last_feedback.ack_seq as u64, r.stats.ticks);
+    let t = ticks(&rec);
+    // Sequence numbers 1, 2, 3, … and the trajectory time k·P.
+    for (i, tr) in t.iter().enumerate() {
+        assert_eq!(tr.seq as usize, i + 1);
+        assert!((tr.t_s - i as f64 / RATE).abs() < 1e-9);
+    }
+    // Ends at rest at the start's rest pose, commanded and reported.
+    let last = t.last().unwrap();
+    let p = program();
+    let rest = cable_kinematics(&p.robot, &cspr_core::Motion::rest(p.rest));
+    for j in 0..3 {
+        let w = p.winches[j];
+        assert_eq!(last.counts[j], w.counts(rest.length_m[j]).unwrap());
+        assert_eq!(last.fb_position[j], last.counts[j]);
+    }
+    assert_eq!(events(&rec).last(), Some(&Event::Completed));
+}
+
+#[test]
+fn deadline_misses_are_counted_without_stopping_below_the_policy() {
+    // Every 50th wake-up is 2.5 periods late; policy 3 misses per 0.1 s (25 ticks).
+    let period = (1e9 / RATE) as u64;
+    let mut pattern = vec![0; 50];
+    pattern[49] = period * 5 / 2;
+    let mut clock = SteppedClock::new(pattern, 0);
+    let c = RunConfig {
+        max_misses: 3,
+        miss_window_s: 0.1,
+        ..cfg()
+    };
+    let (r, rec) = run_with(&c, &mut clock, SimFaults::default(), None);
+    assert_eq!(r.outcome, Outcome::Completed);
+    assert_eq!(r.stats.deadline_misses, r.stats.ticks / 50);
+    assert_eq!(r.stats.lateness.max(), period * 5 / 2);
+    let miss_events = events(&rec)
+        .iter()
+        .filter(|e| matches!(e, Event::DeadlineMiss { .. }))
+        .count() as u64;
+    assert_eq!(miss_events, r.stats.deadline_misses);
+    // The schedule shifted by two whole periods per miss, so the tick after
+    // a miss is on time again: only the missed ticks are late.
+    let late = ticks(&rec).iter().filter(|t| t.lateness_ns > 0).count() as u64;
+    assert_eq!(late, r.stats.deadline_misses);
+}
+
+#[test]
+fn too_many_deadline_misses_stop_the_robot() {
+    let period = (1e9 / RATE) as u64;
+    // From the 300th wake-up on, every 4th is late by 1.5 periods.
+    let mut pattern = vec![0; 300];
+    pattern.extend([0, 0, 0, period * 3 / 2].repeat(200));
+    let mut clock = SteppedClock::new(pattern, 0);
+    let c = RunConfig {
+        max_misses: 5,
+        miss_window_s: 0.5,
+        ..cfg()
+    };
+    let (r, rec) = run_with(&c, &mut clock, SimFaults::default(), None);
+    assert_eq!(
+        r.outcome,
+        Outcome::StoppedOnFault(StopReason::DeadlineMisses { count: 5 })
+    );
+    let ev = events(&rec);
+    assert!(ev.iter().any(|e| matches!(e, Event::StopDeparted { .. })));
+    assert_eq!(ev.last(), Some(&Event::AtRest));
+}
+
+#[test]
+fn sigint_outside_the_static_workspace_runs_the_stop() {
+    let p = program();
+    // Tick 1000 at 250 Hz: t ≈ 4 s, in the plan part of the circle.
+    let mut clock = SteppedClock::new(vec![], 0);
+    let (r, rec) = run_with(&cfg(), &mut clock, SimFaults::default(), Some(1000));
+    assert_eq!(
+        r.outcome,
+        Outcome::StoppedOnRequest(StopReason::Signal(libc::SIGINT))
+    );
+    let t_req = 999.0 / RATE;
+    let req_pose = p.main.motion(t_req).pose;
+    assert!(
+        !is_statically_feasible(&p.robot, &req_pose, 0.0),
+        "the request should come outside the static workspace"
+    );
+    let ev = events(&rec);
+    let depart = ev
+        .iter()
+        .find_map(|e| match e {
+            Event::StopDeparted { depart_s, .. } => Some(*depart_s),
+            _ => None,
+        })
+        .expect("departed");
+    assert!(
+        depart >= t_req && depart < t_req + 0.1 + 1e-9,
+        "{depart} vs {t_req}"
+    );
+    // Continuous commands: no step larger than the plan's own.
+    let tk = ticks(&rec);
+    let (mut clean_clock, n) = (SteppedClock::new(vec![], 0), p.n_cables());
+    let (_, clean) = run_with(&cfg(), &mut clean_clock, SimFaults::default(), None);
+    assert!(max_step(&tk, n) <= max_step(&ticks(&clean), n) * 2);
+    // Ended at rest at the rest pose.
+    let last = tk.last().unwrap();
+    let rest = cable_kinematics(&p.robot, &cspr_core::Motion::rest(p.rest));
+    for j in 0..n {
+        assert_eq!(
+            last.counts[j],
+            p.winches[j].counts(rest.length_m[j]).unwrap()
+        );
+    }
+    assert!(tk.len() < clean.len(), "the stop ends the run early");
+}
+
+#[test]
+fn drive_fault_stops_and_says_which_winch() {
+    let mut clock = SteppedClock::new(vec![], 0);
+    let faults = SimFaults {
+        drive_fault_at: Some((600, 2)),
+        ..SimFaults::default()
+    };
+    let (r, rec) = run_with(&cfg(), &mut clock, faults, None);
+    match r.outcome {
+        Outcome::StoppedOnFault(StopReason::DriveFault { cable: 2, bits }) => {
+            assert_ne!(bits & cspr_rt::transport::fault::DRIVE, 0)
+        }
+        o => panic!("{o:?}"),
+    }
+    assert_eq!(r.outcome.exit_code(), 5);
+    assert!(
+        events(&rec)
+            .iter()
+            .any(|e| matches!(e, Event::StopDeparted { .. }))
+    );
+}
+
+#[test]
+fn missing_acknowledgements_stop() {
+    let mut clock = SteppedClock::new(vec![], 0);
+    let faults = SimFaults {
+        silent_from: Some(400),
+        ..SimFaults::default()
+    };
+    let (r, _) = run_with(&cfg(), &mut clock, faults, None);
+    // 0.1 s at 250 Hz = 25 ticks.
+    assert_eq!(
+        r.outcome,
+        Outcome::StoppedOnFault(StopReason::AckTimeout { ticks: 26 })
+    );
+}
+
+#[test]
+fn link_loss_aborts_and_is_recorded() {
+    let mut clock = SteppedClock::new(vec![], 0);
+    let faults = SimFaults {
+        drop_link_at: Some(500),
+        ..SimFaults::default()
+    };
+    let (r, rec) = run_with(&cfg(), &mut clock, faults, None);
+    assert!(
+        matches!(
+            r.outcome,
+            Outcome::LinkLost {
+                during_stop: false,
+                ..
+            }
+        ),
+        "{:?}",
+        r.outcome
+    );
+    assert_eq!(r.outcome.exit_code(), 5);
+    assert_eq!(r.stats.ticks, 500);
+    assert!(matches!(events(&rec).last(), Some(Event::LinkLost(_))));
+}
+
+#[test]
+fn every_stop_joins_the_main_trajectory_and_ends_at_rest() {
+    let p = program();
+    assert!(p.stops.len() >= 40);
+    assert!(is_at_rest(&p.main.motion(0.0)));
+    assert!(is_at_rest(&p.main.motion(p.main.duration_s())));
+    for s in &p.stops {
+        let a = p.main.motion(s.depart_s);
+        let b = s.trajectory.motion(0.0);
+        assert!((a.pose.position_m - b.pose.position_m).norm() < 1e-9);
+        assert!((a.velocity_mps - b.velocity_mps).norm() < 1e-9);
+        assert!((a.acceleration_mps2 - b.acceleration_mps2).norm() < 1e-6);
+        let end = s.trajectory.motion(s.duration_s);
+        assert!(is_at_rest(&end));
+        assert!((end.pose.position_m - p.rest.position_m).norm() < 1e-12);
+    }
+}
+
+#[test]
+fn unverified_plan_is_refused() {
+    let s = cspr_plan::spec::validate(&support::circle_spec(0.5, 2.0, 3.0)).unwrap();
+    let mut doc = cspr_plan::plan(&s, "test").unwrap().plan;
+    doc.verification.verified = false;
+    let e = session::from_doc(doc, None).unwrap_err();
+    assert!(
+        matches!(e, SessionError::Refused(Refusal::NotVerified)),
+        "{e}"
+    );
+    assert_eq!(e.exit_code(), 3);
+}
+
+#[test]
+fn winch_speed_limit_is_refused_naming_cable_time_and_excess() {
+    let l = support::loaded(&support::circle_spec(0.5, 2.0, 0.3)).unwrap();
+    let e = session::prepare(&l, 0.1, 12.0).unwrap_err();
+    match &e {
+        SessionError::Refused(Refusal::WinchLimit {
+            cable,
+            t_s,
+            value,
+            limit,
+            excess,
+            quantity,
+            ..
+        }) => {
+            assert!((1..=3).contains(cable));
+            assert!(*t_s >= 0.0);
+            assert_eq!(*limit, 0.3);
+            assert!((value - limit - excess).abs() < 1e-12 && *excess > 0.0);
+            assert_eq!(*quantity, "cable speed");
+        }
+        e => panic!("{e}"),
+    }
+    let msg = e.to_string();
+    assert!(
+        msg.contains("max_speed_mps") && msg.contains("exceeds"),
+        "{msg}"
+    );
+}
+
+#[test]
+fn start_pose_mismatch_is_refused() {
+    let p = program();
+    let mut at = p.start_counts();
+    assert!(supervisor::check_start(p, Some(&at), false, 0.002).is_ok());
+    // 5 mm of cable on winch 2.
+    at[1] += (0.005 / p.winches[1].metres_per_count) as i32;
+    match supervisor::check_start(p, Some(&at), false, 0.002) {
+        Err(Refusal::StartMismatch {
+            cable: 2, diff_mm, ..
+        }) => assert!((diff_mm - 5.0).abs() < 0.1),
+        r => panic!("{r:?}"),
+    }
+    assert!(supervisor::check_start(p, Some(&at), true, 0.002).is_ok());
+    assert!(matches!(
+        supervisor::check_start(p, None, false, 0.002),
+        Err(Refusal::NoStartFeedback)
+    ));
+}
