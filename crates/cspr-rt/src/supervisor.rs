@@ -129,6 +129,7 @@ impl PrepareOptions {
             max_duration_s: self.max_stop_s,
             duration_grid: 16,
             tolerance: 1e-2,
+            sweep_tolerance: 1e-2,
             departure_phases: 1,
             arrival_phases: 1,
         }
