@@ -45,6 +45,7 @@ const WORKSPACE_COLOR: RGBColor = RGBColor(44, 160, 44);
 const ANCHOR_COLOR: RGBColor = RGBColor(60, 60, 60);
 const LIMIT_COLOR: RGBColor = RGBColor(200, 0, 0);
 const GUIDE_COLOR: RGBColor = RGBColor(150, 150, 150);
+const PLATFORM_COLOR: RGBColor = RGBColor(90, 90, 100);
 const FONT: &str = "sans-serif";
 
 /// A plotting failure (only possible through a plotters bug: the SVG goes
@@ -168,14 +169,104 @@ fn finish_legend<'a, 'b: 'a>(
         .map_err(perr)
 }
 
+/// A legend entry's sample.
+#[derive(Debug, Clone, Copy)]
+enum Swatch {
+    Line(RGBColor),
+    Dashed(RGBColor),
+    Dot(RGBColor),
+    Triangle(RGBColor),
+    Cross(RGBColor),
+    Fill(RGBColor),
+}
+
+/// A legend drawn in a strip under the chart, so it never hides data:
+/// entries flow left to right in rows.
+#[derive(Debug, Default)]
+struct Legend(Vec<(String, Swatch)>);
+
+const LEGEND_ROW_PX: i32 = 20;
+const LEGEND_FONT_PX: u32 = 13;
+
+impl Legend {
+    fn add(&mut self, label: impl Into<String>, swatch: Swatch) {
+        self.0.push((label.into(), swatch));
+    }
+
+    /// `(x, row)` of every entry in a strip `width` pixels wide.
+    fn layout(&self, width: i32) -> Vec<(i32, i32)> {
+        let (mut x, mut row) = (70, 0);
+        self.0
+            .iter()
+            .map(|(label, _)| {
+                // ≈0.6 em per character of the (scaled) sans-serif font.
+                let text_px = label.chars().count() as f64 * 0.6 * LEGEND_FONT_PX as f64 / 1.24;
+                let w = 30 + text_px as i32 + 16;
+                if x + w > width && x > 70 {
+                    (x, row) = (70, row + 1);
+                }
+                let at = (x, row);
+                x += w;
+                at
+            })
+            .collect()
+    }
+
+    /// Split `area` into the chart above and the legend strip below.
+    fn split<'a>(
+        &self,
+        area: &DrawingArea<SVGBackend<'a>, Shift>,
+    ) -> (
+        DrawingArea<SVGBackend<'a>, Shift>,
+        DrawingArea<SVGBackend<'a>, Shift>,
+    ) {
+        let (w, h) = area.dim_in_pixel();
+        let rows = self.layout(w as i32).last().map_or(0, |l| l.1 + 1);
+        let strip = (rows * LEGEND_ROW_PX + 8) as u32;
+        area.split_vertically(h.saturating_sub(strip))
+    }
+
+    fn draw(&self, area: &DrawingArea<SVGBackend<'_>, Shift>) -> PlotResult {
+        let (w, _) = area.dim_in_pixel();
+        let font = (FONT, LEGEND_FONT_PX).into_font();
+        for ((label, swatch), (x, row)) in self.0.iter().zip(self.layout(w as i32)) {
+            let y = row * LEGEND_ROW_PX + LEGEND_ROW_PX / 2;
+            let (a, b) = ((x, y), (x + 22, y));
+            match *swatch {
+                Swatch::Line(c) => area.draw(&PathElement::new(vec![a, b], c.stroke_width(2))),
+                Swatch::Dashed(c) => {
+                    area.draw(&PathElement::new(vec![a, (x + 8, y)], c.stroke_width(2)))
+                        .map_err(perr)?;
+                    area.draw(&PathElement::new(vec![(x + 14, y), b], c.stroke_width(2)))
+                }
+                Swatch::Dot(c) => area.draw(&Circle::new((x + 11, y), 4, c.filled())),
+                Swatch::Triangle(c) => area.draw(&TriangleMarker::new((x + 11, y), 5, c.filled())),
+                Swatch::Cross(c) => area.draw(&Cross::new((x + 11, y), 5, c.stroke_width(2))),
+                Swatch::Fill(c) => area.draw(&Rectangle::new(
+                    [(x, y - 6), (x + 22, y + 6)],
+                    c.mix(0.45).filled(),
+                )),
+            }
+            .map_err(perr)?;
+            area.draw(&Text::new(
+                label.clone(),
+                (x + 28, y - 7),
+                font.clone().color(&BLACK),
+            ))
+            .map_err(perr)?;
+        }
+        Ok(())
+    }
+}
+
 /// Tensions of all cables against time (Figs. 2.7, 5.6a, 6.7, 7.5): one
 /// line per cable, the admissible minimum (and maximum, if in range),
 /// dashed segment boundaries, and the verified minimum as a dot.
 pub fn tensions_svg(series: &Series, v: &Verification, title: &str) -> PlotResult<String> {
     let mut out = String::new();
     {
-        let root = SVGBackend::with_string(&mut out, (960, 540)).into_drawing_area();
-        root.fill(&WHITE).map_err(perr)?;
+        let page = SVGBackend::with_string(&mut out, (960, 560)).into_drawing_area();
+        page.fill(&WHITE).map_err(perr)?;
         let n = series
             .tension_n
             .iter()
@@ -189,6 +280,38 @@ pub fn tensions_svg(series: &Series, v: &Verification, title: &str) -> PlotResul
             y = padded([y.start, y.end, v.max_tension_limit_n]);
         }
         let x = 0.0..v.duration_s.max(1e-9);
+        let show_max = v.max_tension_limit_n.is_finite() && v.max_tension_limit_n < y.end;
+        let mut legend = Legend::default();
+        for j in 0..n {
+            legend.add(
+                format!("cable {}", j + 1),
+                Swatch::Line(CABLE_COLORS[j % CABLE_COLORS.len()]),
+            );
+        }
+        legend.add(
+            format!("minimum {:.3} N", v.min_tension_limit_n),
+            Swatch::Dashed(LIMIT_COLOR),
+        );
+        if show_max {
+            legend.add(
+                format!("maximum {:.3} N", v.max_tension_limit_n),
+                Swatch::Dashed(LIMIT_COLOR),
+            );
+        }
+        let m = v.min_tension;
+        if m.value_n.is_finite() {
+            legend.add(
+                format!(
+                    "verified min {:.4} N (cable {}, t = {:.3} s)",
+                    m.value_n, m.cable, m.t_s
+                ),
+                Swatch::Dot(BLACK),
+            );
+        }
+        if v.segments.len() > 1 {
+            legend.add("segment boundaries", Swatch::Dashed(GUIDE_COLOR));
+        }
+        let (root, strip) = legend.split(&page);
         let mut chart = ChartBuilder::on(&root)
             .caption(title, (FONT, 22))
             .margin(14)
@@ -224,9 +347,7 @@ pub fn tensions_svg(series: &Series, v: &Verification, title: &str) -> PlotResul
                 .filter_map(|(t, f)| f.as_ref().map(|f| (*t, f[j])));
             chart
                 .draw_series(LineSeries::new(pts, color.stroke_width(2)))
-                .map_err(perr)?
-                .label(format!("cable {}", j + 1))
-                .legend(legend_line(color));
+                .map_err(perr)?;
         }
         chart
             .draw_series(DashedLineSeries::new(
@@ -238,10 +359,8 @@ pub fn tensions_svg(series: &Series, v: &Verification, title: &str) -> PlotResul
                 5,
                 LIMIT_COLOR.stroke_width(2),
             ))
-            .map_err(perr)?
-            .label(format!("minimum {:.3} N", v.min_tension_limit_n))
-            .legend(legend_line(LIMIT_COLOR));
-        if v.max_tension_limit_n.is_finite() && v.max_tension_limit_n < y.end {
+            .map_err(perr)?;
+        if show_max {
             chart
                 .draw_series(DashedLineSeries::new(
                     [
@@ -252,23 +371,15 @@ pub fn tensions_svg(series: &Series, v: &Verification, title: &str) -> PlotResul
                     5,
                     LIMIT_COLOR.stroke_width(2),
                 ))
-                .map_err(perr)?
-                .label(format!("maximum {:.3} N", v.max_tension_limit_n))
-                .legend(legend_line(LIMIT_COLOR));
+                .map_err(perr)?;
         }
-        if v.min_tension.value_n.is_finite() {
-            let m = v.min_tension;
+        if m.value_n.is_finite() {
             chart
                 .draw_series([Circle::new((m.t_s, m.value_n), 5, BLACK.filled())])
-                .map_err(perr)?
-                .label(format!(
-                    "verified min {:.4} N (cable {}, t = {:.3} s)",
-                    m.value_n, m.cable, m.t_s
-                ))
-                .legend(|(x, y)| Circle::new((x + 10, y), 4, BLACK.filled()));
+                .map_err(perr)?;
         }
-        finish_legend(&mut chart, SeriesLabelPosition::UpperRight)?;
-        root.present().map_err(perr)?;
+        legend.draw(&strip)?;
+        page.present().map_err(perr)?;
     }
     Ok(out)
 }
@@ -440,7 +551,6 @@ fn path_panel(
     robot: &Robot,
     view: &View,
     series: &Series,
-    legend: bool,
 ) -> PlotResult {
     let pt = |p: &Vector3<f64>| ((proj.h)(p), (proj.v)(p));
     let anchors: Vec<(f64, f64)> = robot.cables.iter().map(|c| pt(&c.base_m)).collect();
@@ -477,37 +587,28 @@ fn path_panel(
         .light_line_style(WHITE.mix(0.0))
         .draw()
         .map_err(perr)?;
-    for (i, s) in slices.iter().enumerate() {
+    for s in &slices {
         let closed: Vec<(f64, f64)> = s.iter().chain(s.first()).copied().collect();
-        let series = chart
+        chart
             .draw_series(LineSeries::new(
                 closed,
                 WORKSPACE_COLOR.mix(0.8).stroke_width(1),
             ))
             .map_err(perr)?;
-        if i == 0 {
-            series
-                .label("static workspace")
-                .legend(legend_line(WORKSPACE_COLOR));
-        }
     }
     if robot.kind == PlatformKind::Planar {
         draw_platform_instants(&mut chart, robot, series, &pt)?;
     }
     chart
         .draw_series(LineSeries::new(path, PATH_COLOR.stroke_width(2)))
-        .map_err(perr)?
-        .label("path")
-        .legend(legend_line(PATH_COLOR));
+        .map_err(perr)?;
     chart
         .draw_series(
             anchors
                 .iter()
                 .map(|p| TriangleMarker::new(*p, 7, ANCHOR_COLOR.filled())),
         )
-        .map_err(perr)?
-        .label("anchors")
-        .legend(|(x, y)| TriangleMarker::new((x + 10, y), 5, ANCHOR_COLOR.filled()));
+        .map_err(perr)?;
     chart
         .draw_series(anchors.iter().enumerate().map(|(j, p)| {
             Text::new(
@@ -517,20 +618,36 @@ fn path_panel(
             )
         }))
         .map_err(perr)?;
-    draw_markers(&mut chart, &view.markers, &marks)?;
-    if legend {
-        finish_legend(&mut chart, SeriesLabelPosition::UpperRight)?;
-    }
-    Ok(())
+    draw_markers(&mut chart, &view.markers, &marks)
 }
 
-/// One legend entry per marker kind present; labels beside the points.
+/// The marker kinds present, in order of first appearance.
+fn marker_kinds(markers: &[Marker]) -> Vec<crate::view::MarkerKind> {
+    let mut kinds = Vec::new();
+    for m in markers {
+        if !kinds.contains(&m.kind) {
+            kinds.push(m.kind);
+        }
+    }
+    kinds
+}
+
+fn marker_color(kind: crate::view::MarkerKind) -> RGBColor {
+    let (r, g, b) = kind.rgb();
+    RGBColor(r, g, b)
+}
+
+/// Legend entries of the marker kinds present.
+fn legend_markers(legend: &mut Legend, markers: &[Marker]) {
+    for kind in marker_kinds(markers) {
+        legend.add(kind.name(), Swatch::Dot(marker_color(kind)));
+    }
+}
+
+/// The markers as dots with their labels beside them.
 fn draw_markers(chart: &mut Chart<'_, '_>, markers: &[Marker], at: &[(f64, f64)]) -> PlotResult {
-    let mut kinds: Vec<crate::view::MarkerKind> = markers.iter().map(|m| m.kind).collect();
-    kinds.dedup();
-    for kind in kinds {
-        let (r, g, b) = kind.rgb();
-        let color = RGBColor(r, g, b);
+    for kind in marker_kinds(markers) {
+        let color = marker_color(kind);
         let pts: Vec<((f64, f64), &Marker)> = at
             .iter()
             .zip(markers)
@@ -539,9 +656,7 @@ fn draw_markers(chart: &mut Chart<'_, '_>, markers: &[Marker], at: &[(f64, f64)]
             .collect();
         chart
             .draw_series(pts.iter().map(|(p, _)| Circle::new(*p, 5, color.filled())))
-            .map_err(perr)?
-            .label(kind.name())
-            .legend(move |(x, y)| Circle::new((x + 10, y), 4, color.filled()));
+            .map_err(perr)?;
         chart
             .draw_series(
                 pts.iter().map(|(p, m)| {
@@ -565,7 +680,6 @@ fn draw_platform_instants(
     if n == 0 {
         return Ok(());
     }
-    let body = RGBColor(90, 90, 100);
     for k in 0..PLATFORM_INSTANTS {
         let i = (k * (n - 1)) / (PLATFORM_INSTANTS - 1).max(1);
         let (p, q) = (series.position_m[i], series.orientation[i]);
@@ -587,13 +701,9 @@ fn draw_platform_instants(
         }
         let mut outline = attach.clone();
         outline.sort_by(|a, b| a.0.total_cmp(&b.0));
-        let s = chart
-            .draw_series(LineSeries::new(outline, body.stroke_width(3)))
+        chart
+            .draw_series(LineSeries::new(outline, PLATFORM_COLOR.stroke_width(3)))
             .map_err(perr)?;
-        if k == 0 {
-            s.label(format!("platform at {PLATFORM_INSTANTS} instants"))
-                .legend(legend_line(body));
-        }
     }
     Ok(())
 }
@@ -610,19 +720,42 @@ pub fn path_svg(series: &Series, robot: &Robot, view: &View, title: &str) -> Plo
         } else {
             (1200, 600)
         };
-        let root = SVGBackend::with_string(&mut out, (w, h)).into_drawing_area();
-        root.fill(&WHITE).map_err(perr)?;
-        let root = root.titled(title, (FONT, 22)).map_err(perr)?;
-        let panel_h = h as f64 - 40.0;
+        let page = SVGBackend::with_string(&mut out, (w, h)).into_drawing_area();
+        page.fill(&WHITE).map_err(perr)?;
+        let mut legend = Legend::default();
+        legend.add("path", Swatch::Line(PATH_COLOR));
+        legend.add(
+            "static workspace (at the start orientation)",
+            Swatch::Line(WORKSPACE_COLOR),
+        );
+        legend.add("anchors B1…", Swatch::Triangle(ANCHOR_COLOR));
         if planar {
-            path_panel(&root, (w as f64, panel_h), PLANE, robot, view, series, true)?;
+            legend.add(
+                format!("platform and cables at {PLATFORM_INSTANTS} instants"),
+                Swatch::Line(PLATFORM_COLOR),
+            );
+        }
+        legend_markers(&mut legend, &view.markers);
+        let (root, strip) = legend.split(&page);
+        let root = root.titled(title, (FONT, 22)).map_err(perr)?;
+        let (_, panel_h) = root.dim_in_pixel();
+        if planar {
+            path_panel(
+                &root,
+                (w as f64, panel_h as f64),
+                PLANE,
+                robot,
+                view,
+                series,
+            )?;
         } else {
             let (a, b) = root.split_horizontally(w / 2);
-            let half = (w as f64 / 2.0, panel_h);
-            path_panel(&a, half, TOP, robot, view, series, true)?;
-            path_panel(&b, half, SIDE, robot, view, series, false)?;
+            let half = (w as f64 / 2.0, panel_h as f64);
+            path_panel(&a, half, TOP, robot, view, series)?;
+            path_panel(&b, half, SIDE, robot, view, series)?;
         }
-        root.present().map_err(perr)?;
+        legend.draw(&strip)?;
+        page.present().map_err(perr)?;
     }
     Ok(out)
 }
@@ -646,9 +779,20 @@ pub fn regions_svg(
 ) -> PlotResult<String> {
     let mut out = String::new();
     {
-        let (w, h) = (760u32, 700u32);
-        let root = SVGBackend::with_string(&mut out, (w, h)).into_drawing_area();
-        root.fill(&WHITE).map_err(perr)?;
+        let (w, h) = (760u32, 720u32);
+        let page = SVGBackend::with_string(&mut out, (w, h)).into_drawing_area();
+        page.fill(&WHITE).map_err(perr)?;
+        let mut legend = Legend::default();
+        for r in regions {
+            legend.add(
+                r.label.clone(),
+                Swatch::Fill(RGBColor(r.rgb.0, r.rgb.1, r.rgb.2)),
+            );
+        }
+        legend.add("anchors B1…", Swatch::Triangle(ANCHOR_COLOR));
+        legend_markers(&mut legend, points);
+        let (root, strip) = legend.split(&page);
+        let (w, h) = root.dim_in_pixel();
         let anchors: Vec<(f64, f64)> = robot
             .cables
             .iter()
@@ -691,11 +835,7 @@ pub fn regions_svg(
             let color = RGBColor(r.rgb.0, r.rgb.1, r.rgb.2);
             chart
                 .draw_series([Polygon::new(r.boundary_m.clone(), color.mix(0.35).filled())])
-                .map_err(perr)?
-                .label(r.label.clone())
-                .legend(move |(x, y)| {
-                    Rectangle::new([(x, y - 5), (x + 20, y + 5)], color.mix(0.5).filled())
-                });
+                .map_err(perr)?;
             let closed: Vec<(f64, f64)> = r
                 .boundary_m
                 .iter()
@@ -712,12 +852,10 @@ pub fn regions_svg(
                     .iter()
                     .map(|p| TriangleMarker::new(*p, 7, ANCHOR_COLOR.filled())),
             )
-            .map_err(perr)?
-            .label("anchors")
-            .legend(|(x, y)| TriangleMarker::new((x + 10, y), 5, ANCHOR_COLOR.filled()));
+            .map_err(perr)?;
         draw_markers(&mut chart, points, &marks)?;
-        finish_legend(&mut chart, SeriesLabelPosition::UpperRight)?;
-        root.present().map_err(perr)?;
+        legend.draw(&strip)?;
+        page.present().map_err(perr)?;
     }
     Ok(out)
 }
@@ -737,8 +875,20 @@ pub struct SweepCurve {
 pub fn sweep_svg(curves: &[SweepCurve], title: &str) -> PlotResult<String> {
     let mut out = String::new();
     {
-        let root = SVGBackend::with_string(&mut out, (960, 540)).into_drawing_area();
-        root.fill(&WHITE).map_err(perr)?;
+        let page = SVGBackend::with_string(&mut out, (960, 580)).into_drawing_area();
+        page.fill(&WHITE).map_err(perr)?;
+        let mut legend = Legend::default();
+        for (k, c) in curves.iter().enumerate() {
+            legend.add(
+                format!(
+                    "{} (T = {:.3} s at ωδ = {:.3} rad)",
+                    c.label, c.chosen.1, c.chosen.0
+                ),
+                Swatch::Line(CABLE_COLORS[k % CABLE_COLORS.len()]),
+            );
+        }
+        legend.add("chosen optimum", Swatch::Cross(BLACK));
+        let (root, strip) = legend.split(&page);
         let ts = curves
             .iter()
             .flat_map(|c| c.points.iter().filter_map(|p| p.1).chain([c.chosen.1]));
@@ -776,22 +926,17 @@ pub fn sweep_svg(curves: &[SweepCurve], title: &str) -> PlotResult<String> {
                 }
             }
             runs.retain(|r| !r.is_empty());
-            for (i, r) in runs.into_iter().enumerate() {
-                let s = chart
+            for r in runs {
+                chart
                     .draw_series(LineSeries::new(r, color.stroke_width(2)))
                     .map_err(perr)?;
-                if i == 0 {
-                    s.label(c.label.clone()).legend(legend_line(color));
-                }
             }
             chart
                 .draw_series([Cross::new(c.chosen, 7, color.stroke_width(3))])
-                .map_err(perr)?
-                .label(format!("{}: optimum T = {:.3} s", c.label, c.chosen.1))
-                .legend(move |(x, y)| Cross::new((x + 10, y), 5, color.stroke_width(2)));
+                .map_err(perr)?;
         }
-        finish_legend(&mut chart, SeriesLabelPosition::UpperRight)?;
-        root.present().map_err(perr)?;
+        legend.draw(&strip)?;
+        page.present().map_err(perr)?;
     }
     Ok(out)
 }
@@ -907,7 +1052,7 @@ mod tests {
         assert!(
             texts(&svg)
                 .iter()
-                .any(|t| t == "transition 1: optimum T = 1.000 s")
+                .any(|t| t == "transition 1 (T = 1.000 s at ωδ = 3.000 rad)")
         );
     }
 }
