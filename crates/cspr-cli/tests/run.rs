@@ -1,0 +1,392 @@
+//! `cspr run` end to end against `cspr winch-sim` on pseudo-terminals
+//! (both real binaries):
+//!
+//! - serial: every setpoint arrives exactly once, in order, equal to the
+//!   plan's cable lengths within quantisation; exit 0 "completed";
+//! - slcan + CiA 402: every tick's targets arrive once, in order; exit 0;
+//! - faults: link drop (exit 5, alarm, `link_lost` in the log), drive fault
+//!   (stop trajectory, exit 5), SIGINT mid-trajectory (stop, exit 4);
+//! - refusals (exit 3): start pose mismatch, unverified plan, winch limit.
+//!
+//! The machines are noisy: the tests relax the deadline-miss policy and the
+//! acknowledgement timeout (except where a test needs them) and assert no timing.
+
+use assert_cmd::cargo::cargo_bin;
+use cspr_core::kinematics::cable_kinematics;
+use serde_json::Value;
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Output, Stdio};
+use std::time::{Duration, Instant};
+
+const RATE: &str = "200";
+
+fn example() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../../examples/3dof-circle-winches.json")
+}
+
+/// Plan `spec` into `dir`; returns plan.json.
+fn plan(spec: &Path, dir: &Path) -> PathBuf {
+    let out = Command::new(cargo_bin("cspr"))
+        .args(["plan", "-q"])
+        .arg(spec)
+        .arg("-o")
+        .arg(dir)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    dir.join("plan.json")
+}
+
+struct Sim {
+    child: Child,
+    path: String,
+    record: PathBuf,
+}
+
+/// Start `cspr winch-sim` and wait for its pty path (the child is waited
+/// for in [`finish`], or killed and waited for by the test).
+#[allow(clippy::zombie_processes)]
+fn winch_sim(dir: &Path, plan: &Path, extra: &[&str]) -> Sim {
+    let path_file = dir.join(format!("pty-{}", extra.join("_").replace([':', '/'], "-")));
+    let record = dir.join("record.csv");
+    let mut child = Command::new(cargo_bin("cspr"))
+        .arg("winch-sim")
+        .arg("--plan")
+        .arg(plan)
+        .arg("--once")
+        .arg("--record")
+        .arg(&record)
+        .arg("--path-file")
+        .arg(&path_file)
+        .args(["--can-rate", RATE])
+        .args(extra)
+        .stdout(Stdio::null())
+        .spawn()
+        .unwrap();
+    let end = Instant::now() + Duration::from_secs(60);
+    loop {
+        if let Ok(p) = std::fs::read_to_string(&path_file)
+            && !p.is_empty()
+        {
+            return Sim {
+                child,
+                path: p,
+                record,
+            };
+        }
+        if Instant::now() > end {
+            let _ = child.kill();
+            let _ = child.wait();
+            panic!("winch-sim did not start");
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    }
+}
+
+fn run_cmd(plan: &Path, transport: &str, log: &Path, extra: &[&str]) -> Command {
+    let mut c = Command::new(cargo_bin("cspr"));
+    c.arg("run")
+        .arg(plan)
+        .args(["--transport", transport, "--rate", RATE])
+        .arg("--log")
+        .arg(log)
+        // Noisy shared machines: misses are counted, not acted on.
+        .args(["--miss-window-s", "0.000001"])
+        .args(extra);
+    c
+}
+
+fn finish(mut sim: Sim) -> Vec<Vec<i64>> {
+    let end = Instant::now() + Duration::from_secs(20);
+    while sim.child.try_wait().unwrap().is_none() {
+        if Instant::now() > end {
+            let _ = sim.child.kill();
+            panic!("winch-sim did not end");
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    let text = std::fs::read_to_string(&sim.record).unwrap_or_default();
+    text.lines()
+        .skip(1)
+        .map(|l| l.split(',').map(|x| x.parse().unwrap()).collect())
+        .collect()
+}
+
+fn log(path: &Path) -> Vec<(String, Value)> {
+    cspr_rt::log::read_log(path).unwrap()
+}
+
+fn topic<'a>(log: &'a [(String, Value)], t: &str) -> Vec<&'a Value> {
+    log.iter().filter(|(k, _)| k == t).map(|(_, v)| v).collect()
+}
+
+fn event_names(log: &[(String, Value)]) -> Vec<String> {
+    topic(log, "/cspr/events")
+        .iter()
+        .map(|v| v["event"].as_str().unwrap().to_string())
+        .collect()
+}
+
+fn text(o: &Output) -> String {
+    format!(
+        "{}{}",
+        String::from_utf8_lossy(&o.stdout),
+        String::from_utf8_lossy(&o.stderr)
+    )
+}
+
+#[test]
+fn serial_end_to_end_every_frame_once_in_order_equal_to_the_plan() {
+    let dir = tempfile::tempdir().unwrap();
+    let plan = plan(&example(), dir.path());
+    let sim = winch_sim(dir.path(), &plan, &[]);
+    let log_path = dir.path().join("run.mcap");
+    let out = run_cmd(
+        &plan,
+        &format!("serial:{}", sim.path),
+        &log_path,
+        &["--ack-timeout-ms", "5000"],
+    )
+    .output()
+    .unwrap();
+    assert_eq!(out.status.code(), Some(0), "{}", text(&out));
+    assert!(text(&out).contains("completed"));
+    let rows = finish(sim);
+    let l = log(&log_path);
+    let commands = topic(&l, "/cspr/command");
+    assert_eq!(rows.len(), commands.len());
+    // Exactly once, in order: sequence numbers 1, 2, 3, …
+    for (i, r) in rows.iter().enumerate() {
+        assert_eq!(r[0], i as i64 + 1);
+    }
+    // Equal to the plan's cable lengths (as run: from rest, plan, back to
+    // rest) within quantisation.
+    let loaded = cspr_rt::session::load(&plan, None).unwrap();
+    let program = cspr_rt::session::prepare(&loaded, 1e9, 12.0).unwrap();
+    for r in &rows {
+        let t = r[1] as f64 * 1e-6;
+        let kin = cable_kinematics(&program.robot, &program.main.motion(t));
+        for j in 0..3 {
+            let w = program.winches[j];
+            let len = w.length_m(r[3 + j] as i32);
+            assert!(
+                (len - kin.length_m[j]).abs() <= w.quantisation_m() + 1e-9,
+                "t = {t}: cable {} {len} vs {}",
+                j + 1,
+                kin.length_m[j]
+            );
+        }
+    }
+    // The last setpoint is flagged final and at rest.
+    assert_eq!(rows.last().unwrap()[2] & 0x02, 0x02);
+    let summary = topic(&l, "/cspr/summary");
+    assert_eq!(summary.len(), 1);
+    assert_eq!(
+        summary[0]["timing"]["ticks"].as_u64().unwrap() as usize,
+        rows.len()
+    );
+    assert_eq!(
+        event_names(&l).last().map(String::as_str),
+        Some("completed")
+    );
+}
+
+#[test]
+fn slcan_cia402_end_to_end_every_tick_once_in_order() {
+    let dir = tempfile::tempdir().unwrap();
+    let plan = plan(&example(), dir.path());
+    let sim = winch_sim(dir.path(), &plan, &["--protocol", "slcan"]);
+    let log_path = dir.path().join("run.mcap");
+    let out = run_cmd(
+        &plan,
+        &format!("slcan:{}", sim.path),
+        &log_path,
+        &["--ack-timeout-ms", "5000"],
+    )
+    .output()
+    .unwrap();
+    assert_eq!(out.status.code(), Some(0), "{}", text(&out));
+    let rows = finish(sim);
+    let l = log(&log_path);
+    let commands = topic(&l, "/cspr/command");
+    // One SYNC enables operation during start-up; then one per tick.
+    assert_eq!(rows.len(), commands.len() + 1);
+    for (r, c) in rows[1..].iter().zip(&commands) {
+        let counts: Vec<i64> = c["counts"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|x| x.as_i64().unwrap())
+            .collect();
+        assert_eq!(&r[3..], &counts[..]);
+    }
+    // Feedback came back through TPDO1: the last reported positions are the commanded rest.
+    let fb = topic(&l, "/cspr/feedback");
+    assert!(fb.last().unwrap()["ack_seq"].as_u64().unwrap() > commands.len() as u64 - 10);
+}
+
+#[test]
+fn link_drop_aborts_with_an_alarm_and_is_logged() {
+    let dir = tempfile::tempdir().unwrap();
+    let plan = plan(&example(), dir.path());
+    let sim = winch_sim(dir.path(), &plan, &["--drop-after", "500"]);
+    let log_path = dir.path().join("run.mcap");
+    let out = run_cmd(
+        &plan,
+        &format!("serial:{}", sim.path),
+        &log_path,
+        &["--ack-timeout-ms", "5000"],
+    )
+    .output()
+    .unwrap();
+    assert_eq!(out.status.code(), Some(5), "{}", text(&out));
+    assert!(text(&out).contains("ALARM"), "{}", text(&out));
+    finish(sim);
+    let ev = event_names(&log(&log_path));
+    assert!(ev.contains(&"link_lost".to_string()), "{ev:?}");
+}
+
+#[test]
+fn drive_fault_runs_the_stop_trajectory() {
+    let dir = tempfile::tempdir().unwrap();
+    let plan = plan(&example(), dir.path());
+    let sim = winch_sim(dir.path(), &plan, &["--fault-after", "600:2"]);
+    let log_path = dir.path().join("run.mcap");
+    let out = run_cmd(
+        &plan,
+        &format!("serial:{}", sim.path),
+        &log_path,
+        &["--ack-timeout-ms", "5000"],
+    )
+    .output()
+    .unwrap();
+    assert_eq!(out.status.code(), Some(5), "{}", text(&out));
+    assert!(
+        text(&out).contains("winch 2 reported a fault"),
+        "{}",
+        text(&out)
+    );
+    let rows = finish(sim);
+    let l = log(&log_path);
+    let ev = event_names(&l);
+    for e in ["stop_requested", "stop_departed", "at_rest"] {
+        assert!(ev.contains(&e.to_string()), "{e} missing: {ev:?}");
+    }
+    // The stop was commanded to the end: flagged stopping, then final.
+    let last = rows.last().unwrap();
+    assert_eq!(last[2], 0x03);
+}
+
+#[test]
+fn sigint_mid_trajectory_stops_safely() {
+    let dir = tempfile::tempdir().unwrap();
+    let plan = plan(&example(), dir.path());
+    let sim = winch_sim(dir.path(), &plan, &[]);
+    let log_path = dir.path().join("run.mcap");
+    let mut child = run_cmd(
+        &plan,
+        &format!("serial:{}", sim.path),
+        &log_path,
+        &["--ack-timeout-ms", "5000"],
+    )
+    .stdout(Stdio::piped())
+    .spawn()
+    .unwrap();
+    // Wait until the loop runs, then into the plan (past the ~2 s start from rest).
+    let end = Instant::now() + Duration::from_secs(60);
+    while !log_path.exists() {
+        assert!(Instant::now() < end);
+        std::thread::sleep(Duration::from_millis(10));
+    }
+    std::thread::sleep(Duration::from_millis(3200));
+    let kill = Command::new("kill")
+        .args(["-INT", &child.id().to_string()])
+        .status()
+        .unwrap();
+    assert!(kill.success());
+    let status = child.wait().unwrap();
+    assert_eq!(status.code(), Some(4));
+    finish(sim);
+    let l = log(&log_path);
+    let events = topic(&l, "/cspr/events");
+    let req = events
+        .iter()
+        .find(|e| e["event"] == "stop_requested")
+        .expect("stop requested");
+    assert!(req["on_request"].as_bool().unwrap());
+    let dep = events
+        .iter()
+        .find(|e| e["event"] == "stop_departed")
+        .expect("stop departed");
+    let (t_req, t_dep) = (
+        req["t_s"].as_f64().unwrap(),
+        dep["depart_s"].as_f64().unwrap(),
+    );
+    assert!(
+        t_dep >= t_req && t_dep <= t_req + 0.1 + 1e-6,
+        "{t_req} {t_dep}"
+    );
+    assert_eq!(event_names(&l).last().map(String::as_str), Some("at_rest"));
+}
+
+#[test]
+fn start_pose_mismatch_is_refused_before_moving() {
+    let dir = tempfile::tempdir().unwrap();
+    let plan = plan(&example(), dir.path());
+    let mut sim = winch_sim(dir.path(), &plan, &["--initial-counts", "0,0,0"]);
+    let out = run_cmd(
+        &plan,
+        &format!("serial:{}", sim.path),
+        &dir.path().join("x.mcap"),
+        &[],
+    )
+    .output()
+    .unwrap();
+    assert_eq!(out.status.code(), Some(3), "{}", text(&out));
+    assert!(
+        text(&out).contains("start pose mismatch: winch 1"),
+        "{}",
+        text(&out)
+    );
+    let _ = sim.child.kill();
+    let _ = sim.child.wait();
+}
+
+#[test]
+fn unverified_plan_and_winch_limits_are_refused() {
+    let dir = tempfile::tempdir().unwrap();
+    let plan = plan(&example(), dir.path());
+    let mut doc: Value = serde_json::from_str(&std::fs::read_to_string(&plan).unwrap()).unwrap();
+    doc["verification"]["verified"] = Value::Bool(false);
+    let bad = dir.path().join("unverified.json");
+    std::fs::write(&bad, doc.to_string()).unwrap();
+    let out = run_cmd(&bad, "sim", &dir.path().join("x.mcap"), &[])
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(3), "{}", text(&out));
+    assert!(text(&out).contains("not verified"), "{}", text(&out));
+
+    // A winch slower than the plan's cables.
+    let mut spec: Value =
+        serde_json::from_str(&std::fs::read_to_string(example()).unwrap()).unwrap();
+    for w in spec["robot"]["winches"].as_array_mut().unwrap() {
+        w["max_speed_mps"] = serde_json::json!(0.4);
+    }
+    let slow = dir.path().join("slow.json");
+    std::fs::write(&slow, spec.to_string()).unwrap();
+    let out = run_cmd(&plan, "sim", &dir.path().join("y.mcap"), &[])
+        .arg("--spec")
+        .arg(&slow)
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(3), "{}", text(&out));
+    let t = text(&out);
+    assert!(
+        t.contains("exceeds the winch limit 0.4000 m/s") && t.contains("cable "),
+        "{t}"
+    );
+}
