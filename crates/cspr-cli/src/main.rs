@@ -88,7 +88,7 @@ struct RunCmd {
     /// Longest stop trajectory searched [s].
     #[arg(long, default_value_t = 12.0)]
     max_stop_s: f64,
-    /// Missed deadlines within --miss-window-s that trigger a stop.
+    /// Missed deadlines (1–64) within --miss-window-s that trigger a stop.
     #[arg(long, default_value_t = 10)]
     max_misses: u32,
     #[arg(long, default_value_t = 1.0)]

@@ -253,6 +253,12 @@ pub fn run(args: &RunArgs) -> Result<RunReport, SessionError> {
             args.config.rate_hz
         )));
     }
+    if !(1..=64).contains(&args.config.max_misses) {
+        return Err(SessionError::Input(format!(
+            "--max-misses {}: give 1 to 64 (or widen/narrow --miss-window-s)",
+            args.config.max_misses
+        )));
+    }
     say(format!(
         "cspr run {} ({} s planned, {} cables, {} Hz){}",
         args.plan.display(),

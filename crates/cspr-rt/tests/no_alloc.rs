@@ -148,8 +148,9 @@ fn the_tick_path_does_not_allocate() {
     let cfg = RunConfig {
         rate_hz: 1000.0,
         ack_timeout_s: 1.0,
-        max_misses: 1000,
-        ..RunConfig::default()
+        max_misses: 64,
+        // Noisy machine: count misses, never stop on them.
+        miss_window_s: 1e-9,
     };
     let (r, allocs) = counted(|| {
         runner::run(
