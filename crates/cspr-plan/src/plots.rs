@@ -23,7 +23,7 @@ use plotters::prelude::*;
 use std::ops::Range;
 
 /// Points kept per time series (the samples are thinned evenly to this).
-pub const MAX_PLOT_POINTS: usize = 4000;
+pub const MAX_PLOT_POINTS: usize = 2000;
 
 /// Cable colours (Tableau 10), cable `j` (from 0) is `CABLE_COLORS[j]`.
 pub const CABLE_COLORS: [RGBColor; 6] = [
@@ -611,15 +611,19 @@ fn path_panel(
         .map_err(perr)?;
     chart
         .draw_series(anchors.iter().enumerate().map(|(j, p)| {
-            Text::new(
-                format!("B{}", j + 1),
-                *p,
-                (FONT, 13).into_font().color(&ANCHOR_COLOR),
-            )
+            EmptyElement::at(*p)
+                + Text::new(
+                    format!("B{}", j + 1),
+                    LABEL_OFFSET,
+                    (FONT, 12).into_font().color(&ANCHOR_COLOR),
+                )
         }))
         .map_err(perr)?;
     draw_markers(&mut chart, &view.markers, &marks)
 }
+
+/// Offset of a point label from its point [px]: above and right, clear of the marker.
+const LABEL_OFFSET: (i32, i32) = (7, -17);
 
 /// The marker kinds present, in order of first appearance.
 fn marker_kinds(markers: &[Marker]) -> Vec<crate::view::MarkerKind> {
@@ -658,11 +662,14 @@ fn draw_markers(chart: &mut Chart<'_, '_>, markers: &[Marker], at: &[(f64, f64)]
             .draw_series(pts.iter().map(|(p, _)| Circle::new(*p, 5, color.filled())))
             .map_err(perr)?;
         chart
-            .draw_series(
-                pts.iter().map(|(p, m)| {
-                    Text::new(m.label.clone(), *p, (FONT, 12).into_font().color(&color))
-                }),
-            )
+            .draw_series(pts.iter().map(|(p, m)| {
+                EmptyElement::at(*p)
+                    + Text::new(
+                        m.label.clone(),
+                        LABEL_OFFSET,
+                        (FONT, 12).into_font().color(&color),
+                    )
+            }))
             .map_err(perr)?;
     }
     Ok(())
