@@ -15,6 +15,7 @@
 //! | blend functions `U(τ)`, motion blend | [`blend`] | Eqs. 7.8–7.17 |
 //! | rest, transitions, piecewise sequences | [`trajectory`] | Eqs. 7.7–7.8 |
 //! | δ/T search of a transition | [`transition_search`] | Sec. 7.4.2, Fig. 7.4 |
+//! | elliptic K, Jacobi sn/cn/dn | [`elliptic`] | Eqs. 3.25–3.27 |
 //! | verification | [`feasibility`] | Sec. 2.3.2 (guarantee) |
 //! | static workspace slices | [`static_workspace`] | Sec. 2.3.2 |
 //! | forward simulation | [`sim`] | Eqs. 4.2–4.3 (fixed-frame form) |
@@ -23,6 +24,7 @@
 pub mod basis;
 pub mod blend;
 pub mod dynamics;
+pub mod elliptic;
 pub mod equivalent_spring;
 pub mod feasibility;
 pub mod kinematics;

@@ -2,12 +2,14 @@
 //! platform motion (pose, velocity, acceleration) at any time in
 //! `[0, duration]`; piecewise trajectories are compositions.
 
+pub mod pendulum;
 pub mod periodic;
 pub mod piecewise;
 pub mod point_to_point;
 pub mod rest;
 pub mod transition;
 
+pub use pendulum::PlanarPendulum;
 pub use periodic::Periodic;
 pub use piecewise::{Piece, Piecewise};
 pub use point_to_point::{Leg, PointToPoint};
