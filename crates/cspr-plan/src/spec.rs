@@ -5,6 +5,7 @@
 use cspr_core::blend::Blend;
 use cspr_core::robot::{Cable, PlatformKind, Robot, RobotError};
 use cspr_core::winch::WinchModel;
+use cspr_core::trajectory::pendulum::PendulumStart;
 use cspr_core::{Pose, quat};
 use nalgebra::{Matrix3, UnitQuaternion, Vector3};
 use schemars::JsonSchema;
@@ -244,6 +245,32 @@ pub(crate) struct RawPeriodic {
     #[serde(default)]
     #[schemars(with = "Option<RawOrientation>")]
     orientation: Option<Value>,
+    /// Rotation family: planar pendulum (Ch. 3) or 6-DOF constant tilt (Ch. 4).
+    #[serde(default)]
+    rotation: Option<RawRotation>,
+}
+
+/// Rotation of a periodic motion. Planar robots (Ch. 3): a pendulum about
+/// the centre orientation with `amplitude_rad` θ₀ or `frequency_ratio` J
+/// (Eqs. 3.25–3.39), `start` `zero` (3.25) or `amplitude` (3.26). Rigid
+/// robots (Ch. 4): constant `tilt_rad` θ₀ with azimuth φ = ω_n t − π/2 and
+/// no torsion (Eqs. 4.33–4.58).
+#[derive(Debug, Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields)]
+#[schemars(rename = "Rotation")]
+struct RawRotation {
+    /// Pendulum amplitude θ₀ [rad], 0 < θ₀ ≤ π/2 (planar).
+    #[serde(default)]
+    amplitude_rad: Option<f64>,
+    /// J = ω_r²/ω_n² (Eq. 3.37), instead of `amplitude_rad` (planar).
+    #[serde(default)]
+    frequency_ratio: Option<f64>,
+    /// `zero` (Θ(0) = 0, Eq. 3.25, default) or `amplitude` (Θ(0) = θ₀, Eq. 3.26) (planar).
+    #[serde(default)]
+    start: Option<String>,
+    /// Constant tilt θ₀ [rad], |θ₀| < π/2 (rigid).
+    #[serde(default)]
+    tilt_rad: Option<f64>,
 }
 
 /// A straight line through the centre.
@@ -512,6 +539,29 @@ pub struct PeriodicSpec {
     /// Explicit frequency; `None` means the natural frequency at `center`.
     pub omega_override_rps: Option<f64>,
     pub orientation: UnitQuaternion<f64>,
+    /// A rotation family (`None`: constant orientation).
+    pub rotation: Option<RotationSpec>,
+}
+
+/// How the amplitude of a planar pendulum rotation is given.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum PendulumAmplitude {
+    /// θ₀ [rad].
+    Angle(f64),
+    /// J = ω_r²/ω_n² (Eq. 3.37): θ₀ is solved from Eq. 3.38.
+    Ratio(f64),
+}
+
+/// A validated rotation family.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum RotationSpec {
+    /// Ch. 3: pendulum about the centre orientation.
+    Pendulum {
+        amplitude: PendulumAmplitude,
+        start: PendulumStart,
+    },
+    /// Ch. 4: constant tilt θ₀, azimuth ω_n t − π/2, zero torsion.
+    Tilt { tilt_rad: f64 },
 }
 
 impl PeriodicSpec {
@@ -1049,6 +1099,11 @@ fn periodic(v: &Value, kind: PlatformKind, p: &str) -> Result<PeriodicSpec, Spec
         (None, None) => None,
     };
     let orientation = orientation(raw.orientation.as_ref(), kind, &join(p, "orientation"))?;
+    let rotation = raw
+        .rotation
+        .as_ref()
+        .map(|r| rotation(r, kind, &join(p, "rotation"), raw.orientation.is_some()))
+        .transpose()?;
     Ok(PeriodicSpec {
         center_m,
         cos_m,
@@ -1057,7 +1112,93 @@ fn periodic(v: &Value, kind: PlatformKind, p: &str) -> Result<PeriodicSpec, Spec
         cycles,
         omega_override_rps: omega,
         orientation,
+        rotation,
     })
+}
+
+fn rotation(
+    r: &RawRotation,
+    kind: PlatformKind,
+    p: &str,
+    has_orientation: bool,
+) -> Result<RotationSpec, SpecError> {
+    use std::f64::consts::FRAC_PI_2;
+    match kind {
+        PlatformKind::PointMass => err(p, "a point mass does not rotate; remove `rotation`"),
+        PlatformKind::Planar => {
+            if r.tilt_rad.is_some() {
+                return err(
+                    join(p, "tilt_rad"),
+                    "`tilt_rad` is the 6-DOF family; a planar robot takes `amplitude_rad` or `frequency_ratio`",
+                );
+            }
+            let amplitude = match (r.amplitude_rad, r.frequency_ratio) {
+                (Some(a), None) => {
+                    let ap = join(p, "amplitude_rad");
+                    let a = finite(&ap, a)?;
+                    if !(a > 0.0 && a <= FRAC_PI_2) {
+                        return err(
+                            ap,
+                            format!(
+                                "the pendulum amplitude θ₀ must be in (0, π/2] (the platform cannot flip, Eq. 3.3), got {a}"
+                            ),
+                        );
+                    }
+                    PendulumAmplitude::Angle(a)
+                }
+                (None, Some(j)) => PendulumAmplitude::Ratio(positive(
+                    &join(p, "frequency_ratio"),
+                    j,
+                    "(ω_r/ω_n)²",
+                )?),
+                _ => {
+                    return err(
+                        p,
+                        "give exactly one of `amplitude_rad` (θ₀) or `frequency_ratio` (J, Eq. 3.37)",
+                    );
+                }
+            };
+            let start = match r.start.as_deref() {
+                None | Some("zero") => PendulumStart::Zero,
+                Some("amplitude") => PendulumStart::Amplitude,
+                Some(other) => {
+                    return err(
+                        join(p, "start"),
+                        format!(
+                            "unknown start `{other}`; use `zero` (Eq. 3.25) or `amplitude` (Eq. 3.26)"
+                        ),
+                    );
+                }
+            };
+            Ok(RotationSpec::Pendulum { amplitude, start })
+        }
+        PlatformKind::Rigid => {
+            if r.amplitude_rad.is_some() || r.frequency_ratio.is_some() || r.start.is_some() {
+                return err(
+                    p,
+                    "a rigid platform's rotation family is the constant tilt of Sec. 4.3.2: give only `tilt_rad`",
+                );
+            }
+            if has_orientation {
+                return err(
+                    p,
+                    "the tilt family sets the orientation (Eq. 4.33); remove `orientation`",
+                );
+            }
+            let tp = join(p, "tilt_rad");
+            let Some(t) = r.tilt_rad else {
+                return err(tp, "missing the constant tilt θ₀ [rad]");
+            };
+            let t = finite(&tp, t)?;
+            if !(t.abs() < FRAC_PI_2) || t == 0.0 {
+                return err(
+                    tp,
+                    format!("the tilt θ₀ must be non-zero with |θ₀| < π/2 (Eq. 4.54), got {t}"),
+                );
+            }
+            Ok(RotationSpec::Tilt { tilt_rad: t })
+        }
+    }
 }
 
 fn rest_pose(raw: &RawRest, kind: PlatformKind, path: &str) -> Result<Pose, SpecError> {

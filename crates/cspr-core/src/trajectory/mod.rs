@@ -7,6 +7,7 @@ pub mod periodic;
 pub mod piecewise;
 pub mod point_to_point;
 pub mod rest;
+pub mod tilt;
 pub mod transition;
 
 pub use pendulum::PlanarPendulum;
@@ -14,6 +15,7 @@ pub use periodic::Periodic;
 pub use piecewise::{Piece, Piecewise};
 pub use point_to_point::{Leg, PointToPoint};
 pub use rest::Rest;
+pub use tilt::TiltPeriodic;
 pub use transition::Transition;
 
 use crate::motion::{Motion, Seconds};

@@ -213,7 +213,11 @@ mod tests {
         );
         let theta0 = p.amplitude_for_ratio(1.0, s.omega_n_rps).unwrap();
         assert_relative_eq!(theta0, 1.1844, epsilon = 5e-5);
-        assert_relative_eq!(p.frequency_ratio(theta0, s.omega_n_rps), 1.0, epsilon = 1e-12);
+        assert_relative_eq!(
+            p.frequency_ratio(theta0, s.omega_n_rps),
+            1.0,
+            epsilon = 1e-12
+        );
         // Eq. 3.39 closed form: J = 3π² / ((2L/L₁ + L/L₂) K²).
         let k = complete_k((0.5 * theta0).sin().powi(2));
         assert_relative_eq!(3.0 * PI * PI / (10.0 * k * k), 1.0, epsilon = 1e-12);
