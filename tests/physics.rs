@@ -229,3 +229,64 @@ proptest! {
         prop_assert!(t.min().1 > 0.0);
     }
 }
+
+/// Ch. 3 circle with pendulum rotation (J = 1, θ₀ = 1.1844 rad) on
+/// laval-planar: the planar body under the planned tensions follows it.
+#[test]
+fn planar_body_follows_pendulum_rotation() {
+    use cspr_core::trajectory::PlanarPendulum;
+    use cspr_core::trajectory::pendulum::{PendulumStart, pendulum_model};
+    let robot = Robot::laval_planar(0.5);
+    let center = Pose::at(Vector3::new(1.5, 0.0, 0.0));
+    let model = pendulum_model(&robot, &center).unwrap();
+    let w = model.springs.omega_n_rps;
+    let theta0 = model.amplitude_for_ratio(1.0, w).unwrap();
+    let traj = PlanarPendulum {
+        translation: Periodic {
+            center_m: center.position_m,
+            cos_m: Vector3::new(1.2, 0.0, 0.0),
+            sin_m: Vector3::new(0.0, 1.2, 0.0),
+            omega_rps: w,
+            cycles: 1.0,
+            orientation: center.orientation,
+        },
+        theta_center_rad: 0.0,
+        amplitude_rad: theta0,
+        omega_1_rps: model.omega_1_rps,
+        start: PendulumStart::Zero,
+    };
+    // The fast, large pendulum needs a finer RK4 step than the translations.
+    let (e_pos, e_rot) = track(&robot, &traj, traj.duration_s(), 2.5e-4);
+    assert!(
+        e_pos < 1e-6 && e_rot < 1e-6,
+        "errors {e_pos} m, {e_rot} rad"
+    );
+}
+
+/// Sec. 4.4.3 combined linear trajectory with constant tilt π/4 on the
+/// prototype (d = 0): the rigid body under the planned tensions follows it.
+#[test]
+fn rigid_body_follows_constant_tilt_family() {
+    use cspr_core::trajectory::TiltPeriodic;
+    use cspr_core::trajectory::tilt::{circle_amplitude, thesis_architecture};
+    let robot = Robot::laval_6dof(0.0);
+    let (_, r) = thesis_architecture(&robot).unwrap();
+    let tilt = std::f64::consts::FRAC_PI_4;
+    let traj = TiltPeriodic {
+        translation: Periodic {
+            center_m: Vector3::new(0.0, 0.0, -1.2),
+            cos_m: Vector3::new(1.2, 0.0, 0.0),
+            sin_m: Vector3::new(0.0, 1.2, 0.72),
+            omega_rps: (9.81f64 / 1.2).sqrt(),
+            cycles: 1.0,
+            orientation: UnitQuaternion::identity(),
+        },
+        tilt_rad: tilt,
+        circle_m: circle_amplitude(&robot, tilt, r),
+    };
+    let (e_pos, e_rot) = track(&robot, &traj, traj.duration_s(), 1e-3);
+    assert!(
+        e_pos < 1e-6 && e_rot < 1e-6,
+        "errors {e_pos} m, {e_rot} rad"
+    );
+}

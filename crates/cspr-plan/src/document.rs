@@ -5,8 +5,10 @@
 use cspr_core::blend::Blend;
 use cspr_core::motion::Pose;
 use cspr_core::robot::{Cable, PlatformKind, Robot, RobotError};
+use cspr_core::trajectory::pendulum::PendulumStart;
 use cspr_core::trajectory::{
-    Leg, Periodic, Piece, Piecewise, PointToPoint, Rest, Trajectory, Transition,
+    Leg, Periodic, Piece, Piecewise, PlanarPendulum, PointToPoint, Rest, TiltPeriodic, Trajectory,
+    Transition,
 };
 use cspr_core::winch::WinchModel;
 use nalgebra::{Matrix3, Quaternion, UnitQuaternion, Vector3};
@@ -176,6 +178,28 @@ pub struct PeriodicDoc {
     /// `[w, x, y, z]`.
     pub orientation_quaternion: [f64; 4],
     pub equilibrium: Option<SpringsDoc>,
+    /// The rotation family, if the orientation is not constant.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub rotation: Option<RotationDoc>,
+}
+
+/// A rotation family of a periodic motion.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "family", rename_all = "snake_case", deny_unknown_fields)]
+pub enum RotationDoc {
+    /// Ch. 3: `θ = θ_c + 2 asin(sin(θ₀/2) sn(ω₁ t + u₀, sin²(θ₀/2)))`.
+    Pendulum {
+        theta_center_rad: f64,
+        amplitude_rad: f64,
+        omega_1_rad_s: f64,
+        omega_r_rad_s: f64,
+        /// `J = ω_r²/ω_n²`.
+        frequency_ratio: f64,
+        /// `zero` (Eq. 3.25) or `amplitude` (Eq. 3.26).
+        start: String,
+    },
+    /// Ch. 4: constant tilt, azimuth `ω_n t − π/2`, plus the `2ω_n` circle `μ_p`.
+    Tilt { tilt_rad: f64, circle_m: f64 },
 }
 
 impl PeriodicDoc {
@@ -198,6 +222,37 @@ impl PeriodicDoc {
             duration_s: p.duration_s(),
             orientation_quaternion: [q.w, q.i, q.j, q.k],
             equilibrium: springs,
+            rotation: None,
+        }
+    }
+
+    /// The trajectory: the periodic translation, with its rotation family if any.
+    pub fn build(&self) -> Box<dyn Trajectory> {
+        let translation = self.to_periodic();
+        match &self.rotation {
+            None => Box::new(translation),
+            Some(RotationDoc::Pendulum {
+                theta_center_rad,
+                amplitude_rad,
+                omega_1_rad_s,
+                start,
+                ..
+            }) => Box::new(PlanarPendulum {
+                translation,
+                theta_center_rad: *theta_center_rad,
+                amplitude_rad: *amplitude_rad,
+                omega_1_rps: *omega_1_rad_s,
+                start: if start == "amplitude" {
+                    PendulumStart::Amplitude
+                } else {
+                    PendulumStart::Zero
+                },
+            }),
+            Some(RotationDoc::Tilt { tilt_rad, circle_m }) => Box::new(TiltPeriodic {
+                translation,
+                tilt_rad: *tilt_rad,
+                circle_m: *circle_m,
+            }),
         }
     }
 
@@ -396,7 +451,7 @@ impl TrajectoryDoc {
     /// verify, never to a panic.
     pub fn build(&self) -> Box<dyn Trajectory> {
         match self {
-            TrajectoryDoc::Periodic(p) => Box::new(p.to_periodic()),
+            TrajectoryDoc::Periodic(p) => p.build(),
             TrajectoryDoc::Sequence(s) => Box::new(s.to_piecewise()),
             TrajectoryDoc::PointToPoint(p) => Box::new(p.to_trajectory()),
         }

@@ -28,6 +28,7 @@ pub mod progress;
 pub mod recording;
 pub mod report;
 pub mod resolve;
+pub mod rotation;
 pub mod scene;
 pub mod schema;
 pub mod sequence;

@@ -1,9 +1,7 @@
 //! `cspr plan`: resolve a validated spec into a trajectory, verify it by
 //! inverse dynamics, and build every output document in memory.
 
-use crate::document::{
-    PLAN_FORMAT, PeriodicDoc, PlanDoc, RobotDoc, SpringsDoc, TrajectoryDoc, VerificationDoc,
-};
+use crate::document::{PLAN_FORMAT, PlanDoc, RobotDoc, SpringsDoc, TrajectoryDoc, VerificationDoc};
 use crate::plots::{Series, plan_plots};
 use crate::recording::Recording;
 use crate::report;
@@ -230,20 +228,24 @@ pub fn verification_doc(v: &Verification, feasible: bool, guaranteed: bool) -> V
 }
 
 fn plan_periodic(spec: &Spec, p: &PeriodicSpec, spec_file: &str) -> Result<Planned, SpecError> {
-    let (traj, springs) = resolve_periodic(spec, p, "trajectory")?;
-    let guarantee = periodic_guarantee(p, springs.as_ref());
+    let item = crate::rotation::resolve_item(spec, p, "trajectory")?;
+    let (traj, springs, guarantee) = (&item.translation, &item.springs, &item.guarantee);
     let Verified {
         verification: v,
         csv,
         mcap,
         view,
         plots,
-    } = verify_and_record(spec, &traj, Vec::new(), &display_name(spec_file))?;
+    } = verify_and_record(
+        spec,
+        item.trajectory.as_ref(),
+        Vec::new(),
+        &display_name(spec_file),
+    )?;
     check_below_anchors(
         &v,
         "lower `trajectory.center` or reduce the vertical amplitude",
     )?;
-    let natural = p.omega_override_rps.is_none();
     let plan = PlanDoc {
         format: PLAN_FORMAT.into(),
         spec_file: spec_file.into(),
@@ -251,22 +253,20 @@ fn plan_periodic(spec: &Spec, p: &PeriodicSpec, spec_file: &str) -> Result<Plann
             .with_winches(spec.winches.as_deref()),
         sample_rate_hz: spec.sample_rate_hz,
         min_tension_n: spec.min_tension_n,
-        duration_s: traj.duration_s(),
-        trajectory: TrajectoryDoc::Periodic(PeriodicDoc::from_periodic(
-            &traj,
-            p.shape,
-            natural,
-            springs.as_ref().map(springs_doc),
-        )),
+        duration_s: item.trajectory.duration_s(),
+        trajectory: TrajectoryDoc::Periodic(item.doc.clone()),
         verification: verification_doc(&v, v.feasible, guarantee.holds),
     };
-    let report = report::report_json(&v, &guarantee, springs.is_some());
+    let mut report = report::report_json(&v, guarantee, springs.is_some());
+    if let Some(r) = &item.rotation_report {
+        report["rotation"] = r.clone();
+    }
     let summary = report::summary(
         spec,
         traj.omega_rps,
         traj.cycles,
         springs.as_ref(),
-        &guarantee,
+        guarantee,
         &v,
     );
     Ok(Planned {

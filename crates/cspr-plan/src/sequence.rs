@@ -7,21 +7,19 @@
 //! verified as one.
 
 use crate::document::{
-    HoldDoc, MotionRef, PLAN_FORMAT, PeriodicDoc, PieceDoc, PlanDoc, PoseDoc, RobotDoc,
-    SequenceDoc, TrajectoryDoc, TransitionDoc, VerificationDoc,
+    HoldDoc, MotionRef, PLAN_FORMAT, PieceDoc, PlanDoc, PoseDoc, RobotDoc, SequenceDoc,
+    TrajectoryDoc, TransitionDoc, VerificationDoc,
 };
 use crate::plots::{SweepCurve, sweep_svg};
 use crate::report;
-use crate::resolve::{
-    Guarantee, Planned, Verified, display_name, periodic_guarantee, resolve_periodic, springs_doc,
-    verify_and_record,
-};
+use crate::resolve::{Guarantee, Planned, Verified, display_name, verify_and_record};
+use crate::rotation::{ResolvedPeriodic, resolve_item};
 use crate::spec::{SequenceSpec, Spec, SpecError};
 use crate::view::{Marker, MarkerKind};
 use cspr_core::dynamics::static_tensions;
 use cspr_core::feasibility::VerifyOptions;
 use cspr_core::motion::Pose;
-use cspr_core::trajectory::{Periodic, Piece, Piecewise, Rest, Trajectory, Transition};
+use cspr_core::trajectory::{Piece, Piecewise, Rest, Trajectory, Transition};
 use cspr_core::transition_search::{CurvePoint, SearchOptions, optimise};
 use serde_json::json;
 use std::f64::consts::TAU;
@@ -88,7 +86,7 @@ pub fn plan_sequence(
     spec_file: &str,
 ) -> Result<Planned, SpecError> {
     let robot = &spec.robot;
-    let mut items: Vec<Periodic> = Vec::new();
+    let mut items: Vec<ResolvedPeriodic> = Vec::new();
     let mut item_docs = Vec::new();
     let mut guarantee_conditions = vec![(
         "transitions (Ch. 7) have no analytic guarantee: numeric verification only".to_string(),
@@ -96,16 +94,22 @@ pub fn plan_sequence(
     )];
     for (i, it) in seq.items.iter().enumerate() {
         let path = format!("trajectory.items[{i}]");
-        let (p, springs) = resolve_periodic(spec, it, &path)?;
-        let g = periodic_guarantee(it, springs.as_ref());
-        guarantee_conditions.push((format!("item {i}: natural periodic guarantee"), g.holds));
-        item_docs.push(TrajectoryDoc::Periodic(PeriodicDoc::from_periodic(
-            &p,
-            it.shape,
-            it.omega_override_rps.is_none(),
-            springs.as_ref().map(springs_doc),
-        )));
-        items.push(p);
+        let item = resolve_item(spec, it, &path)?;
+        if item.period_s.is_none() {
+            return Err(SpecError {
+                path: format!("{path}.rotation"),
+                message: "the rotation and the translation have different periods (J ≠ 1): a \
+                          sequence item needs one period so that its departure phase is defined; \
+                          use `frequency_ratio: 1`"
+                    .into(),
+            });
+        }
+        guarantee_conditions.push((
+            format!("item {i}: natural periodic guarantee"),
+            item.guarantee.holds,
+        ));
+        item_docs.push(TrajectoryDoc::Periodic(item.doc.clone()));
+        items.push(item);
     }
     let hint = |which: &str| format!(" (when omitted it is the centre of the {which} item)");
     check_rest(spec, &seq.start, "trajectory.start", &hint("first"))?;
@@ -123,11 +127,11 @@ pub fn plan_sequence(
         })
     };
     let motions: Vec<Arc<dyn Trajectory>> = std::iter::once(rest(seq.start))
-        .chain(items.iter().map(|p| Arc::new(*p) as Arc<dyn Trajectory>))
+        .chain(items.iter().map(|p| p.trajectory.clone()))
         .chain(std::iter::once(rest(seq.end)))
         .collect();
     let periods: Vec<Option<f64>> = std::iter::once(None)
-        .chain(items.iter().map(|p| Some(p.period_s())))
+        .chain(items.iter().map(|p| p.period_s))
         .chain(std::iter::once(None))
         .collect();
     let verify_opts = VerifyOptions {
