@@ -4,8 +4,8 @@
 
 use cspr_core::blend::Blend;
 use cspr_core::robot::{Cable, PlatformKind, Robot, RobotError};
-use cspr_core::winch::WinchModel;
 use cspr_core::trajectory::pendulum::PendulumStart;
+use cspr_core::winch::WinchModel;
 use cspr_core::{Pose, quat};
 use nalgebra::{Matrix3, UnitQuaternion, Vector3};
 use schemars::JsonSchema;
