@@ -39,7 +39,7 @@ fn tick(c: &mut Criterion) {
             b.iter(|| {
                 t = if t + dt > duration { 0.0 } else { t + dt };
                 sp.seq = sp.seq.wrapping_add(1);
-                let kin = runner::command(&p, &*p.main, black_box(t), &mut sp);
+                let (_, kin) = runner::command(&p, &*p.main, black_box(t), &mut sp);
                 black_box(kin.length_m[0]);
                 black_box(frame::encode(&Message::Setpoint(sp), &mut out))
             })

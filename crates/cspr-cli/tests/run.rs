@@ -193,6 +193,31 @@ fn serial_end_to_end_every_frame_once_in_order_equal_to_the_plan() {
         event_names(&l).last().map(String::as_str),
         Some("completed")
     );
+    // The robot for Foxglove's 3-D panel, drawn at 30 Hz of the commanded
+    // motion: cables from the anchors to the commanded attachment points.
+    let scenes = topic(&l, "/robot");
+    let rate_hz: f64 = RATE.parse().unwrap();
+    let expected = commands.len() as f64 / rate_hz * 30.0;
+    assert!(
+        (scenes.len() as f64 - expected).abs() <= 0.03 * expected + 2.0,
+        "{} scenes for {} ticks",
+        scenes.len(),
+        commands.len()
+    );
+    assert_eq!(topic(&l, "/workspace").len(), 1);
+    assert_eq!(topic(&l, "/tf").len(), scenes.len() + 1);
+    let first = scenes[0];
+    assert_eq!(first["entities"][0]["id"], "cables");
+    let cables = &first["entities"][0]["lines"][0]["points"];
+    let start = program.main.motion(0.0).pose.position_m;
+    for j in 0..3 {
+        let b = program.robot.cables[j].base_m;
+        assert!((cables[2 * j]["x"].as_f64().unwrap() - b.x).abs() < 1e-12);
+        let end = &cables[2 * j + 1];
+        let p = ["x", "y", "z"].map(|k| end[k].as_f64().unwrap());
+        let d = (0..3).map(|k| (p[k] - start[k]).powi(2)).sum::<f64>();
+        assert!(d.sqrt() < 1e-9, "cable {} ends at {p:?}", j + 1);
+    }
 }
 
 #[test]

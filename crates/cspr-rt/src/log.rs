@@ -6,13 +6,25 @@
 //! Topics: `/cspr/command` (commanded lengths, rates, counts),
 //! `/cspr/feedback` (acknowledged sequence, reported positions, faults),
 //! `/cspr/timing` (deadline, lateness, compute time), `/cspr/events`
-//! (supervisor events), `/cspr/summary` (one message at the end).
+//! (supervisor events), `/cspr/summary` (one message at the end); with a
+//! [`LogScene`] also `/tf`, `/robot` and `/workspace`, the robot drawn as
+//! in `trajectory.mcap` ([`cspr_plan::scene`], 30 Hz, off the tick path).
 
+use crate::program::Program;
 use crate::stats::TimingSummary;
 use crate::transport::LinkError;
+use cspr_core::Motion;
+use cspr_core::dynamics::tensions;
+use cspr_core::kinematics::cable_kinematics;
 use cspr_core::robot::MAX_CABLES;
+use cspr_core::robot::Robot;
+use cspr_plan::foxglove::{Channel, McapJson, McapWriteError, Time};
+use cspr_plan::recording::{SCENE_RATE_HZ, TOPIC_ROBOT, TOPIC_TF, TOPIC_WORKSPACE};
+use cspr_plan::scene::{
+    TensionScale, base_transform, platform_transform, robot_scene, static_scene,
+};
+use cspr_plan::view::View;
 use serde_json::{Value, json};
-use std::collections::BTreeMap;
 use std::fs::File;
 use std::io::BufWriter;
 use std::path::{Path, PathBuf};
@@ -127,10 +139,15 @@ pub struct TickRecord {
     pub ack_seq: u32,
     pub fb_position: [i32; MAX_CABLES],
     pub fb_faults: [u8; MAX_CABLES],
+    /// The commanded motion (drawn in the 3-D scene by the writer thread).
+    pub motion: Motion,
 }
 
 /// What the loop pushes.
 #[derive(Debug, Clone, Copy, PartialEq)]
+// Fixed-size records in a preallocated ring: boxing the large variant
+// would allocate on the tick path.
+#[allow(clippy::large_enum_variant)]
 pub enum Record {
     Tick(TickRecord),
     Event { seq: u32, t_s: f64, event: Event },
@@ -212,62 +229,120 @@ fn tick_messages(r: &TickRecord) -> [Value; 3] {
     ]
 }
 
-type Channels = [u16; 5];
-
-fn open(path: &Path) -> Result<(mcap::Writer<BufWriter<File>>, Channels), String> {
-    let file = File::create(path).map_err(|e| format!("creating log {}: {e}", path.display()))?;
-    let mut w = mcap::WriteOptions::new()
-        .compression(None)
-        .profile("")
-        .library("cspr-rt")
-        .create(BufWriter::new(file))
-        .map_err(|e| format!("writing log {}: {e}", path.display()))?;
-    let mut ids = [0u16; 5];
-    for (i, topic) in TOPICS.iter().enumerate() {
-        let s = serde_json::to_vec(&schema(topic)).unwrap_or_default();
-        let sid = w
-            .add_schema(&topic[1..].replace('/', "."), "jsonschema", &s)
-            .map_err(|e| e.to_string())?;
-        ids[i] = w
-            .add_channel(sid, topic, "json", &BTreeMap::new())
-            .map_err(|e| e.to_string())?;
-    }
-    Ok((w, ids))
+/// The 3-D view a run log draws (`/tf`, `/robot`, `/workspace`, as in
+/// `trajectory.mcap`): the robot, and the overlays of the main trajectory.
+#[derive(Debug)]
+pub struct LogScene {
+    robot: Robot,
+    view: View,
+    scale: TensionScale,
 }
 
-fn write(
-    w: &mut mcap::Writer<BufWriter<File>>,
-    channel: u16,
-    seq: &mut u32,
-    time_ns: u64,
-    v: &Value,
-) -> Result<(), String> {
-    *seq += 1;
-    let data = serde_json::to_vec(v).map_err(|e| e.to_string())?;
-    w.write_to_known_channel(
-        &mcap::records::MessageHeader {
-            channel_id: channel,
-            sequence: *seq,
-            log_time: time_ns,
-            publish_time: time_ns,
-        },
-        &data,
-    )
-    .map_err(|e| e.to_string())
+impl LogScene {
+    /// The scene of `program` (traces the static workspace: call before the loop).
+    pub fn new(program: &Program) -> LogScene {
+        LogScene {
+            robot: program.robot.clone(),
+            view: View::new(&program.robot, &*program.main, Vec::new()),
+            scale: TensionScale::for_robot(&program.robot, 0.0),
+        }
+    }
+}
+
+/// The MCAP file and its channels, owned by the writer thread.
+struct LogWriter {
+    mcap: McapJson<BufWriter<File>>,
+    /// [`TOPICS`], in order.
+    ids: [Channel; 5],
+    /// The scene, its channels `/tf`, `/robot`, `/workspace`, the next scene time.
+    scene: Option<(LogScene, [Channel; 3], Option<u64>)>,
+}
+
+impl LogWriter {
+    fn open(path: &Path, scene: Option<LogScene>) -> Result<LogWriter, McapWriteError> {
+        let file = File::create(path).map_err(mcap::McapError::Io)?;
+        let mut mcap = McapJson::new(BufWriter::new(file))?;
+        let mut ids = Vec::new();
+        for topic in TOPICS {
+            let schema = schema(topic).to_string();
+            ids.push(mcap.channel(topic, &topic[1..].replace('/', "."), &schema)?);
+        }
+        let scene = match scene {
+            Some(s) => Some((
+                s,
+                [
+                    mcap.transform_channel(TOPIC_TF)?,
+                    mcap.scene_channel(TOPIC_ROBOT)?,
+                    mcap.scene_channel(TOPIC_WORKSPACE)?,
+                ],
+                None,
+            )),
+            None => None,
+        };
+        Ok(LogWriter {
+            mcap,
+            ids: [ids[0], ids[1], ids[2], ids[3], ids[4]],
+            scene,
+        })
+    }
+
+    fn tick(&mut self, r: &TickRecord) -> Result<(), McapWriteError> {
+        let time = Time::from_nanos(r.deadline_ns);
+        for (k, m) in tick_messages(r).iter().enumerate() {
+            self.mcap.log(self.ids[k], time, m)?;
+        }
+        let Some((scene, [tf, robot, workspace], next)) = &mut self.scene else {
+            return Ok(());
+        };
+        if next.is_none() {
+            // The overlays and the static transform, once, at the first tick.
+            self.mcap
+                .log(*tf, time, &base_transform(&scene.robot, time))?;
+            self.mcap.log(
+                *workspace,
+                time,
+                &static_scene(&scene.robot, &scene.view, time),
+            )?;
+        }
+        if next.is_none_or(|n| r.deadline_ns >= n) {
+            // On a fixed 30 Hz grid from the first tick (no drift to the tick grid).
+            *next = Some(next.unwrap_or(r.deadline_ns) + (1e9 / SCENE_RATE_HZ) as u64);
+            let m = &r.motion;
+            let kin = cable_kinematics(&scene.robot, m);
+            let f = tensions(&scene.robot, &kin, m).ok();
+            let n = kin.n;
+            self.mcap
+                .log(*tf, time, &platform_transform(&m.pose, time))?;
+            let update = robot_scene(
+                &scene.robot,
+                &kin,
+                f.as_ref().map(|f| &f.tension_n[..n]),
+                &scene.scale,
+                time,
+            );
+            self.mcap.log(*robot, time, &update)?;
+        }
+        Ok(())
+    }
 }
 
 impl McapLog {
-    /// Create the file and start the writer thread draining `consumer`.
-    pub fn start(path: &Path, mut consumer: rtrb::Consumer<Record>) -> Result<McapLog, String> {
-        let (mut w, ids) = open(path)?;
+    /// Create the file and start the writer thread draining `consumer`;
+    /// with `scene`, the log also draws the robot for Foxglove's 3-D panel.
+    pub fn start(
+        path: &Path,
+        mut consumer: rtrb::Consumer<Record>,
+        scene: Option<LogScene>,
+    ) -> Result<McapLog, String> {
+        let err = |e: McapWriteError| format!("writing log {}: {e}", path.display());
+        let mut w = LogWriter::open(path, scene).map_err(err)?;
         let done = Arc::new(AtomicBool::new(false));
         let summary = Arc::new(Mutex::new(None::<Value>));
         let (d, s) = (done.clone(), summary.clone());
         let thread = std::thread::Builder::new()
             .name("cspr-log".into())
             .spawn(move || {
-                let mut seq = 0u32;
-                let mut last_ns = 0u64;
+                let mut last = Time::default();
                 let mut written = 0u64;
                 loop {
                     let finished = d.load(Ordering::Acquire);
@@ -277,10 +352,8 @@ impl McapLog {
                         written += 1;
                         match r {
                             Record::Tick(t) => {
-                                last_ns = t.deadline_ns;
-                                for (k, m) in tick_messages(&t).iter().enumerate() {
-                                    write(&mut w, ids[k], &mut seq, t.deadline_ns, m)?;
-                                }
+                                last = Time::from_nanos(t.deadline_ns);
+                                w.tick(&t).map_err(|e| e.to_string())?;
                             }
                             Record::Event {
                                 seq: tick,
@@ -290,7 +363,7 @@ impl McapLog {
                                 let mut v = event.to_json();
                                 v["seq"] = json!(tick);
                                 v["t_s"] = json!(t_s);
-                                write(&mut w, ids[3], &mut seq, last_ns, &v)?;
+                                w.mcap.log(w.ids[3], last, &v).map_err(|e| e.to_string())?;
                             }
                         }
                     }
@@ -302,9 +375,9 @@ impl McapLog {
                     }
                 }
                 if let Some(v) = s.lock().map_err(|e| e.to_string())?.take() {
-                    write(&mut w, ids[4], &mut seq, last_ns, &v)?;
+                    w.mcap.log(w.ids[4], last, &v).map_err(|e| e.to_string())?;
                 }
-                w.finish().map_err(|e| e.to_string())?;
+                w.mcap.finish().map_err(|e| e.to_string())?;
                 Ok(written)
             })
             .map_err(|e| format!("starting the log writer: {e}"))?;

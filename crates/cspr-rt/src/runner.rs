@@ -17,6 +17,7 @@ use crate::log::{Event, LogTx, Record, StopReason, TickRecord};
 use crate::program::Program;
 use crate::stats::TimingStats;
 use crate::transport::{Feedback, LinkError, Setpoint, Transport};
+use cspr_core::Motion;
 use cspr_core::kinematics::{CableKinematics, cable_kinematics};
 use cspr_core::robot::MAX_CABLES;
 use cspr_core::trajectory::Trajectory;
@@ -106,15 +107,17 @@ pub struct RunReport {
 
 /// Evaluate `traj` at `t_s` and fill `sp` with winch positions and rate
 /// feed-forward: the whole per-tick computation (closed-form motion,
-/// kinematics, unit conversion).
+/// kinematics, unit conversion). Returns the commanded motion (for the
+/// log's 3-D scene) and its cable kinematics.
 #[inline]
 pub fn command(
     program: &Program,
     traj: &dyn Trajectory,
     t_s: f64,
     sp: &mut Setpoint,
-) -> CableKinematics {
-    let kin = cable_kinematics(&program.robot, &traj.motion(t_s));
+) -> (Motion, CableKinematics) {
+    let motion = traj.motion(t_s);
+    let kin = cable_kinematics(&program.robot, &motion);
     for (j, w) in program.winches.iter().enumerate() {
         // Ranges are checked before the run; saturate defensively.
         sp.position[j] =
@@ -127,7 +130,7 @@ pub fn command(
         sp.velocity[j] = w.counts_per_s(kin.rate_mps[j]);
     }
     sp.t_us = (t_s * 1e6).round() as u64;
-    kin
+    (motion, kin)
 }
 
 /// Where the loop is.
@@ -261,7 +264,7 @@ pub fn run<C: Clock, T: Transport + ?Sized>(
         let last = local_t >= end;
         sp.seq = seq;
         sp.flags = flags | if last { Setpoint::FINAL } else { 0 };
-        let kin = command(program, traj, local_t.min(end), &mut sp);
+        let (motion, kin) = command(program, traj, local_t.min(end), &mut sp);
         if let Err(e) = transport.send(&sp) {
             if e == LinkError::Busy {
                 send_dropped += 1;
@@ -323,6 +326,7 @@ pub fn run<C: Clock, T: Transport + ?Sized>(
                 ack_seq: fb.ack_seq,
                 fb_position: fb.position,
                 fb_faults: fb.faults,
+                motion,
             };
             r.length_m[..n].copy_from_slice(&kin.length_m[..n]);
             r.rate_mps[..n].copy_from_slice(&kin.rate_mps[..n]);

@@ -299,7 +299,10 @@ pub fn run(args: &RunArgs) -> Result<RunReport, SessionError> {
     }
     let (mut tx, rx) = log::ring(1 << 15);
     let logger = match &args.log {
-        Some(p) => Some(McapLog::start(p, rx).map_err(SessionError::Input)?),
+        Some(p) => Some(
+            McapLog::start(p, rx, Some(log::LogScene::new(&program)))
+                .map_err(SessionError::Input)?,
+        ),
         None => None,
     };
     say(format!("running     on {}", transport.name()));
