@@ -457,20 +457,24 @@ impl TrajectoryDoc {
         }
     }
 
-    /// Where a stop of this trajectory comes to rest when the trajectory
-    /// does not itself start at rest: the equilibrium centre `p_s` of a
-    /// periodic motion (`None`: the trajectory starts at rest and its start
-    /// pose is the rest pose).
-    pub fn rest_pose(&self) -> Option<Pose> {
+    /// Poses where a stop of this trajectory may come to rest, besides its
+    /// start when it starts at rest: the equilibrium centre `p_s` of a
+    /// periodic motion; a sequence's start and end rests and its items'
+    /// centres. The first is where a plan that does not start at rest starts.
+    pub fn rest_poses(&self) -> Vec<Pose> {
         match self {
             TrajectoryDoc::Periodic(p) => {
                 let t = p.to_periodic();
-                Some(Pose {
+                vec![Pose {
                     position_m: t.center_m,
                     orientation: t.orientation,
-                })
+                }]
             }
-            TrajectoryDoc::Sequence(_) | TrajectoryDoc::PointToPoint(_) => None,
+            TrajectoryDoc::Sequence(s) => std::iter::once(s.start.to_pose())
+                .chain(s.items.iter().flat_map(TrajectoryDoc::rest_poses))
+                .chain(std::iter::once(s.end.to_pose()))
+                .collect(),
+            TrajectoryDoc::PointToPoint(_) => Vec::new(),
         }
     }
 

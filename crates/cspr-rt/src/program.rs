@@ -14,6 +14,8 @@ use std::sync::Arc;
 pub struct Stop {
     pub depart_s: f64,
     pub duration_s: f64,
+    /// Where it comes to rest.
+    pub rest: Pose,
     pub trajectory: Arc<dyn Trajectory>,
 }
 
@@ -36,7 +38,8 @@ pub struct Program {
     pub main: Arc<dyn Trajectory>,
     /// Sorted by `depart_s`.
     pub stops: Vec<Stop>,
-    /// Where the stops come to rest.
+    /// Where the main trajectory starts and ends at rest (stops come to
+    /// rest there or at another equilibrium of the plan, see [`Stop::rest`]).
     pub rest: Pose,
 }
 

@@ -167,7 +167,7 @@ pub fn prepare(
     opts.max_stop_s = max_stop_s;
     Ok(supervisor::prepare(
         plan,
-        loaded.doc.trajectory.rest_pose(),
+        &loaded.doc.trajectory.rest_poses(),
         &loaded.robot,
         &loaded.winches,
         &opts,

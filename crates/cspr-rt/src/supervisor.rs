@@ -271,11 +271,13 @@ fn shortest_transition(
 }
 
 /// Build the program for `plan` on `robot` with `winches`, and check all of
-/// it (main trajectory and every stop). `rest` is the plan's equilibrium
-/// (its centre), used when the plan does not itself start at rest.
+/// it (main trajectory and every stop). `rests` are the plan's equilibria
+/// (e.g. its centre; the first is where a plan that does not start at rest
+/// starts). Each stop comes to rest at the nearest of the start rest and
+/// `rests` (statically feasible ones) from which a verified stop exists.
 pub fn prepare(
     plan: Arc<dyn Trajectory>,
-    rest: Option<Pose>,
+    rests: &[Pose],
     robot: &Robot,
     winches: &[WinchModel],
     opts: &PrepareOptions,
@@ -287,9 +289,9 @@ pub fn prepare(
     let start = plan.motion(0.0);
     let end = plan.motion(d);
     let starts_at_rest = is_at_rest(&start);
-    let rest = match (starts_at_rest, rest) {
+    let rest = match (starts_at_rest, rests.first()) {
         (true, _) => start.pose,
-        (false, Some(r)) => r,
+        (false, Some(r)) => *r,
         (false, None) => return Err(Refusal::NoRest),
     };
     if !is_statically_feasible(robot, &rest, opts.verify.min_tension_n) {
@@ -363,6 +365,15 @@ pub fn prepare(
 
     // Stops: one per departure time on the grid, up to the plan's end
     // (after it the lead-out is the way to rest).
+    let mut candidates = vec![rest];
+    for r in rests {
+        let new = candidates
+            .iter()
+            .all(|c| (c.position_m - r.position_m).norm() > 1e-9 || c.orientation != r.orientation);
+        if new && is_statically_feasible(robot, r, opts.verify.min_tension_n) {
+            candidates.push(*r);
+        }
+    }
     let mut stops = Vec::new();
     let count = (d / opts.stop_grid_s).ceil() as usize;
     for k in 0..count {
@@ -372,23 +383,41 @@ pub fn prepare(
             stops.push(Stop {
                 depart_s,
                 duration_s: 0.0,
+                rest,
                 trajectory: rest_traj.clone(),
             });
             continue;
         }
-        let template = Transition::to_rest(source.clone(), depart_s, rest, 1.0, opts.blend);
+        let here = main.motion(depart_s).pose.position_m;
+        let mut by_distance = candidates.clone();
+        by_distance.sort_by(|a, b| {
+            (a.position_m - here)
+                .norm()
+                .total_cmp(&(b.position_m - here).norm())
+        });
         let what = format!("stop departing at t = {depart_s:.3} s");
-        let (tr, _) =
-            shortest_transition(robot, winches, &template, opts, &what).map_err(|e| match e {
-                Refusal::WinchLimit { .. } | Refusal::OutOfRange { .. } => e,
-                _ => Refusal::NoStop {
-                    depart_s,
-                    max_s: opts.max_stop_s,
-                },
-            })?;
+        let mut found = Err(Refusal::NoStop {
+            depart_s,
+            max_s: opts.max_stop_s,
+        });
+        for r in by_distance {
+            let template = Transition::to_rest(source.clone(), depart_s, r, 1.0, opts.blend);
+            match shortest_transition(robot, winches, &template, opts, &what) {
+                Ok((tr, _)) => {
+                    found = Ok((tr, r));
+                    break;
+                }
+                Err(e @ (Refusal::WinchLimit { .. } | Refusal::OutOfRange { .. })) => {
+                    found = Err(e)
+                }
+                Err(_) => {}
+            }
+        }
+        let (tr, r) = found?;
         stops.push(Stop {
             depart_s,
             duration_s: tr.duration_s,
+            rest: r,
             trajectory: Arc::new(tr),
         });
     }

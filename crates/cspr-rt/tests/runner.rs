@@ -299,7 +299,7 @@ fn every_stop_joins_the_main_trajectory_and_ends_at_rest() {
         assert!((a.acceleration_mps2 - b.acceleration_mps2).norm() < 1e-6);
         let end = s.trajectory.motion(s.duration_s);
         assert!(is_at_rest(&end));
-        assert!((end.pose.position_m - p.rest.position_m).norm() < 1e-12);
+        assert!((end.pose.position_m - s.rest.position_m).norm() < 1e-12);
     }
 }
 
