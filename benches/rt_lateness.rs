@@ -42,18 +42,7 @@ fn emulator() -> (
     String,
     std::thread::JoinHandle<Result<emulator::End, String>>,
 ) {
-    let emu = Emulator::open(emulator::Options {
-        protocol: Protocol::Serial,
-        n: 3,
-        initial: vec![0; 3],
-        max_speed: vec![f64::INFINITY; 3],
-        max_accel: vec![f64::INFINITY; 3],
-        can_period_s: 1e-3,
-        faults: emulator::Faults::default(),
-        record: None,
-        once: false,
-    })
-    .expect("pty");
+    let emu = Emulator::open(emulator::Options::new(Protocol::Serial, 3)).expect("pty");
     let path = emu.path().to_string();
     (path, std::thread::spawn(move || emu.run()))
 }

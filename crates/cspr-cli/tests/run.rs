@@ -139,24 +139,54 @@ fn text(o: &Output) -> String {
     )
 }
 
-#[test]
-fn serial_end_to_end_every_frame_once_in_order_equal_to_the_plan() {
+/// A whole session: plan the example, start `winch-sim` with `sim_args`,
+/// run `cspr run` over `kind` (`serial` or `slcan`) to its end.
+struct Session {
+    dir: tempfile::TempDir,
+    plan: PathBuf,
+    out: Output,
+    /// The setpoints the emulator received.
+    rows: Vec<Vec<i64>>,
+    log: Vec<(String, Value)>,
+}
+
+fn session(kind: &str, sim_args: &[&str]) -> Session {
     let dir = tempfile::tempdir().unwrap();
     let plan = plan(&example(), dir.path());
-    let sim = winch_sim(dir.path(), &plan, &[]);
+    let mut args = vec!["--protocol", kind];
+    args.extend_from_slice(sim_args);
+    let sim = winch_sim(dir.path(), &plan, &args);
     let log_path = dir.path().join("run.mcap");
     let out = run_cmd(
         &plan,
-        &format!("serial:{}", sim.path),
+        &format!("{kind}:{}", sim.path),
         &log_path,
         &["--ack-timeout-ms", "5000"],
     )
     .output()
     .unwrap();
+    let rows = finish(sim);
+    let log = log(&log_path);
+    Session {
+        dir,
+        plan,
+        out,
+        rows,
+        log,
+    }
+}
+
+#[test]
+fn serial_end_to_end_every_frame_once_in_order_equal_to_the_plan() {
+    let Session {
+        plan,
+        out,
+        rows,
+        log: l,
+        dir: _dir,
+    } = session("serial", &[]);
     assert_eq!(out.status.code(), Some(0), "{}", text(&out));
     assert!(text(&out).contains("completed"));
-    let rows = finish(sim);
-    let l = log(&log_path);
     let commands = topic(&l, "/cspr/command");
     assert_eq!(rows.len(), commands.len());
     // Exactly once, in order: sequence numbers 1, 2, 3, …
@@ -222,21 +252,10 @@ fn serial_end_to_end_every_frame_once_in_order_equal_to_the_plan() {
 
 #[test]
 fn slcan_cia402_end_to_end_every_tick_once_in_order() {
-    let dir = tempfile::tempdir().unwrap();
-    let plan = plan(&example(), dir.path());
-    let sim = winch_sim(dir.path(), &plan, &["--protocol", "slcan"]);
-    let log_path = dir.path().join("run.mcap");
-    let out = run_cmd(
-        &plan,
-        &format!("slcan:{}", sim.path),
-        &log_path,
-        &["--ack-timeout-ms", "5000"],
-    )
-    .output()
-    .unwrap();
+    let Session {
+        out, rows, log: l, ..
+    } = session("slcan", &[]);
     assert_eq!(out.status.code(), Some(0), "{}", text(&out));
-    let rows = finish(sim);
-    let l = log(&log_path);
     let commands = topic(&l, "/cspr/command");
     // One SYNC enables operation during start-up; then one per tick.
     assert_eq!(rows.len(), commands.len() + 1);
@@ -256,47 +275,24 @@ fn slcan_cia402_end_to_end_every_tick_once_in_order() {
 
 #[test]
 fn link_drop_aborts_with_an_alarm_and_is_logged() {
-    let dir = tempfile::tempdir().unwrap();
-    let plan = plan(&example(), dir.path());
-    let sim = winch_sim(dir.path(), &plan, &["--drop-after", "500"]);
-    let log_path = dir.path().join("run.mcap");
-    let out = run_cmd(
-        &plan,
-        &format!("serial:{}", sim.path),
-        &log_path,
-        &["--ack-timeout-ms", "5000"],
-    )
-    .output()
-    .unwrap();
+    let Session { out, log: l, .. } = session("serial", &["--drop-after", "500"]);
     assert_eq!(out.status.code(), Some(5), "{}", text(&out));
     assert!(text(&out).contains("ALARM"), "{}", text(&out));
-    finish(sim);
-    let ev = event_names(&log(&log_path));
+    let ev = event_names(&l);
     assert!(ev.contains(&"link_lost".to_string()), "{ev:?}");
 }
 
 #[test]
 fn drive_fault_runs_the_stop_trajectory() {
-    let dir = tempfile::tempdir().unwrap();
-    let plan = plan(&example(), dir.path());
-    let sim = winch_sim(dir.path(), &plan, &["--fault-after", "600:2"]);
-    let log_path = dir.path().join("run.mcap");
-    let out = run_cmd(
-        &plan,
-        &format!("serial:{}", sim.path),
-        &log_path,
-        &["--ack-timeout-ms", "5000"],
-    )
-    .output()
-    .unwrap();
+    let Session {
+        out, rows, log: l, ..
+    } = session("serial", &["--fault-after", "600:2"]);
     assert_eq!(out.status.code(), Some(5), "{}", text(&out));
     assert!(
         text(&out).contains("winch 2 reported a fault"),
         "{}",
         text(&out)
     );
-    let rows = finish(sim);
-    let l = log(&log_path);
     let ev = event_names(&l);
     for e in ["stop_requested", "stop_departed", "at_rest"] {
         assert!(ev.contains(&e.to_string()), "{e} missing: {ev:?}");

@@ -56,6 +56,24 @@ pub struct Options {
     pub once: bool,
 }
 
+impl Options {
+    /// `n` winches at count 0, no limits, no faults, no record, serving
+    /// sessions until killed.
+    pub fn new(protocol: Protocol, n: usize) -> Options {
+        Options {
+            protocol,
+            n,
+            initial: vec![0; n],
+            max_speed: vec![f64::INFINITY; n],
+            max_accel: vec![f64::INFINITY; n],
+            can_period_s: 0.002,
+            faults: Faults::default(),
+            record: None,
+            once: false,
+        }
+    }
+}
+
 /// How the emulator ended.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum End {

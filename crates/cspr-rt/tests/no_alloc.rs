@@ -122,15 +122,8 @@ fn the_tick_path_does_not_allocate() {
     // The serial transport: encoding, non-blocking writes and reads,
     // frame reassembly, against the emulator on a pty (its own thread).
     let emu = Emulator::open(emulator::Options {
-        protocol: Protocol::Serial,
-        n: 3,
-        initial: vec![0; 3],
-        max_speed: vec![f64::INFINITY; 3],
-        max_accel: vec![f64::INFINITY; 3],
-        can_period_s: 0.002,
-        faults: emulator::Faults::default(),
-        record: None,
         once: true,
+        ..emulator::Options::new(Protocol::Serial, 3)
     })
     .unwrap();
     let path = emu.path().to_string();
