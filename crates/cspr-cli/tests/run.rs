@@ -5,7 +5,9 @@
 //!   plan's cable lengths within quantisation; exit 0 "completed";
 //! - slcan + CiA 402: every tick's targets arrive once, in order; exit 0;
 //! - faults: link drop (exit 5, alarm, `link_lost` in the log), drive fault
-//!   (stop trajectory, exit 5), SIGINT mid-trajectory (stop, exit 4);
+//!   (stop trajectory, exit 5), SIGINT mid-trajectory (stop, exit 4),
+//!   delayed replies (acknowledgement timeout, stop, exit 5), a corrupted
+//!   reply (rejected, run completes);
 //! - refusals (exit 3): start pose mismatch, unverified plan, winch limit.
 //!
 //! The machines are noisy: the tests relax the deadline-miss policy and the
@@ -151,20 +153,19 @@ struct Session {
 }
 
 fn session(kind: &str, sim_args: &[&str]) -> Session {
+    session_with(kind, sim_args, &["--ack-timeout-ms", "5000"])
+}
+
+fn session_with(kind: &str, sim_args: &[&str], run_args: &[&str]) -> Session {
     let dir = tempfile::tempdir().unwrap();
     let plan = plan(&example(), dir.path());
     let mut args = vec!["--protocol", kind];
     args.extend_from_slice(sim_args);
     let sim = winch_sim(dir.path(), &plan, &args);
     let log_path = dir.path().join("run.mcap");
-    let out = run_cmd(
-        &plan,
-        &format!("{kind}:{}", sim.path),
-        &log_path,
-        &["--ack-timeout-ms", "5000"],
-    )
-    .output()
-    .unwrap();
+    let out = run_cmd(&plan, &format!("{kind}:{}", sim.path), &log_path, run_args)
+        .output()
+        .unwrap();
     let rows = finish(sim);
     let log = log(&log_path);
     Session {
@@ -300,6 +301,23 @@ fn drive_fault_runs_the_stop_trajectory() {
     // The stop was commanded to the end: flagged stopping, then final.
     let last = rows.last().unwrap();
     assert_eq!(last[2], 0x03);
+}
+
+#[test]
+fn delayed_replies_time_out_and_stop() {
+    // Replies 300 ms late against the default 100 ms acknowledgement timeout.
+    let Session { out, log: l, .. } = session_with("serial", &["--delay-ms", "300"], &[]);
+    assert_eq!(out.status.code(), Some(5), "{}", text(&out));
+    assert!(text(&out).contains("no acknowledgement"), "{}", text(&out));
+    let ev = event_names(&l);
+    assert!(ev.contains(&"stop_departed".to_string()), "{ev:?}");
+}
+
+#[test]
+fn a_corrupted_reply_is_rejected_and_the_run_completes() {
+    let Session { out, .. } = session("serial", &["--corrupt-at", "300"]);
+    assert_eq!(out.status.code(), Some(0), "{}", text(&out));
+    assert!(text(&out).contains("1 replies rejected"), "{}", text(&out));
 }
 
 #[test]

@@ -317,6 +317,12 @@ pub fn run(args: &RunArgs) -> Result<RunReport, SessionError> {
     let finish = transport.finish();
     let summary = report.stats.summary();
     say(format!("timing      {summary}"));
+    if report.last_feedback.bad_replies > 0 {
+        say(format!(
+            "link        {} replies rejected (CRC or framing)",
+            report.last_feedback.bad_replies
+        ));
+    }
     if report.send_dropped > 0 {
         say(format!(
             "link        {} setpoints did not fit and were dropped",
