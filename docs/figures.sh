@@ -7,7 +7,7 @@ cd "$(dirname "$0")/.."
 cargo build --release -q -p cspr-cli
 out=$(mktemp -d)
 trap 'rm -rf "$out"' EXIT
-for ex in 3dof-elevated-ellipse 6dof-constant-orientation-ellipse planar-translation-line \
+for ex in 3dof-elevated-ellipse 6dof-constant-orientation-ellipse 6dof-tilt-combined planar-translation-line planar-circle-rotation \
           3dof-star-point-to-point 3dof-sequence; do
   ./target/release/cspr plan "examples/$ex.json" -o "$out/$ex" -q || [ $? -eq 3 ]
   for svg in "$out/$ex"/*.svg; do

@@ -151,24 +151,6 @@ fn equal_aspect(x: Range<f64>, y: Range<f64>, w: f64, h: f64) -> (Range<f64>, Ra
     ((cx - hx)..(cx + hx), (cy - hy)..(cy + hy))
 }
 
-fn legend_line(color: RGBColor) -> impl Fn((i32, i32)) -> PathElement<(i32, i32)> {
-    move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], color.stroke_width(2))
-}
-
-fn finish_legend<'a, 'b: 'a>(
-    chart: &mut Chart<'a, 'b>,
-    position: SeriesLabelPosition,
-) -> PlotResult {
-    chart
-        .configure_series_labels()
-        .position(position)
-        .background_style(WHITE.mix(0.85))
-        .border_style(BLACK.mix(0.5))
-        .label_font((FONT, 13))
-        .draw()
-        .map_err(perr)
-}
-
 /// A legend entry's sample.
 #[derive(Debug, Clone, Copy)]
 enum Swatch {
@@ -390,7 +372,6 @@ fn component_panel(
     values: &[Vector3<f64>],
     title: &str,
     y_desc: &str,
-    names: [&str; 3],
     boundaries: &[f64],
 ) -> PlotResult {
     let x = padded(t.iter().copied());
@@ -422,18 +403,16 @@ fn component_panel(
             ))
             .map_err(perr)?;
     }
-    for (k, name) in names.into_iter().enumerate() {
+    for k in 0..3 {
         let color = AXIS_COLORS[k];
         chart
             .draw_series(LineSeries::new(
                 t.iter().zip(values).map(|(t, v)| (*t, v[k])),
                 color.stroke_width(2),
             ))
-            .map_err(perr)?
-            .label(name)
-            .legend(legend_line(color));
+            .map_err(perr)?;
     }
-    finish_legend(&mut chart, SeriesLabelPosition::UpperRight)
+    Ok(())
 }
 
 /// Velocity and acceleration against time, translational and, for rigid
@@ -447,56 +426,53 @@ pub fn motion_svg(
     let mut out = String::new();
     {
         let rigid = robot.kind != PlatformKind::PointMass;
-        let h = if rigid { 820 } else { 460 };
-        let root = SVGBackend::with_string(&mut out, (1100, h)).into_drawing_area();
-        root.fill(&WHITE).map_err(perr)?;
+        let h = if rigid { 840 } else { 480 };
+        let page = SVGBackend::with_string(&mut out, (1100, h)).into_drawing_area();
+        page.fill(&WHITE).map_err(perr)?;
+        let mut legend = Legend::default();
+        for (k, c) in ["x", "y", "z"].into_iter().enumerate() {
+            let what = if rigid {
+                format!("{c} (angular: about the body {c} axis)")
+            } else {
+                c.to_string()
+            };
+            legend.add(what, Swatch::Line(AXIS_COLORS[k]));
+        }
+        let b: Vec<f64> = v.segments.iter().skip(1).map(|s| s.start_s).collect();
+        if !b.is_empty() {
+            legend.add("segment boundaries", Swatch::Dashed(GUIDE_COLOR));
+        }
+        let (root, strip) = legend.split(&page);
         let root = root.titled(title, (FONT, 22)).map_err(perr)?;
         let rows = if rigid { 2 } else { 1 };
         let panels = root.split_evenly((rows, 2));
-        let b: Vec<f64> = v.segments.iter().skip(1).map(|s| s.start_s).collect();
         let t = &series.t_s;
-        let xyz = ["x", "y", "z"];
-        component_panel(
-            &panels[0],
-            t,
-            &series.velocity_mps,
-            "velocity",
-            "velocity v [m/s]",
-            xyz,
-            &b,
-        )?;
-        component_panel(
-            &panels[1],
-            t,
+        let panel = |i: usize, values: &[Vector3<f64>], what: &str, desc: &str| {
+            component_panel(&panels[i], t, values, what, desc, &b)
+        };
+        panel(0, &series.velocity_mps, "velocity", "velocity v [m/s]")?;
+        panel(
+            1,
             &series.acceleration_mps2,
             "acceleration",
             "acceleration a [m/s²]",
-            xyz,
-            &b,
         )?;
         if rigid {
-            let body = ["ω_x (body)", "ω_y (body)", "ω_z (body)"];
-            component_panel(
-                &panels[2],
-                t,
+            panel(
+                2,
                 &series.angular_velocity_rps,
-                "angular velocity",
+                "angular velocity (body frame)",
                 "ω [rad/s]",
-                body,
-                &b,
             )?;
-            let body = ["ω̇_x (body)", "ω̇_y (body)", "ω̇_z (body)"];
-            component_panel(
-                &panels[3],
-                t,
+            panel(
+                3,
                 &series.angular_acceleration_rps2,
-                "angular acceleration",
+                "angular acceleration (body frame)",
                 "ω̇ [rad/s²]",
-                body,
-                &b,
             )?;
         }
-        root.present().map_err(perr)?;
+        legend.draw(&strip)?;
+        page.present().map_err(perr)?;
     }
     Ok(out)
 }
@@ -564,7 +540,20 @@ fn path_panel(
         slices = vec![edge_on_outline(&slices)];
     }
     let marks: Vec<(f64, f64)> = view.markers.iter().map(|m| pt(&m.position_m)).collect();
-    let all = || anchors.iter().chain(&path).chain(&marks);
+    // Where the drawn platform instants reach (planar robots).
+    let bodies: Vec<(f64, f64)> = if robot.kind == PlatformKind::Planar {
+        distinct_instants(series)
+            .into_iter()
+            .flat_map(|i| {
+                let (p, q) = (series.position_m[i], series.orientation[i]);
+                robot.cables.iter().map(move |c| p + q * c.attach_m)
+            })
+            .map(|p| pt(&p))
+            .collect()
+    } else {
+        Vec::new()
+    };
+    let all = || anchors.iter().chain(&path).chain(&marks).chain(&bodies);
     let (x, y) = equal_aspect(
         padded(all().map(|p| p.0)),
         padded(all().map(|p| p.1)),
@@ -675,20 +664,48 @@ fn draw_markers(chart: &mut Chart<'_, '_>, markers: &[Marker], at: &[(f64, f64)]
     Ok(())
 }
 
+/// Up to [`PLATFORM_INSTANTS`] sample indices spread over the motion whose
+/// poses differ visibly (a periodic motion repeats itself: evenly spaced
+/// instants over several cycles would coincide).
+fn distinct_instants(series: &Series) -> Vec<usize> {
+    let n = series.t_s.len();
+    let pos = &series.position_m;
+    let extent = pos
+        .iter()
+        .map(|p| (p - pos[0]).norm())
+        .fold(0.0, f64::max)
+        .max(1e-3);
+    let mut kept: Vec<usize> = Vec::new();
+    // Candidates in van der Corput order (0, ½, ¼, ¾, ⅛, …) so the kept
+    // instants spread over the whole motion.
+    const CANDIDATES: usize = 128;
+    for k in 0..CANDIDATES {
+        let f = (k as u32).reverse_bits() as f64 / 2f64.powi(32);
+        let i = ((n - 1) as f64 * f).round() as usize;
+        let apart = kept.iter().all(|&j| {
+            (pos[i] - pos[j]).norm() > 0.15 * extent
+                || series.orientation[i].angle_to(&series.orientation[j]) > 0.15
+        });
+        if apart {
+            kept.push(i);
+        }
+        if kept.len() == PLATFORM_INSTANTS {
+            break;
+        }
+    }
+    kept.sort_unstable();
+    kept
+}
+
 /// The planar platform (attachment segment/polygon) and its cables at
-/// [`PLATFORM_INSTANTS`] evenly spaced instants (Figs. 3.8, 3.10).
+/// up to [`PLATFORM_INSTANTS`] visibly different instants (Figs. 3.8, 3.10).
 fn draw_platform_instants(
     chart: &mut Chart<'_, '_>,
     robot: &Robot,
     series: &Series,
     pt: &dyn Fn(&Vector3<f64>) -> (f64, f64),
 ) -> PlotResult {
-    let n = series.t_s.len();
-    if n == 0 {
-        return Ok(());
-    }
-    for k in 0..PLATFORM_INSTANTS {
-        let i = (k * (n - 1)) / (PLATFORM_INSTANTS - 1).max(1);
+    for i in distinct_instants(series) {
         let (p, q) = (series.position_m[i], series.orientation[i]);
         let attach: Vec<(f64, f64)> = robot
             .cables
@@ -738,7 +755,10 @@ pub fn path_svg(series: &Series, robot: &Robot, view: &View, title: &str) -> Plo
         legend.add("anchors B1…", Swatch::Triangle(ANCHOR_COLOR));
         if planar {
             legend.add(
-                format!("platform and cables at {PLATFORM_INSTANTS} instants"),
+                format!(
+                    "platform and cables at {} instants",
+                    distinct_instants(series).len()
+                ),
                 Swatch::Line(PLATFORM_COLOR),
             );
         }
