@@ -285,6 +285,26 @@ fn rigid_body_follows_constant_tilt_family() {
         circle_m: circle_amplitude(&robot, tilt, r),
     };
     let (e_pos, e_rot) = track(&robot, &traj, traj.duration_s(), 1e-3);
+
+/// A point-to-point leg (Ch. 6) with a large rotation between two
+/// non-identity orientations, carrying a horizontal acceleration in: the
+/// body driven by the planned tensions follows the modified SLERP (this
+/// catches frame errors in ω = 2Eᵀq̇ and in the moment balance).
+#[test]
+fn rigid_body_follows_point_to_point_leg_with_large_rotation() {
+    use cspr_core::trajectory::Leg;
+    let robot = Robot::laval_6dof(0.035);
+    let start = Pose {
+        position_m: Vector3::new(0.1, -0.05, -1.5),
+        orientation: quat::from_tilt_torsion(0.3, 0.5, 0.2),
+    };
+    let end = Pose {
+        position_m: Vector3::new(-0.25, 0.2, -1.35),
+        orientation: quat::from_tilt_torsion(2.0, 0.6, -0.3),
+    };
+    let leg = Leg::new(start, end, 2.5, Vector3::new(0.8, -0.5, 0.0));
+    assert!(leg.slerp().phi.norm() > 0.4, "rotation is large");
+    let (e_pos, e_rot) = track(&robot, &leg, leg.duration_s(), 5e-4);
     assert!(
         e_pos < 1e-6 && e_rot < 1e-6,
         "errors {e_pos} m, {e_rot} rad"

@@ -44,6 +44,35 @@ enum Command {
         #[arg(short, long)]
         quiet: bool,
     },
+    /// Regions for the target after point N of a point-to-point spec (thesis
+    /// Sec. 5.5.1, 6.4.2): where the next target can be reached in one leg,
+    /// and where an intermediate point before the spec's next target may go.
+    /// Point mass: exact polygons (attainable.csv, intermediate.csv,
+    /// intersection.csv, region.svg); rigid platform: a screened grid
+    /// (grid.csv). Both write region.json.
+    Region {
+        /// A spec with a `point_to_point` trajectory.
+        spec: PathBuf,
+        /// The previous point (numbered from 1 as in the spec's `points`).
+        #[arg(long)]
+        after: usize,
+        /// Output directory (created if missing).
+        #[arg(short, long, default_value = "out-region")]
+        out: PathBuf,
+        /// Height of the next point [m] (default: the spec's next target).
+        #[arg(long, allow_negative_numbers = true)]
+        z: Option<f64>,
+        /// Grid axes for rigid platforms, comma-separated from x, y, z, tilt,
+        /// azimuth, torsion (default x,y,tilt; unset azimuth follows the position).
+        #[arg(long, value_delimiter = ',')]
+        axes: Vec<String>,
+        /// Candidates per grid axis, comma-separated (default: the spec's `search.grid`).
+        #[arg(long, value_delimiter = ',')]
+        grid: Vec<usize>,
+        /// Do not print the summary.
+        #[arg(short, long)]
+        quiet: bool,
+    },
     /// Print the JSON Schema of the spec (point your editor at it for
     /// completion and checks: `cspr schema > cspr-spec.schema.json`).
     Schema,
@@ -301,6 +330,63 @@ fn run_plan(spec_path: &Path, out: &Path, quiet: bool) -> Result<bool, Failure> 
     Ok(planned.feasible)
 }
 
+fn run_region(
+    spec_path: &Path,
+    req: &cspr_plan::region::RegionRequest,
+    out: &Path,
+    quiet: bool,
+) -> Result<bool, Failure> {
+    let spec = read_spec(spec_path).map_err(Failure::Input)?;
+    let result = cspr_plan::region::regions(&spec, &spec_path.display().to_string(), req)
+        .with_context(|| format!("spec {}", spec_path.display()))
+        .map_err(Failure::Input)?;
+    output::write_all(out, &result.files).map_err(Failure::Input)?;
+    if !quiet {
+        print!("{}", result.summary);
+        let names: Vec<String> = result
+            .files
+            .iter()
+            .map(|(n, _)| out.join(n).display().to_string())
+            .collect();
+        println!("wrote         {}", names.join(", "));
+    }
+    Ok(true)
+}
+
+fn region_request(
+    after: usize,
+    z: Option<f64>,
+    axes: &[String],
+    grid: Vec<usize>,
+) -> Result<cspr_plan::region::RegionRequest, Failure> {
+    let axes = axes
+        .iter()
+        .map(|a| {
+            cspr_plan::region::Axis::parse(a.trim()).ok_or_else(|| {
+                Failure::Input(anyhow::anyhow!(
+                    "--axes: unknown axis `{a}`; use x, y, z, tilt, azimuth or torsion"
+                ))
+            })
+        })
+        .collect::<Result<Vec<_>, _>>()?;
+    if !(axes.is_empty() || (2..=3).contains(&axes.len())) {
+        return Err(Failure::Input(anyhow::anyhow!(
+            "--axes: give two or three axes"
+        )));
+    }
+    if grid.iter().any(|&n| !(1..=400).contains(&n)) {
+        return Err(Failure::Input(anyhow::anyhow!(
+            "--grid: each count must be between 1 and 400"
+        )));
+    }
+    Ok(cspr_plan::region::RegionRequest {
+        after,
+        z_m: z,
+        axes,
+        grid: (!grid.is_empty()).then_some(grid),
+    })
+}
+
 fn main() -> ExitCode {
     let cli = match Cli::try_parse() {
         Ok(c) => c,
@@ -315,6 +401,16 @@ fn main() -> ExitCode {
             progress::install(quiet);
             run_plan(&spec, &out, quiet)
         }
+        Command::Region {
+            spec,
+            after,
+            out,
+            z,
+            axes,
+            grid,
+            quiet,
+        } => region_request(after, z, &axes, grid)
+            .and_then(|req| run_region(&spec, &req, &out, quiet)),
         Command::Schema => {
             let schema = cspr_plan::schema::spec_schema();
             print!("{}", String::from_utf8_lossy(&output::json_bytes(&schema)));

@@ -16,6 +16,7 @@
 //! | rest, transitions, piecewise sequences | [`trajectory`] | Eqs. 7.7–7.8 |
 //! | δ/T search of a transition | [`transition_search`] | Sec. 7.4.2, Fig. 7.4 |
 //! | elliptic K, Jacobi sn/cn/dn | [`elliptic`] | Eqs. 3.25–3.27 |
+//! | attainable and intermediate-point regions (exact polygons) | [`region`] | Eqs. 5.6–5.7, 5.28, 5.35–5.37 |
 //! | verification | [`feasibility`] | Sec. 2.3.2 (guarantee) |
 //! | static workspace slices | [`static_workspace`] | Sec. 2.3.2 |
 //! | forward simulation | [`sim`] | Eqs. 4.2–4.3 (fixed-frame form) |
@@ -30,6 +31,7 @@ pub mod feasibility;
 pub mod kinematics;
 pub mod motion;
 pub mod quat;
+pub mod region;
 pub mod robot;
 pub mod sim;
 pub mod static_workspace;

@@ -26,6 +26,7 @@ pub mod plots;
 pub mod point_to_point;
 pub mod progress;
 pub mod recording;
+pub mod region;
 pub mod report;
 pub mod resolve;
 pub mod rotation;

@@ -1,0 +1,469 @@
+//! `cspr region`: where the target after point `N` of a point-to-point spec
+//! may go (thesis Sec. 5.5.1, 6.4.2).
+//!
+//! The history is planned first (points `1..=N`, with the spec's automatic
+//! intermediate points), which fixes the previous point and the
+//! acceleration carried in. Then:
+//! - point mass: exact polygons at height `z` ([`cspr_core::region`]): the
+//!   attainable region of the next target, and, when the spec has a target
+//!   `N + 1`, the feasible region of an intermediate point before it
+//!   (Eq. 5.28) and its intersection with the attainable region;
+//! - rigid platform: a grid over two or three chosen coordinates (default
+//!   `x, y, θ` at height `z`, tilt axis along the position and no torsion,
+//!   Sec. 6.4.2), each candidate's legs screened in parallel.
+
+use crate::plots::{Region, regions_svg};
+use crate::point_to_point::{linspace, plan_legs, search_window, searched_orientation};
+use crate::spec::{PointToPointSpec, Spec, SpecError, TrajectorySpec};
+use crate::view::{Marker, MarkerKind};
+use cspr_core::feasibility::{VerifyOptions, screen};
+use cspr_core::quat;
+use cspr_core::region::{Polygon, attainable_region, intermediate_region};
+use cspr_core::trajectory::Leg;
+use cspr_core::trajectory::point_to_point::natural_frequency_rps;
+use cspr_core::{PlatformKind, Pose, Robot};
+use nalgebra::{Vector2, Vector3};
+use rayon::prelude::*;
+use serde_json::{Value, json};
+use std::fmt::Write as _;
+
+/// A coordinate of a candidate pose that a grid can span.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Axis {
+    X,
+    Y,
+    Z,
+    /// Tilt θ (tilt-and-torsion, Eq. 6.45).
+    Tilt,
+    /// Azimuth φ of the tilt axis (default: along the position).
+    Azimuth,
+    /// Torsion σ (default 0).
+    Torsion,
+}
+
+impl Axis {
+    pub fn parse(s: &str) -> Option<Axis> {
+        Some(match s {
+            "x" => Axis::X,
+            "y" => Axis::Y,
+            "z" => Axis::Z,
+            "tilt" | "theta" => Axis::Tilt,
+            "azimuth" | "phi" => Axis::Azimuth,
+            "torsion" | "sigma" => Axis::Torsion,
+            _ => return None,
+        })
+    }
+
+    pub fn name(self) -> &'static str {
+        match self {
+            Axis::X => "x_m",
+            Axis::Y => "y_m",
+            Axis::Z => "z_m",
+            Axis::Tilt => "tilt_rad",
+            Axis::Azimuth => "azimuth_rad",
+            Axis::Torsion => "torsion_rad",
+        }
+    }
+}
+
+/// What `cspr region` was asked for.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RegionRequest {
+    /// The previous point, numbered from 1 as in the spec.
+    pub after: usize,
+    /// Height of the next point; default: the spec's target `N + 1`, else point `N`.
+    pub z_m: Option<f64>,
+    /// Grid axes (rigid platforms): default `x, y, tilt`.
+    pub axes: Vec<Axis>,
+    /// Candidates per axis; default: the spec's `search.grid`.
+    pub grid: Option<Vec<usize>>,
+}
+
+/// The files `cspr region` writes and its summary.
+#[derive(Debug)]
+pub struct RegionOutput {
+    pub files: Vec<(String, Vec<u8>)>,
+    pub summary: String,
+}
+
+/// One screened grid candidate.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct GridCell {
+    pub pose: Pose,
+    /// `[x, y, z, φ, θ, σ]`.
+    pub coords: [f64; 6],
+    /// The leg from the previous point to here is feasible (Eq. 6.43).
+    pub attainable: bool,
+    /// The leg from here to the next target is feasible, given the
+    /// acceleration the first leg brings (Eq. 6.44); `None` without a next target.
+    pub reaches_next: Option<bool>,
+    /// Max/min tension over the legs that are feasible (∞ otherwise).
+    pub ratio: f64,
+}
+
+fn request_error(message: String) -> SpecError {
+    SpecError {
+        path: String::new(),
+        message,
+    }
+}
+
+/// The previous point, the acceleration it carries, and the next target.
+#[derive(Debug, Clone, Copy)]
+pub struct History {
+    pub from: Pose,
+    pub accel: Vector3<f64>,
+    pub next: Option<Pose>,
+}
+
+/// Plan points `1..=after` of the spec and return where they leave the platform.
+pub fn history(p: &PointToPointSpec, robot: &Robot, after: usize) -> Result<History, SpecError> {
+    if after == 0 || after > p.targets.len() {
+        return Err(request_error(format!(
+            "--after {after}: the spec has points 1 to {}; give one of them",
+            p.targets.len()
+        )));
+    }
+    let next = p.targets.get(after).map(|t| t.pose);
+    if after == 1 {
+        return Ok(History {
+            from: p.targets[0].pose,
+            accel: Vector3::zeros(),
+            next,
+        });
+    }
+    let prefix = PointToPointSpec {
+        targets: p.targets[..after].to_vec(),
+        return_to_rest: false,
+        ..p.clone()
+    };
+    let plan = plan_legs(robot, &prefix)?;
+    let last = plan.legs[plan.legs.len() - 1].leg;
+    Ok(History {
+        from: last.end,
+        accel: last.end_accel_mps2(),
+        next,
+    })
+}
+
+fn omega(robot: &Robot, za: f64, zb: f64) -> Result<f64, SpecError> {
+    natural_frequency_rps(robot, 0.5 * (za + zb)).map_err(|e| {
+        request_error(format!(
+            "no natural frequency at mid-height {:.3} m ({e}); choose another --z",
+            0.5 * (za + zb)
+        ))
+    })
+}
+
+/// A candidate pose from grid coordinates (unset ones at their defaults).
+fn candidate(robot: &Robot, axes: &[Axis], values: &[f64], z: f64) -> (Pose, [f64; 6]) {
+    let get = |a: Axis| axes.iter().position(|&b| b == a).map(|i| values[i]);
+    let x = get(Axis::X).unwrap_or(0.0);
+    let y = get(Axis::Y).unwrap_or(0.0);
+    let z = get(Axis::Z).unwrap_or(z);
+    let tilt = get(Axis::Tilt).unwrap_or(0.0);
+    let torsion = get(Axis::Torsion).unwrap_or(0.0);
+    let (orientation, phi) = match get(Axis::Azimuth) {
+        Some(phi) => (quat::from_tilt_torsion(phi, tilt, torsion), phi),
+        None if torsion == 0.0 => (searched_orientation(robot, x, y, tilt), y.atan2(x)),
+        None => (quat::from_tilt_torsion(y.atan2(x), tilt, torsion), y.atan2(x)),
+    };
+    let pose = Pose {
+        position_m: Vector3::new(x, y, z),
+        orientation,
+    };
+    (pose, [x, y, z, phi, tilt, torsion])
+}
+
+/// Screen every candidate of the grid (rigid platforms, or any robot when asked).
+#[allow(clippy::too_many_arguments)]
+pub fn grid_region(
+    robot: &Robot,
+    h: &History,
+    z: f64,
+    axes: &[Axis],
+    counts: &[usize],
+    tilt_max_rad: f64,
+    opts: &VerifyOptions,
+) -> Result<Vec<GridCell>, SpecError> {
+    let (wx, wy) = search_window(robot);
+    let range = |a: Axis| -> (f64, f64) {
+        match a {
+            Axis::X => (wx[0], wx[1]),
+            Axis::Y => (wy[0], wy[1]),
+            Axis::Z => (z - 0.3, z + 0.3),
+            Axis::Tilt => (0.0, tilt_max_rad),
+            Axis::Azimuth => (-std::f64::consts::PI, std::f64::consts::PI),
+            Axis::Torsion => (-0.5, 0.5),
+        }
+    };
+    let mut values: Vec<Vec<f64>> = vec![vec![]];
+    for (&a, &n) in axes.iter().zip(counts) {
+        let (lo, hi) = range(a);
+        values = values
+            .into_iter()
+            .flat_map(|v| {
+                linspace(lo, hi, n).map(move |x| {
+                    let mut v = v.clone();
+                    v.push(x);
+                    v
+                })
+            })
+            .collect();
+    }
+    let from_z = h.from.position_m.z;
+    Ok(values
+        .par_iter()
+        .map(|v| {
+            let (pose, coords) = candidate(robot, axes, v, z);
+            let zc = pose.position_m.z;
+            let (Ok(w1), w2) = (
+                natural_frequency_rps(robot, 0.5 * (from_z + zc)),
+                h.next
+                    .map(|n| natural_frequency_rps(robot, 0.5 * (zc + n.position_m.z))),
+            ) else {
+                return GridCell {
+                    pose,
+                    coords,
+                    attainable: false,
+                    reaches_next: h.next.map(|_| false),
+                    ratio: f64::INFINITY,
+                };
+            };
+            let first = Leg::new(h.from, pose, w1, h.accel);
+            let a = screen(robot, &first, opts);
+            let b = match (h.next, w2) {
+                (Some(next), Some(Ok(w2))) => Some(screen(
+                    robot,
+                    &Leg::new(pose, next, w2, first.end_accel_mps2()),
+                    opts,
+                )),
+                (Some(_), _) => None,
+                (None, _) => None,
+            };
+            let reaches_next = h.next.map(|_| b.is_some_and(|b| b.feasible));
+            let ratio = match b {
+                Some(b) if a.feasible && b.feasible => {
+                    a.max_tension_n.max(b.max_tension_n) / a.min_tension_n.min(b.min_tension_n)
+                }
+                None if a.feasible && h.next.is_none() => a.tension_ratio(),
+                _ => f64::INFINITY,
+            };
+            GridCell {
+                pose,
+                coords,
+                attainable: a.feasible,
+                reaches_next,
+                ratio,
+            }
+        })
+        .collect())
+}
+
+fn polygon_csv(p: &Polygon) -> Vec<u8> {
+    let mut s = String::from("x_m,y_m\n");
+    for v in &p.vertices {
+        let _ = writeln!(s, "{:.9},{:.9}", v.x, v.y);
+    }
+    s.into_bytes()
+}
+
+fn polygon_json(name: &str, description: &str, p: &Polygon) -> Value {
+    json!({
+        "name": name,
+        "description": description,
+        "area_m2": p.area(),
+        "vertices_m": p.vertices.iter().map(|v| [v.x, v.y]).collect::<Vec<_>>(),
+    })
+}
+
+fn pose_json(p: &Pose) -> Value {
+    let q = p.orientation;
+    json!({
+        "position": [p.position_m.x, p.position_m.y, p.position_m.z],
+        "quaternion": [q.w, q.i, q.j, q.k],
+        "tilt_torsion_rad": quat::to_tilt_torsion(&q),
+    })
+}
+
+fn marker(kind: MarkerKind, p: &Pose, label: String) -> Marker {
+    Marker {
+        kind,
+        position_m: p.position_m,
+        t_s: None,
+        label,
+    }
+}
+
+/// The regions for the target after point `req.after`.
+pub fn regions(spec: &Spec, spec_file: &str, req: &RegionRequest) -> Result<RegionOutput, SpecError> {
+    let TrajectorySpec::PointToPoint(p) = &spec.trajectory else {
+        return Err(SpecError {
+            path: "trajectory.type".into(),
+            message: "`cspr region` needs a `point_to_point` trajectory".into(),
+        });
+    };
+    let robot = &spec.robot;
+    let h = history(p, robot, req.after)?;
+    let z = req
+        .z_m
+        .or(h.next.map(|n| n.position_m.z))
+        .unwrap_or(h.from.position_m.z);
+    if !z.is_finite() {
+        return Err(request_error("--z must be a finite height".into()));
+    }
+    let opts = VerifyOptions {
+        sample_rate_hz: p.search.sample_rate_hz,
+        min_tension_n: p.targets.get(req.after).map_or(spec.min_tension_n, |t| t.min_tension_n),
+    };
+    let n = req.after;
+    let mut summary = String::new();
+    let _ = writeln!(
+        summary,
+        "cspr region {spec_file} --after {n}: previous point {:.3?} m, carried acceleration {:.3?} m/s², z = {z:.3} m",
+        h.from.position_m.as_slice(),
+        h.accel.as_slice()
+    );
+    let mut doc = json!({
+        "spec_file": spec_file,
+        "after_point": n,
+        "height_m": z,
+        "previous": pose_json(&h.from),
+        "carried_accel_mps2": [h.accel.x, h.accel.y, h.accel.z],
+        "next_target": h.next.as_ref().map(pose_json),
+        "screen_sample_rate_hz": opts.sample_rate_hz,
+    });
+    let mut files: Vec<(String, Vec<u8>)> = Vec::new();
+    if robot.kind == PlatformKind::PointMass {
+        let w_in = omega(robot, h.from.position_m.z, z)?;
+        let (wx, wy) = search_window(robot);
+        let pad = (wx[1] - wx[0]) * 2.0;
+        let window = Polygon::rectangle([wx[0] - pad, wx[1] + pad], [wy[0] - pad, wy[1] + pad]);
+        let rate = spec.sample_rate_hz;
+        let region_err = |e: cspr_core::region::RegionError| request_error(e.to_string());
+        let attain = attainable_region(robot, &h.from, &h.accel, z, w_in, &window, rate)
+            .map_err(region_err)?;
+        let mut polys = vec![(
+            "attainable",
+            format!("targets at z = {z:.3} m reachable from point {n} in one leg (Sec. 5.5.1, Eq. 5.35)"),
+            attain,
+        )];
+        if let Some(next) = h.next {
+            let w_out = omega(robot, z, next.position_m.z)?;
+            for (name, both, what) in [
+                ("intermediate", false, "intermediate points at this height from which the next target is reached (Eq. 5.28)"),
+                ("intersection", true, "intermediate points reachable from the previous point that also reach the next target"),
+            ] {
+                let poly = intermediate_region(
+                    robot, &h.from, &h.accel, z, w_in, &next, w_out, both, &window, rate,
+                )
+                .map_err(region_err)?;
+                polys.push((name, what.to_string(), poly));
+            }
+            let inside = polys[0]
+                .2
+                .contains(&Vector2::new(next.position_m.x, next.position_m.y), 1e-9);
+            doc["next_target_attainable_at_its_height"] = json!(inside && (next.position_m.z - z).abs() < 1e-12);
+        }
+        for (name, what, poly) in &polys {
+            let _ = writeln!(
+                summary,
+                "{name:<13} {} vertices, area {:.4} m²{}",
+                poly.vertices.len(),
+                poly.area(),
+                if poly.is_empty() { " (empty)" } else { "" }
+            );
+            files.push((format!("{name}.csv"), polygon_csv(poly)));
+            let _ = what;
+        }
+        doc["kind"] = json!("polygons");
+        doc["regions"] = json!(polys.iter().map(|(n, w, p)| polygon_json(n, w, p)).collect::<Vec<_>>());
+        let colours = [(31, 119, 180), (44, 160, 44), (255, 127, 14)];
+        let shapes: Vec<Region> = polys
+            .iter()
+            .zip(colours)
+            .filter(|((_, _, p), _)| !p.is_empty())
+            .map(|((name, _, p), rgb)| Region {
+                label: name.to_string(),
+                boundary_m: p.vertices.iter().map(|v| (v.x, v.y)).collect(),
+                rgb,
+            })
+            .collect();
+        let mut marks = vec![marker(MarkerKind::Target, &h.from, format!("P{n}"))];
+        if let Some(next) = &h.next {
+            marks.push(marker(MarkerKind::Target, next, format!("P{}", n + 1)));
+        }
+        let title = format!("regions after point {n} (z = {z:.2} m)");
+        let svg = regions_svg(&shapes, &marks, robot, &title)
+            .map_err(|e| request_error(format!("drawing region.svg: {e}")))?;
+        files.push(("region.svg".into(), svg.into_bytes()));
+    } else {
+        let axes = if req.axes.is_empty() {
+            vec![Axis::X, Axis::Y, Axis::Tilt]
+        } else {
+            req.axes.clone()
+        };
+        let counts = match &req.grid {
+            Some(g) => g.clone(),
+            None => axes
+                .iter()
+                .enumerate()
+                .map(|(i, _)| p.search.grid[i.min(2)])
+                .collect(),
+        };
+        if counts.len() != axes.len() {
+            return Err(request_error(format!(
+                "--grid gives {} counts for {} axes",
+                counts.len(),
+                axes.len()
+            )));
+        }
+        let cells = grid_region(robot, &h, z, &axes, &counts, p.search.tilt_max_rad, &opts)?;
+        let mut csv = String::from("x_m,y_m,z_m,azimuth_rad,tilt_rad,torsion_rad,attainable,reaches_next,both,tension_ratio\n");
+        for c in &cells {
+            let k = c.coords;
+            let rn = c.reaches_next.map_or(String::new(), |b| (b as u8).to_string());
+            let both = c.attainable && c.reaches_next.unwrap_or(true);
+            let _ = writeln!(
+                csv,
+                "{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{},{rn},{},{}",
+                k[0], k[1], k[2], k[3], k[4], k[5], c.attainable as u8, both as u8,
+                if c.ratio.is_finite() { format!("{:.6}", c.ratio) } else { String::new() }
+            );
+        }
+        files.push(("grid.csv".into(), csv.into_bytes()));
+        let count = |f: &dyn Fn(&GridCell) -> bool| cells.iter().filter(|c| f(c)).count();
+        let attainable = count(&|c| c.attainable);
+        let reaches = count(&|c| c.reaches_next == Some(true));
+        let both = count(&|c| c.attainable && c.reaches_next == Some(true));
+        let best = cells
+            .iter()
+            .filter(|c| c.attainable && c.reaches_next.unwrap_or(true) && c.ratio.is_finite())
+            .min_by(|a, b| a.ratio.total_cmp(&b.ratio));
+        let _ = writeln!(
+            summary,
+            "grid          {} candidates over [{}]: {attainable} attainable, {reaches} reach the next target, {both} both",
+            cells.len(),
+            axes.iter().map(|a| a.name()).collect::<Vec<_>>().join(", ")
+        );
+        if let Some(b) = best {
+            let _ = writeln!(
+                summary,
+                "best          (x, y, z, φ, θ, σ) = {:.3?}, max/min tension {:.3}",
+                b.coords, b.ratio
+            );
+        }
+        doc["kind"] = json!("grid");
+        doc["axes"] = json!(axes.iter().map(|a| a.name()).collect::<Vec<_>>());
+        doc["counts"] = json!(counts);
+        doc["candidates"] = json!(cells.len());
+        doc["attainable"] = json!(attainable);
+        doc["reaches_next"] = json!(reaches);
+        doc["both"] = json!(both);
+        doc["best"] = json!(best.map(|b| json!({"coords": b.coords, "tension_ratio": b.ratio, "pose": pose_json(&b.pose)})));
+    }
+    let mut json_bytes = serde_json::to_vec_pretty(&doc).unwrap_or_default();
+    json_bytes.push(b'\n');
+    files.push(("region.json".into(), json_bytes));
+    Ok(RegionOutput { files, summary })
+}
