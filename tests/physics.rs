@@ -285,6 +285,11 @@ fn rigid_body_follows_constant_tilt_family() {
         circle_m: circle_amplitude(&robot, tilt, r),
     };
     let (e_pos, e_rot) = track(&robot, &traj, traj.duration_s(), 1e-3);
+    assert!(
+        e_pos < 1e-6 && e_rot < 1e-6,
+        "errors {e_pos} m, {e_rot} rad"
+    );
+}
 
 /// A point-to-point leg (Ch. 6) with a large rotation between two
 /// non-identity orientations, carrying a horizontal acceleration in: the

@@ -30,7 +30,10 @@ fn check_against_sampling(
 ) -> (usize, usize) {
     assert!(!poly.is_empty());
     let (lo, hi) = poly.vertices.iter().fold(
-        (Vector2::repeat(f64::INFINITY), Vector2::repeat(f64::NEG_INFINITY)),
+        (
+            Vector2::repeat(f64::INFINITY),
+            Vector2::repeat(f64::NEG_INFINITY),
+        ),
         |(a, b), v| (a.inf(v), b.sup(v)),
     );
     let (mut inside, mut outside) = (0, 0);
@@ -57,7 +60,10 @@ fn check_against_sampling(
             }
         }
     }
-    assert!(inside > 5 && outside > 5, "{inside} inside, {outside} outside");
+    assert!(
+        inside > 5 && outside > 5,
+        "{inside} inside, {outside} outside"
+    );
     (inside, outside)
 }
 

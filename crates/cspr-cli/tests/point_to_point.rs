@@ -144,3 +144,198 @@ fn bad_intermediate_points_value_is_rejected() {
     spec["trajectory"]["intermediate_points"] = json!("sometimes");
     rejects(spec, "trajectory.intermediate_points");
 }
+
+/// The 6-DOF 19-point example (like Figs. 6.5–6.8): large tilts, well
+/// outside the static workspace, back to rest through an inserted point.
+#[test]
+fn six_dof_example_leaves_static_workspace_and_returns_to_rest() {
+    use cspr_core::dynamics::is_statically_feasible;
+    use cspr_core::{Pose, Robot, quat};
+    let out = tempfile::tempdir().unwrap();
+    cspr()
+        .arg("plan")
+        .arg(root().join("examples/6dof-19-point-tilts.json"))
+        .arg("-o")
+        .arg(out.path())
+        .assert()
+        .code(0);
+    let plan = read_json(&out.path().join("plan.json"));
+    let report = read_json(&out.path().join("report.json"));
+    let t = &plan["trajectory"];
+    assert_eq!(t["ends_at_rest"], true);
+    let points = t["points"].as_array().unwrap();
+    let targets = points.iter().filter(|p| p["origin"] == "target").count();
+    assert_eq!(targets, 20, "19 points and the return to point 1");
+    assert_eq!(points[points.len() - 2]["origin"], "rest");
+    // Holding many of the targets at rest would need a negative tension.
+    let robot = Robot::laval_6dof(0.035);
+    let v = |p: &Value, k: &str, i: usize| p[k][i].as_f64().unwrap();
+    let outside = points
+        .iter()
+        .filter(|p| {
+            let pose = Pose {
+                position_m: nalgebra::Vector3::new(
+                    v(p, "position", 0),
+                    v(p, "position", 1),
+                    v(p, "position", 2),
+                ),
+                orientation: quat::from_tilt_torsion(
+                    v(p, "tilt_torsion_rad", 0),
+                    v(p, "tilt_torsion_rad", 1),
+                    v(p, "tilt_torsion_rad", 2),
+                ),
+            };
+            !is_statically_feasible(&robot, &pose, 0.0)
+        })
+        .count();
+    assert!(
+        outside >= 8,
+        "only {outside} points outside the static workspace"
+    );
+    let max_tilt = points
+        .iter()
+        .map(|p| v(p, "tilt_torsion_rad", 1))
+        .fold(0.0, f64::max);
+    assert!(max_tilt >= 0.5, "largest tilt {max_tilt} rad");
+    assert!(
+        report["static_workspace"]["fraction_outside"]
+            .as_f64()
+            .unwrap()
+            > 0.2
+    );
+    assert_eq!(report["feasible"], true);
+    for seg in report["segments"].as_array().unwrap() {
+        assert!(seg["min_tension_n"].as_f64().unwrap() >= 0.02);
+    }
+}
+
+fn write_spec(dir: &Path, spec: &Value) -> PathBuf {
+    let path = dir.join("spec.json");
+    std::fs::write(&path, spec.to_string()).unwrap();
+    path
+}
+
+/// A target outside the attainable triangle of the first leg needs an
+/// intermediate point; `"auto"` inserts one, without it the plan fails and
+/// says which leg.
+#[test]
+fn auto_inserts_an_intermediate_point_where_needed() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut spec = spec_with_points(
+        "laval-3dof",
+        json!([{"position": [0.0, 0.0, -1.2]}, {"position": [-0.6, 0.0, -1.2]}]),
+    );
+    let path = write_spec(dir.path(), &spec);
+    let out = dir.path().join("direct");
+    cspr()
+        .arg("plan")
+        .arg(&path)
+        .arg("-o")
+        .arg(&out)
+        .assert()
+        .code(3);
+    let report = read_json(&out.join("report.json"));
+    assert_eq!(report["segments"][0]["feasible"], false);
+    assert!(
+        report["problems"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .any(|p| p.as_str().unwrap().contains("leg 1"))
+    );
+
+    spec["trajectory"]["intermediate_points"] = json!("auto");
+    let path = write_spec(dir.path(), &spec);
+    let out = dir.path().join("auto");
+    cspr()
+        .arg("plan")
+        .arg(&path)
+        .arg("-o")
+        .arg(&out)
+        .assert()
+        .code(0);
+    let plan = read_json(&out.join("plan.json"));
+    let points = plan["trajectory"]["points"].as_array().unwrap();
+    assert_eq!(points.len(), 3);
+    assert_eq!(points[1]["origin"], "intermediate");
+    let report = read_json(&out.join("report.json"));
+    assert_eq!(report["point_to_point"]["inserted_points"][0]["point"], 2);
+}
+
+/// An unreachable target with no intermediate point on the grid is named.
+#[test]
+fn unreachable_target_is_named() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut spec = spec_with_points(
+        "laval-3dof",
+        json!([{"position": [0.0, 0.0, -1.2]}, {"position": [-3.0, 0.0, -1.2]}]),
+    );
+    spec["trajectory"]["intermediate_points"] = json!("auto");
+    spec["trajectory"]["search"] = json!({"grid": [6, 6, 1], "heights_m": [-1.2]});
+    let path = write_spec(dir.path(), &spec);
+    let out = dir.path().join("o");
+    let o = cspr()
+        .arg("plan")
+        .arg(&path)
+        .arg("-o")
+        .arg(&out)
+        .assert()
+        .code(3)
+        .get_output()
+        .clone();
+    let text = String::from_utf8_lossy(&o.stdout);
+    assert!(text.contains("target 2"), "{text}");
+}
+
+#[test]
+fn region_writes_exact_polygons_for_the_point_mass() {
+    let out = tempfile::tempdir().unwrap();
+    cspr()
+        .args(["region", "--after", "9", "-o"])
+        .arg(out.path())
+        .arg(root().join("examples/3dof-star-point-to-point.json"))
+        .assert()
+        .code(0);
+    let doc = read_json(&out.path().join("region.json"));
+    assert_eq!(doc["kind"], "polygons");
+    let regions = doc["regions"].as_array().unwrap();
+    assert_eq!(regions.len(), 3);
+    for r in regions {
+        assert!(r["area_m2"].as_f64().unwrap() > 0.0);
+    }
+    let csv = std::fs::read_to_string(out.path().join("attainable.csv")).unwrap();
+    assert!(csv.starts_with("x_m,y_m\n") && csv.lines().count() >= 4);
+    assert!(out.path().join("region.svg").exists());
+}
+
+#[test]
+fn region_grid_for_the_rigid_platform() {
+    let out = tempfile::tempdir().unwrap();
+    cspr()
+        .args(["region", "--after", "19", "--grid", "8,8,3", "-o"])
+        .arg(out.path())
+        .arg(root().join("examples/6dof-19-point-tilts.json"))
+        .assert()
+        .code(0);
+    let doc = read_json(&out.path().join("region.json"));
+    assert_eq!(doc["kind"], "grid");
+    assert_eq!(doc["candidates"], 8 * 8 * 3);
+    assert!(doc["both"].as_u64().unwrap() > 0);
+    assert!(doc["attainable"].as_u64().unwrap() < 8 * 8 * 3);
+    let csv = std::fs::read_to_string(out.path().join("grid.csv")).unwrap();
+    assert_eq!(csv.lines().count(), 8 * 8 * 3 + 1);
+}
+
+#[test]
+fn region_rejects_a_point_that_does_not_exist() {
+    let out = tempfile::tempdir().unwrap();
+    let o = cspr()
+        .args(["region", "--after", "40", "-o"])
+        .arg(out.path())
+        .arg(root().join("examples/3dof-star-point-to-point.json"))
+        .assert()
+        .code(1)
+        .get_output()
+        .clone();
+    assert!(String::from_utf8_lossy(&o.stderr).contains("--after 40"));
+}

@@ -269,16 +269,30 @@ fn coarse_to_fine(steps: usize) -> impl Iterator<Item = usize> {
 /// samples or statistics. A trajectory `verify` accepts always passes; a
 /// screened trajectory that is kept must still be verified.
 pub fn screen(robot: &Robot, traj: &dyn Trajectory, opts: &VerifyOptions) -> Screen {
+    screen_every(robot, traj, opts, 1)
+}
+
+/// [`screen`] on every `stride`-th sample only (and the last one). Its
+/// samples are a subset of [`screen`]'s, so a failure here is a failure
+/// there, and its tension ratio is a lower bound of [`screen`]'s — the
+/// bound a search uses to skip candidates that cannot win.
+pub fn screen_every(
+    robot: &Robot,
+    traj: &dyn Trajectory,
+    opts: &VerifyOptions,
+    stride: usize,
+) -> Screen {
     let duration = traj.duration_s();
     let dt = 1.0 / opts.sample_rate_hz;
     let steps = (duration / dt).ceil().max(1.0) as usize;
+    let stride = stride.max(1);
     let down = robot.down();
     let mut out = Screen {
         feasible: false,
         min_tension_n: f64::INFINITY,
         max_tension_n: f64::NEG_INFINITY,
     };
-    for i in coarse_to_fine(steps) {
+    for i in coarse_to_fine(steps).filter(|&i| i % stride == 0 || i == steps) {
         let (_, kin, ten) = evaluate(robot, traj, (i as f64 * dt).min(duration));
         let Some(ten) = ten else { return out };
         if (0..kin.n).any(|j| is_above_anchor(&kin, j, &down)) {

@@ -23,7 +23,7 @@ use crate::view::{Marker, MarkerKind};
 use cspr_core::Trajectory;
 use cspr_core::basis;
 use cspr_core::dynamics::is_statically_feasible;
-use cspr_core::feasibility::{Verification, VerifyOptions, screen};
+use cspr_core::feasibility::{Verification, VerifyOptions, screen, screen_every};
 use cspr_core::quat;
 use cspr_core::trajectory::point_to_point::natural_frequency_rps;
 use cspr_core::trajectory::{Leg, PointToPoint};
@@ -134,12 +134,24 @@ pub fn screen_pair(
     omega_second: f64,
     opts: &VerifyOptions,
 ) -> Option<PairScore> {
-    let a = screen(robot, &first, opts);
+    screen_pair_every(robot, first, end, omega_second, opts, 1)
+}
+
+/// [`screen_pair`] on every `stride`-th sample (see [`screen_every`]).
+fn screen_pair_every(
+    robot: &Robot,
+    first: Leg,
+    end: Pose,
+    omega_second: f64,
+    opts: &VerifyOptions,
+    stride: usize,
+) -> Option<PairScore> {
+    let a = screen_every(robot, &first, opts, stride);
     if !a.feasible {
         return None;
     }
     let second = Leg::new(first.end, end, omega_second, first.end_accel_mps2());
-    let b = screen(robot, &second, opts);
+    let b = screen_every(robot, &second, opts, stride);
     if !b.feasible {
         return None;
     }
@@ -153,6 +165,58 @@ pub fn screen_pair(
         ratio: if lo > 0.0 { hi / lo } else { f64::INFINITY },
         min_tension_n: lo,
     })
+}
+
+/// Coarse pass stride of [`best_pair`] (every 8th screening sample).
+const COARSE_STRIDE: usize = 8;
+
+/// The candidate whose two legs pass the screen with the lowest tension
+/// ratio (ties: the lowest index), exactly as screening every candidate
+/// fully would find, but faster: a parallel coarse pass on every
+/// [`COARSE_STRIDE`]-th sample rejects most candidates and bounds the
+/// ratio of the others from below; they are then screened fully in order of
+/// their bounds until no bound can beat the best ratio found.
+/// `legs(c)` gives a candidate's first leg, the end pose and the second
+/// leg's frequency.
+pub fn best_pair<C: Sync>(
+    robot: &Robot,
+    cands: &[C],
+    legs: impl Fn(&C) -> Option<(Leg, Pose, f64)> + Sync,
+    opts: &VerifyOptions,
+) -> Option<(usize, PairScore)> {
+    let mut bounds: Vec<(f64, usize)> = cands
+        .par_iter()
+        .enumerate()
+        .filter_map(|(i, c)| {
+            let (first, end, w2) = legs(c)?;
+            screen_pair_every(robot, first, end, w2, opts, COARSE_STRIDE).map(|s| (s.ratio, i))
+        })
+        .collect();
+    bounds.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
+    let chunk = 4 * rayon::current_num_threads().max(1);
+    let mut best: Option<(usize, PairScore)> = None;
+    for group in bounds.chunks(chunk) {
+        if best.is_some_and(|(_, b)| group[0].0 > b.ratio) {
+            break;
+        }
+        let found: Vec<(usize, PairScore)> = group
+            .par_iter()
+            .filter_map(|&(_, i)| {
+                let (first, end, w2) = legs(&cands[i])?;
+                screen_pair(robot, first, end, w2, opts).map(|s| (i, s))
+            })
+            .collect();
+        for (i, s) in found {
+            let better = match &best {
+                None => true,
+                Some((bi, b)) => s.ratio < b.ratio || (s.ratio == b.ratio && i < *bi),
+            };
+            if better {
+                best = Some((i, s));
+            }
+        }
+    }
+    best
 }
 
 /// The natural frequency of a leg between heights `z_a` and `z_b`.
@@ -257,17 +321,17 @@ pub fn best_intermediate(
     candidates: &[Pose],
     opts: &VerifyOptions,
 ) -> Option<(usize, PairScore)> {
-    candidates
-        .par_iter()
-        .enumerate()
-        .filter_map(|(i, c)| {
+    best_pair(
+        robot,
+        candidates,
+        |c| {
             let w1 =
                 natural_frequency_rps(robot, 0.5 * (from.position_m.z + c.position_m.z)).ok()?;
             let w2 = natural_frequency_rps(robot, 0.5 * (c.position_m.z + to.position_m.z)).ok()?;
-            let first = Leg::new(*from, *c, w1, *accel);
-            screen_pair(robot, first, *to, w2, opts).map(|s| (i, s))
-        })
-        .min_by(|a, b| a.1.ratio.total_cmp(&b.1.ratio).then(a.0.cmp(&b.0)))
+            Some((Leg::new(*from, *c, w1, *accel), *to, w2))
+        },
+        opts,
+    )
 }
 
 /// Heights tried for an inserted point between `z_a` and `z_b`.
@@ -349,15 +413,13 @@ pub fn search_rest_point(
             }
         }
     }
-    cands
-        .par_iter()
-        .enumerate()
-        .filter_map(|(i, (c, wa, wb))| {
-            let first = Leg::new(*from, *c, *wa, *accel);
-            screen_pair(robot, first, *to, *wb, &opts).map(|s| (i, s))
-        })
-        .min_by(|a, b| a.1.ratio.total_cmp(&b.1.ratio).then(a.0.cmp(&b.0)))
-        .map(|(_, s)| s)
+    best_pair(
+        robot,
+        &cands,
+        |(c, wa, wb)| Some((Leg::new(*from, *c, *wa, *accel), *to, *wb)),
+        &opts,
+    )
+    .map(|(_, s)| s)
 }
 
 /// Plan the legs of `spec`. Errors name the spec field to fix.
@@ -655,6 +717,7 @@ fn summary(
 mod tests {
     use super::*;
     use crate::spec::{TrajectorySpec, parse_json, validate};
+    use cspr_core::Trajectory;
 
     fn example(name: &str) -> Spec {
         let path = format!("{}/../../examples/{name}", env!("CARGO_MANIFEST_DIR"));
@@ -701,5 +764,64 @@ mod tests {
         let end = traj.motion(traj.duration_s());
         assert!(end.acceleration_mps2.norm() < 1e-9);
         assert!(end.velocity_mps.norm() < 1e-9);
+    }
+    /// The screened, parallel search finds the same feasible candidates and
+    /// the same best point as a brute force that fully verifies both legs
+    /// of every candidate (a 6-DOF return towards the centre from outside
+    /// the static workspace, as after point 19 of the example).
+    #[test]
+    fn fast_search_matches_brute_force() {
+        use cspr_core::feasibility::verify;
+        let robot = Robot::laval_6dof(0.035);
+        let from = Pose::at(Vector3::new(-0.27, -0.27, -1.55));
+        let accel = Vector3::new(1.965, 1.916, 0.0);
+        let to = Pose::at(Vector3::new(0.0, 0.0, -1.5));
+        let search = PointSearch {
+            grid: [7, 7, 3],
+            ..PointSearch::default()
+        };
+        let cands = candidate_grid(&robot, &search, -1.5);
+        let opts = screen_opts(&search, 0.0);
+        let fast = best_intermediate(&robot, &from, &accel, &to, &cands, &opts);
+        let mut brute: Vec<(usize, f64)> = Vec::new();
+        let mut fast_feasible = Vec::new();
+        // Every candidate fully screened: the bounded search must agree exactly.
+        let mut full_best: Option<(usize, f64)> = None;
+        for (i, c) in cands.iter().enumerate() {
+            let w1 = natural_frequency_rps(&robot, 0.5 * (-1.55 + -1.5)).unwrap();
+            let w2 = natural_frequency_rps(&robot, -1.5).unwrap();
+            let first = Leg::new(from, *c, w1, accel);
+            let second = Leg::new(*c, to, w2, first.end_accel_mps2());
+            let (a, b) = (
+                verify(&robot, &first, &opts, |_| {}),
+                verify(&robot, &second, &opts, |_| {}),
+            );
+            if a.feasible && b.feasible {
+                let lo = a.min_tension.value_n.min(b.min_tension.value_n);
+                let hi = a.max_tension.value_n.max(b.max_tension.value_n);
+                brute.push((i, hi / lo));
+            }
+            if let Some(s) = screen_pair(&robot, first, to, w2, &opts) {
+                fast_feasible.push(i);
+                if full_best.is_none_or(|(_, r)| s.ratio < r) {
+                    full_best = Some((i, s.ratio));
+                }
+            }
+        }
+        assert!(brute.len() > 3, "the case has feasible candidates");
+        assert!(brute.len() < cands.len(), "and infeasible ones");
+        let brute_set: Vec<usize> = brute.iter().map(|b| b.0).collect();
+        assert_eq!(fast_feasible, brute_set);
+        let best = brute.iter().min_by(|a, b| a.1.total_cmp(&b.1)).unwrap();
+        let (i, score) = fast.unwrap();
+        assert_eq!(Some((i, score.ratio)), full_best);
+        assert_eq!(i, best.0);
+        assert!(
+            // The screen sees the samples only; verify also refines between them.
+            (score.ratio - best.1).abs() < 1e-2 * best.1,
+            "{} vs {}",
+            score.ratio,
+            best.1
+        );
     }
 }

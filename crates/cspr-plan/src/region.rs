@@ -166,7 +166,10 @@ fn candidate(robot: &Robot, axes: &[Axis], values: &[f64], z: f64) -> (Pose, [f6
     let (orientation, phi) = match get(Axis::Azimuth) {
         Some(phi) => (quat::from_tilt_torsion(phi, tilt, torsion), phi),
         None if torsion == 0.0 => (searched_orientation(robot, x, y, tilt), y.atan2(x)),
-        None => (quat::from_tilt_torsion(y.atan2(x), tilt, torsion), y.atan2(x)),
+        None => (
+            quat::from_tilt_torsion(y.atan2(x), tilt, torsion),
+            y.atan2(x),
+        ),
     };
     let pose = Pose {
         position_m: Vector3::new(x, y, z),
@@ -296,7 +299,11 @@ fn marker(kind: MarkerKind, p: &Pose, label: String) -> Marker {
 }
 
 /// The regions for the target after point `req.after`.
-pub fn regions(spec: &Spec, spec_file: &str, req: &RegionRequest) -> Result<RegionOutput, SpecError> {
+pub fn regions(
+    spec: &Spec,
+    spec_file: &str,
+    req: &RegionRequest,
+) -> Result<RegionOutput, SpecError> {
     let TrajectorySpec::PointToPoint(p) = &spec.trajectory else {
         return Err(SpecError {
             path: "trajectory.type".into(),
@@ -314,7 +321,10 @@ pub fn regions(spec: &Spec, spec_file: &str, req: &RegionRequest) -> Result<Regi
     }
     let opts = VerifyOptions {
         sample_rate_hz: p.search.sample_rate_hz,
-        min_tension_n: p.targets.get(req.after).map_or(spec.min_tension_n, |t| t.min_tension_n),
+        min_tension_n: p
+            .targets
+            .get(req.after)
+            .map_or(spec.min_tension_n, |t| t.min_tension_n),
     };
     let n = req.after;
     let mut summary = String::new();
@@ -345,14 +355,24 @@ pub fn regions(spec: &Spec, spec_file: &str, req: &RegionRequest) -> Result<Regi
             .map_err(region_err)?;
         let mut polys = vec![(
             "attainable",
-            format!("targets at z = {z:.3} m reachable from point {n} in one leg (Sec. 5.5.1, Eq. 5.35)"),
+            format!(
+                "targets at z = {z:.3} m reachable from point {n} in one leg (Sec. 5.5.1, Eq. 5.35)"
+            ),
             attain,
         )];
         if let Some(next) = h.next {
             let w_out = omega(robot, z, next.position_m.z)?;
             for (name, both, what) in [
-                ("intermediate", false, "intermediate points at this height from which the next target is reached (Eq. 5.28)"),
-                ("intersection", true, "intermediate points reachable from the previous point that also reach the next target"),
+                (
+                    "intermediate",
+                    false,
+                    "intermediate points at this height from which the next target is reached (Eq. 5.28)",
+                ),
+                (
+                    "intersection",
+                    true,
+                    "intermediate points reachable from the previous point that also reach the next target",
+                ),
             ] {
                 let poly = intermediate_region(
                     robot, &h.from, &h.accel, z, w_in, &next, w_out, both, &window, rate,
@@ -363,7 +383,8 @@ pub fn regions(spec: &Spec, spec_file: &str, req: &RegionRequest) -> Result<Regi
             let inside = polys[0]
                 .2
                 .contains(&Vector2::new(next.position_m.x, next.position_m.y), 1e-9);
-            doc["next_target_attainable_at_its_height"] = json!(inside && (next.position_m.z - z).abs() < 1e-12);
+            doc["next_target_attainable_at_its_height"] =
+                json!(inside && (next.position_m.z - z).abs() < 1e-12);
         }
         for (name, what, poly) in &polys {
             let _ = writeln!(
@@ -377,7 +398,12 @@ pub fn regions(spec: &Spec, spec_file: &str, req: &RegionRequest) -> Result<Regi
             let _ = what;
         }
         doc["kind"] = json!("polygons");
-        doc["regions"] = json!(polys.iter().map(|(n, w, p)| polygon_json(n, w, p)).collect::<Vec<_>>());
+        doc["regions"] = json!(
+            polys
+                .iter()
+                .map(|(n, w, p)| polygon_json(n, w, p))
+                .collect::<Vec<_>>()
+        );
         let colours = [(31, 119, 180), (44, 160, 44), (255, 127, 14)];
         let shapes: Vec<Region> = polys
             .iter()
@@ -419,16 +445,31 @@ pub fn regions(spec: &Spec, spec_file: &str, req: &RegionRequest) -> Result<Regi
             )));
         }
         let cells = grid_region(robot, &h, z, &axes, &counts, p.search.tilt_max_rad, &opts)?;
-        let mut csv = String::from("x_m,y_m,z_m,azimuth_rad,tilt_rad,torsion_rad,attainable,reaches_next,both,tension_ratio\n");
+        let mut csv = String::from(
+            "x_m,y_m,z_m,azimuth_rad,tilt_rad,torsion_rad,attainable,reaches_next,both,tension_ratio\n",
+        );
         for c in &cells {
             let k = c.coords;
-            let rn = c.reaches_next.map_or(String::new(), |b| (b as u8).to_string());
+            let rn = c
+                .reaches_next
+                .map_or(String::new(), |b| (b as u8).to_string());
             let both = c.attainable && c.reaches_next.unwrap_or(true);
             let _ = writeln!(
                 csv,
                 "{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{},{rn},{},{}",
-                k[0], k[1], k[2], k[3], k[4], k[5], c.attainable as u8, both as u8,
-                if c.ratio.is_finite() { format!("{:.6}", c.ratio) } else { String::new() }
+                k[0],
+                k[1],
+                k[2],
+                k[3],
+                k[4],
+                k[5],
+                c.attainable as u8,
+                both as u8,
+                if c.ratio.is_finite() {
+                    format!("{:.6}", c.ratio)
+                } else {
+                    String::new()
+                }
             );
         }
         files.push(("grid.csv".into(), csv.into_bytes()));
@@ -460,7 +501,9 @@ pub fn regions(spec: &Spec, spec_file: &str, req: &RegionRequest) -> Result<Regi
         doc["attainable"] = json!(attainable);
         doc["reaches_next"] = json!(reaches);
         doc["both"] = json!(both);
-        doc["best"] = json!(best.map(|b| json!({"coords": b.coords, "tension_ratio": b.ratio, "pose": pose_json(&b.pose)})));
+        doc["best"] = json!(best.map(
+            |b| json!({"coords": b.coords, "tension_ratio": b.ratio, "pose": pose_json(&b.pose)})
+        ));
     }
     let mut json_bytes = serde_json::to_vec_pretty(&doc).unwrap_or_default();
     json_bytes.push(b'\n');
