@@ -1,4 +1,5 @@
-//! Transitions (Ch. 7): one δ/T optimisation over 360 departure phases for
+//! Special functions of the pendulum (Jacobi sn/cn/dn, K; Ch. 3) and
+//! transitions (Ch. 7): one δ/T optimisation over 360 departure phases for
 //! the 3-DOF example (ellipse → ellipse; target < 0.5 s on the build
 //! machine), a stop-to-rest search, and the whole shipped sequence planned
 //! and verified.
@@ -33,6 +34,16 @@ fn ellipse(
         cycles: 1.0,
         orientation: UnitQuaternion::identity(),
     }
+}
+
+fn elliptic(c: &mut Criterion) {
+    use cspr_core::elliptic::{complete_k, jacobi};
+    let mut g = c.benchmark_group("elliptic");
+    g.bench_function("jacobi_sn_cn_dn", |b| {
+        b.iter(|| jacobi(black_box(1.5), black_box(0.3116)))
+    });
+    g.bench_function("complete_k", |b| b.iter(|| complete_k(black_box(0.3116))));
+    g.finish();
 }
 
 fn transitions(c: &mut Criterion) {
@@ -93,5 +104,5 @@ fn transitions(c: &mut Criterion) {
     g.finish();
 }
 
-criterion_group!(benches, transitions);
+criterion_group!(benches, elliptic, transitions);
 criterion_main!(benches);

@@ -271,19 +271,102 @@ fn forward_simulation_follows_a_transition_from_rest() {
         },
     ])
     .unwrap();
+    let (e_pos, _) = simulate(&robot, &seq, 1e-3);
+    assert!(e_pos < 1e-6, "position error {e_pos}");
+}
+
+/// Largest position and orientation errors of the platform simulated
+/// under the tensions planned for `traj` (RK4 with step `h`).
+fn simulate(robot: &Robot, traj: &dyn Trajectory, h: f64) -> (f64, f64) {
     let tension_at = |t: f64| -> [f64; MAX_CABLES] {
-        inverse_dynamics(&robot, &seq.motion(t))
+        inverse_dynamics(robot, &traj.motion(t))
             .unwrap()
             .1
             .tension_n
     };
-    let mut s = BodyState::from_motion(&seq.motion(0.0));
-    let h = 1e-3;
-    let steps = (seq.duration_s() / h) as usize;
+    let mut s = BodyState::from_motion(&traj.motion(0.0));
+    let steps = (traj.duration_s() / h) as usize;
+    let (mut e_pos, mut e_rot) = (0.0f64, 0.0f64);
     for i in 0..steps {
-        s = rk4_step(&robot, &s, i as f64 * h, h, &tension_at);
+        s = rk4_step(robot, &s, i as f64 * h, h, &tension_at);
+        let want = traj.motion((i + 1) as f64 * h).pose;
+        e_pos = e_pos.max((s.position_m - want.position_m).norm());
+        e_rot = e_rot.max(s.orientation.angle_to(&want.orientation));
     }
-    let planned = seq.motion(steps as f64 * h);
-    assert_relative_eq!(s.position_m, planned.pose.position_m, epsilon = 1e-6);
-    assert_relative_eq!(s.velocity_mps, planned.velocity_mps, epsilon = 1e-6);
+    (e_pos, e_rot)
+}
+
+/// A 6-DOF transition from the tilt family (rotating) to rest, orientation
+/// blended with the same U: the simulated rigid body follows it.
+#[test]
+fn forward_simulation_follows_a_rigid_transition_with_rotation() {
+    use cspr_core::trajectory::TiltPeriodic;
+    use cspr_core::trajectory::tilt::{circle_amplitude, thesis_architecture};
+    let robot = Robot::laval_6dof(0.0);
+    let (_, r) = thesis_architecture(&robot).unwrap();
+    let source = TiltPeriodic {
+        translation: Periodic {
+            center_m: Vector3::new(0.0, 0.0, -1.2),
+            cos_m: Vector3::new(0.8, 0.0, 0.0),
+            sin_m: Vector3::new(0.0, 0.8, 0.4),
+            omega_rps: (9.81f64 / 1.2).sqrt(),
+            cycles: 1.0,
+            orientation: UnitQuaternion::identity(),
+        },
+        tilt_rad: 0.5,
+        circle_m: circle_amplitude(&robot, 0.5, r),
+    };
+    let tr = Transition::to_rest(
+        Arc::new(source),
+        0.4,
+        Pose::at(Vector3::new(0.0, 0.0, -1.2)),
+        3.0,
+        Blend::Septic,
+    );
+    // RK4 error scales as h⁴ here (9e-6, 6e-7, 4e-8 rad at 1, 0.5, 0.25 ms):
+    // integration error, not a model mismatch.
+    let (e_pos, e_rot) = simulate(&robot, &tr, 2.5e-4);
+    assert!(
+        e_pos < 1e-6 && e_rot < 1e-6,
+        "errors {e_pos} m, {e_rot} rad"
+    );
+}
+
+/// Beyond the thesis: optimising the arrival phase γ on the goal as well
+/// never gives a longer transition than the thesis' γ = 0, and verifies.
+#[test]
+fn arrival_phase_search_is_no_worse_than_the_thesis() {
+    let robot = Robot::laval_3dof();
+    let src = ellipse_3dof(-1.2, 0.9, 0.5, 0.0);
+    let goal = ellipse_3dof(-1.0, 0.7, 0.3, 1.2);
+    let verify_opts = VerifyOptions {
+        sample_rate_hz: 500.0,
+        min_tension_n: 0.05,
+    };
+    let mut opts = SearchOptions::for_period(verify_opts, src.period_s());
+    opts.departure_phases = 36;
+    let run = |arrival: usize| {
+        let mut o = opts;
+        o.arrival_phases = arrival;
+        optimise(
+            &robot,
+            Arc::new(src),
+            Some(src.period_s()),
+            0.0,
+            Arc::new(goal),
+            Some(goal.period_s()),
+            Blend::Quintic,
+            &o,
+        )
+        .unwrap()
+    };
+    let (thesis, both) = (run(1), run(12));
+    assert_eq!(thesis.transition.goal_start_s, 0.0);
+    assert!(both.verification.feasible);
+    assert!(
+        both.transition.duration_s <= thesis.transition.duration_s * (1.0 + 1e-3),
+        "{} vs {}",
+        both.transition.duration_s,
+        thesis.transition.duration_s
+    );
 }

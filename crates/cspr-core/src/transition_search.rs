@@ -339,21 +339,34 @@ pub fn optimise(
         }
     }
 
-    let curve: Vec<CurvePoint> = (0..nd)
-        .map(|k| {
-            let d = at(k, nd, source_period_s);
-            CurvePoint {
-                depart_s: d,
-                depart_phase_rad: phase(d, source_period_s),
-                goal_start_s: best_g,
-                min_duration: t_of(d, best_g),
-            }
-        })
-        .collect();
-    let best = curve
-        .iter()
-        .min_by(|a, b| cost(&a.min_duration).total_cmp(&cost(&b.min_duration)))
-        .expect("at least one departure phase");
+    let sweep = |g: f64| -> Vec<CurvePoint> {
+        (0..nd)
+            .map(|k| {
+                let d = at(k, nd, source_period_s);
+                CurvePoint {
+                    depart_s: d,
+                    depart_phase_rad: phase(d, source_period_s),
+                    goal_start_s: g,
+                    min_duration: t_of(d, g),
+                }
+            })
+            .collect()
+    };
+    let best_of = |c: &[CurvePoint]| -> CurvePoint {
+        *c.iter()
+            .min_by(|a, b| cost(&a.min_duration).total_cmp(&cost(&b.min_duration)))
+            .expect("at least one departure phase")
+    };
+    let mut curve = sweep(best_g);
+    // The arrival-phase search never does worse than the thesis' γ = 0.
+    if best_g != 0.0 {
+        let thesis = sweep(0.0);
+        if cost(&best_of(&thesis).min_duration) <= cost(&best_of(&curve).min_duration) {
+            curve = thesis;
+            best_g = 0.0;
+        }
+    }
+    let best = best_of(&curve);
     let Some(mut found) = best.min_duration else {
         return Err(SearchError::Infeasible {
             max_duration_s: opts.max_duration_s,
