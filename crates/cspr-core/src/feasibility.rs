@@ -191,19 +191,28 @@ fn scan(
 
 /// Golden-section search for the extremum of cable `j` on `[a, b]`;
 /// `sign = 1` for a minimum, `-1` for a maximum. Returns `(t, f)`.
-fn refine(
-    robot: &Robot,
-    traj: &dyn Trajectory,
-    j: usize,
+fn refine(robot: &Robot, traj: &dyn Trajectory, j: usize, a: f64, b: f64, sign: f64) -> (f64, f64) {
+    let (t, v) = golden_section_min(
+        |t: f64| sign * tension_of(robot, traj, t, j),
+        a,
+        b,
+        REFINE_ITERATIONS,
+    );
+    (t, sign * v)
+}
+
+/// Golden-section search for the minimum of `f` on `[a, b]` (`iterations`
+/// steps, each shrinking the bracket by 0.618): returns `(t, f(t))`.
+pub fn golden_section_min(
+    f: impl Fn(f64) -> f64,
     mut a: f64,
     mut b: f64,
-    sign: f64,
+    iterations: usize,
 ) -> (f64, f64) {
     let g = (5f64.sqrt() - 1.0) / 2.0;
-    let f = |t: f64| sign * tension_of(robot, traj, t, j);
     let (mut c, mut d) = (b - g * (b - a), a + g * (b - a));
     let (mut fc, mut fd) = (f(c), f(d));
-    for _ in 0..REFINE_ITERATIONS {
+    for _ in 0..iterations {
         if fc < fd {
             b = d;
             d = c;
@@ -218,8 +227,7 @@ fn refine(
             fd = f(d);
         }
     }
-    let (t, v) = if fc < fd { (c, fc) } else { (d, fd) };
-    (t, sign * v)
+    if fc < fd { (c, fc) } else { (d, fd) }
 }
 
 /// Whether cable `j`'s attachment is at or above its base anchor (along

@@ -19,6 +19,7 @@
 //! worst instant) and clipped again by the half-plane there until no vertex
 //! violates any constraint by more than [`TOLERANCE_M`].
 
+use crate::feasibility::golden_section_min;
 use crate::motion::{Motion, Pose};
 use crate::robot::{PlatformKind, Robot};
 use crate::trajectory::Leg;
@@ -218,27 +219,13 @@ impl<F: Fn(&Vector2<f64>) -> Vec<Leg>> Family<'_, F> {
                 (best_t, best) = (t, v);
             }
         }
-        // Golden-section search on the bracket around the sampled minimum.
-        let g = (5f64.sqrt() - 1.0) / 2.0;
-        let (mut a, mut b) = ((best_t - dt).max(0.0), (best_t + dt).min(duration));
-        let (mut x1, mut x2) = (b - g * (b - a), a + g * (b - a));
-        let (mut f1, mut f2) = (value(x1), value(x2));
-        for _ in 0..50 {
-            if f1 < f2 {
-                b = x2;
-                x2 = x1;
-                f2 = f1;
-                x1 = b - g * (b - a);
-                f1 = value(x1);
-            } else {
-                a = x1;
-                x1 = x2;
-                f1 = f2;
-                x2 = a + g * (b - a);
-                f2 = value(x2);
-            }
-        }
-        let (t, v) = if f1 < f2 { (x1, f1) } else { (x2, f2) };
+        // Refine on the bracket around the sampled minimum.
+        let (t, v) = golden_section_min(
+            value,
+            (best_t - dt).max(0.0),
+            (best_t + dt).min(duration),
+            50,
+        );
         if v < best { (v, t) } else { (best, best_t) }
     }
 }
