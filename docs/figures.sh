@@ -14,4 +14,7 @@ for ex in 3dof-elevated-ellipse 6dof-constant-orientation-ellipse 6dof-tilt-comb
     cp "$svg" "docs/figures/$ex-$(basename "$svg")"
   done
 done
+# The regions after point 2 of the star (Figs. 5.3, 5.5).
+./target/release/cspr region examples/3dof-star-point-to-point.json --after 2 -o "$out/region" >/dev/null
+cp "$out/region/region.svg" docs/figures/3dof-star-point-to-point-region.svg
 ls docs/figures

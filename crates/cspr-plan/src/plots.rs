@@ -591,6 +591,12 @@ fn path_panel(
     chart
         .draw_series(LineSeries::new(path, PATH_COLOR.stroke_width(2)))
         .map_err(perr)?;
+    draw_anchors(&mut chart, &anchors)?;
+    draw_markers(&mut chart, &view.markers, &marks)
+}
+
+/// The base anchors as triangles labelled `B1…`.
+fn draw_anchors(chart: &mut Chart<'_, '_>, anchors: &[(f64, f64)]) -> PlotResult {
     chart
         .draw_series(
             anchors
@@ -608,7 +614,7 @@ fn path_panel(
                 )
         }))
         .map_err(perr)?;
-    draw_markers(&mut chart, &view.markers, &marks)
+    Ok(())
 }
 
 /// Offset of a point label from its point [px]: above and right, clear of the marker.
@@ -873,13 +879,7 @@ pub fn regions_svg(
                 .draw_series(LineSeries::new(closed, color.stroke_width(1)))
                 .map_err(perr)?;
         }
-        chart
-            .draw_series(
-                anchors
-                    .iter()
-                    .map(|p| TriangleMarker::new(*p, 7, ANCHOR_COLOR.filled())),
-            )
-            .map_err(perr)?;
+        draw_anchors(&mut chart, &anchors)?;
         draw_markers(&mut chart, points, &marks)?;
         legend.draw(&strip)?;
         page.present().map_err(perr)?;
