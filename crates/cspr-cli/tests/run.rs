@@ -226,9 +226,13 @@ fn serial_end_to_end_every_frame_once_in_order_equal_to_the_plan() {
     );
     // The robot for Foxglove's 3-D panel, drawn at 30 Hz of the commanded
     // motion: cables from the anchors to the commanded attachment points.
+    // The scene grid runs on the tick deadlines, which shift when a tick is
+    // missed, so the expected count comes from the deadline span.
     let scenes = topic(&l, "/robot");
-    let rate_hz: f64 = RATE.parse().unwrap();
-    let expected = commands.len() as f64 / rate_hz * 30.0;
+    let timing = topic(&l, "/cspr/timing");
+    let deadline = |m: &Value| m["deadline_ns"].as_f64().unwrap() * 1e-9;
+    let span_s = deadline(timing.last().unwrap()) - deadline(timing[0]);
+    let expected = span_s * 30.0 + 1.0;
     assert!(
         (scenes.len() as f64 - expected).abs() <= 0.03 * expected + 2.0,
         "{} scenes for {} ticks",
