@@ -204,7 +204,7 @@ fn refine(robot: &Robot, traj: &dyn Trajectory, j: usize, a: f64, b: f64, sign: 
 /// Golden-section search for the minimum of `f` on `[a, b]` (`iterations`
 /// steps, each shrinking the bracket by 0.618): returns `(t, f(t))`.
 pub fn golden_section_min(
-    f: impl Fn(f64) -> f64,
+    mut f: impl FnMut(f64) -> f64,
     mut a: f64,
     mut b: f64,
     iterations: usize,

@@ -380,8 +380,7 @@ pub fn optimise(
     // Golden-section refinement of δ between the neighbouring sweep points.
     if let Some(p) = source_period_s {
         let h = p / nd as f64;
-        let (mut a, mut b) = (depart - h, depart + h);
-        let gr = (5f64.sqrt() - 1.0) / 2.0;
+        let centre = depart;
         let mut eval = |d: f64| {
             let r = t_fine(d.rem_euclid(p), best_g);
             if let Some(r) = r
@@ -392,23 +391,8 @@ pub fn optimise(
             }
             cost(&r)
         };
-        let (mut c, mut d) = (b - gr * (b - a), a + gr * (b - a));
-        let (mut fc, mut fd) = (eval(c), eval(d));
-        for _ in 0..16 {
-            if fc < fd {
-                b = d;
-                d = c;
-                fd = fc;
-                c = b - gr * (b - a);
-                fc = eval(c);
-            } else {
-                a = c;
-                c = d;
-                fc = fd;
-                d = a + gr * (b - a);
-                fd = eval(d);
-            }
-        }
+        // The best point is recorded by `eval` itself.
+        crate::feasibility::golden_section_min(&mut eval, centre - h, centre + h, 16);
     }
     let (transition, verification) =
         verified_min_duration(robot, &template(depart, best_g), found.duration_s, opts).ok_or(
