@@ -74,6 +74,7 @@ pub struct Singular {
 
 /// The wrench the cables must supply, `[m(g − p̈); Q(Iω̇ + ω × Iω)]` (Eq. 4.5,
 /// with the moment in the fixed frame).
+#[inline(always)]
 fn required_wrench(robot: &Robot, motion: &Motion) -> [f64; 6] {
     let f = (robot.gravity_mps2 - motion.acceleration_mps2) * robot.mass_kg;
     let m = match robot.kind {
@@ -98,7 +99,7 @@ fn required_wrench(robot: &Robot, motion: &Motion) -> [f64; 6] {
 /// Solve `Σ_j f_j col_j = b` (an `N × N` system) by Gaussian elimination
 /// with partial pivoting, on the stack. `select` picks the `N` balanced rows
 /// of a 6-row wrench column. Returns the solution and the pivot ratio.
-#[inline]
+#[inline(always)]
 fn solve<const N: usize>(
     kin: &CableKinematics,
     wrench: &[f64; 6],
@@ -118,15 +119,15 @@ fn solve<const N: usize>(
     let mut b = select(wrench);
     let (mut pmin, mut pmax) = (f64::INFINITY, 0.0f64);
     for c in 0..N {
-        let mut p = c;
+        // Partial pivoting by compare-and-swap against each lower row: the
+        // largest entry of column c ends on the diagonal, and with constant
+        // indices (N is fixed, the loops unroll) the matrix stays in registers.
         for r in c + 1..N {
-            if a[r][c].abs() > a[p][c].abs() {
-                p = r;
+            if a[r][c].abs() > a[c][c].abs() {
+                let (top, rest) = a.split_at_mut(r);
+                std::mem::swap(&mut top[c], &mut rest[0]);
+                b.swap(c, r);
             }
-        }
-        if p != c {
-            a.swap(c, p);
-            b.swap(c, p);
         }
         let piv = a[c][c];
         pmin = pmin.min(piv.abs());
@@ -159,7 +160,7 @@ fn solve<const N: usize>(
 }
 
 /// Cable tensions that produce `motion` (inverse dynamics, Eqs. 2.5, 3.6, 4.4–4.8).
-#[inline]
+#[inline(always)]
 pub fn tensions(
     robot: &Robot,
     kin: &CableKinematics,
@@ -201,7 +202,7 @@ pub fn tensions(
 }
 
 /// Kinematics and tensions in one call.
-#[inline]
+#[inline(always)]
 pub fn inverse_dynamics(
     robot: &Robot,
     motion: &Motion,

@@ -28,7 +28,7 @@ pub struct CableKinematics {
 impl CableKinematics {
     /// Store cable `j` from its vector `ρ`, attachment `Qa` and the
     /// derivatives `ρ̇`, `ρ̈` of its vector.
-    #[inline]
+    #[inline(always)]
     fn set(
         &mut self,
         j: usize,
@@ -38,14 +38,16 @@ impl CableKinematics {
         rho_ddot: &Vector3<f64>,
     ) {
         let len = rho.norm();
-        let e = rho / len;
+        // One division per cable, not four.
+        let inv = 1.0 / len;
+        let e = rho * inv;
         let rate = e.dot(rho_dot);
         self.rho_m[j] = rho;
         self.attach_world_m[j] = qa;
         self.length_m[j] = len;
         self.unit[j] = e;
         self.rate_mps[j] = rate;
-        self.accel_mps2[j] = (rho_dot.norm_squared() - rate * rate) / len + e.dot(rho_ddot);
+        self.accel_mps2[j] = (rho_dot.norm_squared() - rate * rate) * inv + e.dot(rho_ddot);
     }
 }
 
@@ -54,7 +56,7 @@ impl CableKinematics {
 /// With `ω_w = Q ω` and `α_w = Q ω̇` the fixed-frame angular rates,
 /// `ρ̇_j = ṗ + ω_w × Qa_j`, `ρ̈_j = p̈ + α_w × Qa_j + ω_w × (ω_w × Qa_j)`, and
 /// `ρ̇ = e·ρ̇`, `ρ̈ = (|ρ̇|² + ρ·ρ̈ − ρ̇²)/ρ`.
-#[inline]
+#[inline(always)]
 pub fn cable_kinematics(robot: &Robot, motion: &Motion) -> CableKinematics {
     let mut out = CableKinematics {
         n: robot.cables.len(),
