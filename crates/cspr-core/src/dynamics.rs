@@ -118,6 +118,8 @@ fn solve<const N: usize>(
     }
     let mut b = select(wrench);
     let (mut pmin, mut pmax) = (f64::INFINITY, 0.0f64);
+    // 1/pivot, reused by the back substitution (one division per row).
+    let mut inv_pivot = [0.0f64; N];
     for c in 0..N {
         // Partial pivoting by compare-and-swap against each lower row: the
         // largest entry of column c ends on the diagonal, and with constant
@@ -136,6 +138,7 @@ fn solve<const N: usize>(
             return ([f64::NAN; N], 0.0);
         }
         let inv = 1.0 / piv;
+        inv_pivot[c] = inv;
         let pivot_row = a[c];
         for r in c + 1..N {
             let f = a[r][c] * inv;
@@ -154,7 +157,7 @@ fn solve<const N: usize>(
         for k in 0..N {
             s -= a[c][k] * x[k];
         }
-        x[c] = s / a[c][c];
+        x[c] = s * inv_pivot[c];
     }
     (x, if pmax > 0.0 { pmin / pmax } else { 0.0 })
 }

@@ -26,6 +26,20 @@ pub struct CableKinematics {
 }
 
 impl CableKinematics {
+    /// All entries zero (a constant, so filling a fresh value costs no copies).
+    const ZERO: CableKinematics = {
+        const O: Vector3<f64> = Vector3::new(0.0, 0.0, 0.0);
+        CableKinematics {
+            n: 0,
+            rho_m: [O; MAX_CABLES],
+            attach_world_m: [O; MAX_CABLES],
+            length_m: [0.0; MAX_CABLES],
+            unit: [O; MAX_CABLES],
+            rate_mps: [0.0; MAX_CABLES],
+            accel_mps2: [0.0; MAX_CABLES],
+        }
+    };
+
     /// Store cable `j` from its vector `ρ`, attachment `Qa` and the
     /// derivatives `ρ̇`, `ρ̈` of its vector.
     #[inline(always)]
@@ -60,12 +74,7 @@ impl CableKinematics {
 pub fn cable_kinematics(robot: &Robot, motion: &Motion) -> CableKinematics {
     let mut out = CableKinematics {
         n: robot.cables.len(),
-        rho_m: [Vector3::zeros(); MAX_CABLES],
-        attach_world_m: [Vector3::zeros(); MAX_CABLES],
-        length_m: [0.0; MAX_CABLES],
-        unit: [Vector3::zeros(); MAX_CABLES],
-        rate_mps: [0.0; MAX_CABLES],
-        accel_mps2: [0.0; MAX_CABLES],
+        ..CableKinematics::ZERO
     };
     if robot.kind == PlatformKind::PointMass {
         // No attachment offsets and no rotation: ρ̇ = ṗ, ρ̈ = p̈.
@@ -78,25 +87,27 @@ pub fn cable_kinematics(robot: &Robot, motion: &Motion) -> CableKinematics {
                 &motion.acceleration_mps2,
             );
         }
-        return out;
+    } else {
+        // Q once as a matrix: 15 flops per attachment instead of ~30 for q·a·q*.
+        let q = motion.pose.orientation.to_rotation_matrix();
+        let w = q * motion.angular_velocity_rps;
+        let alpha = q * motion.angular_acceleration_rps2;
+        for (j, cable) in robot.cables.iter().enumerate() {
+            let qa = q * cable.attach_m;
+            let wqa = w.cross(&qa);
+            let rho_dot = motion.velocity_mps + wqa;
+            let rho_ddot = motion.acceleration_mps2 + alpha.cross(&qa) + w.cross(&wqa);
+            out.set(
+                j,
+                motion.pose.position_m + qa - cable.base_m,
+                qa,
+                &rho_dot,
+                &rho_ddot,
+            );
+        }
     }
-    // Q once as a matrix: 15 flops per attachment instead of ~30 for q·a·q*.
-    let q = motion.pose.orientation.to_rotation_matrix();
-    let w = q * motion.angular_velocity_rps;
-    let alpha = q * motion.angular_acceleration_rps2;
-    for (j, cable) in robot.cables.iter().enumerate() {
-        let qa = q * cable.attach_m;
-        let wqa = w.cross(&qa);
-        let rho_dot = motion.velocity_mps + wqa;
-        let rho_ddot = motion.acceleration_mps2 + alpha.cross(&qa) + w.cross(&wqa);
-        out.set(
-            j,
-            motion.pose.position_m + qa - cable.base_m,
-            qa,
-            &rho_dot,
-            &rho_ddot,
-        );
-    }
+    // One exit, so the result is built in place (an early return costs a
+    // 600-byte copy per sample).
     out
 }
 

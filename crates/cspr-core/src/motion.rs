@@ -39,6 +39,7 @@ pub struct Motion {
 
 impl Motion {
     /// The platform at rest at `pose`.
+    #[inline]
     pub fn rest(pose: Pose) -> Motion {
         Motion {
             pose,

@@ -72,6 +72,7 @@ impl Trajectory for Periodic {
         self.cycles * self.period_s()
     }
 
+    #[inline]
     fn motion(&self, t_s: Seconds) -> Motion {
         let w = self.omega_rps;
         let (s, c) = (w * t_s).sin_cos();
