@@ -10,12 +10,10 @@
 //! [`cspr_core::feasibility::screen`] in parallel; the whole plan is then
 //! verified by `verify` like any other trajectory.
 
-use crate::document::{
-    LegDoc, PLAN_FORMAT, PlanDoc, PointDoc, PointToPointDoc, RobotDoc, TrajectoryDoc,
-};
+use crate::document::{LegDoc, PointDoc, PointToPointDoc, TrajectoryDoc};
 use crate::report;
 use crate::resolve::{
-    Guarantee, Planned, Verified, check_below_anchors, display_name, verification_doc,
+    Guarantee, Planned, Verified, check_below_anchors, display_name, plan_doc, verification_doc,
     verify_and_record,
 };
 use crate::spec::{LegTiming, PointSearch, PointToPointSpec, Spec, SpecError, TargetSpec};
@@ -537,10 +535,7 @@ pub fn plan(spec: &Spec, p: &PointToPointSpec, spec_file: &str) -> Result<Planne
         .collect();
     let Verified {
         verification: mut v,
-        csv,
-        mcap,
-        view,
-        plots,
+        outputs,
     } = verify_and_record(spec, &traj, markers, &display_name(spec_file))?;
     check_below_anchors(
         &v,
@@ -638,27 +633,14 @@ pub fn plan(spec: &Spec, p: &PointToPointSpec, spec_file: &str) -> Result<Planne
         list.extend(problems.iter().map(|p| json!(p)));
     }
     let summary = summary(spec, &planned, &doc, &v, &guarantee, &problems);
-    let plan = PlanDoc {
-        format: PLAN_FORMAT.into(),
-        spec_file: spec_file.into(),
-        robot: RobotDoc::from_robot(&spec.robot_name, robot),
-        sample_rate_hz: spec.sample_rate_hz,
-        min_tension_n: spec.min_tension_n,
-        duration_s: traj.duration_s(),
-        trajectory: TrajectoryDoc::PointToPoint(doc),
-        verification: verification_doc(&v, feasible, false),
-    };
-    Ok(Planned {
-        plan,
-        report,
-        csv,
-        mcap,
-        view,
-        plots,
-        summary,
-        feasible,
-        extra_files: Vec::new(),
-    })
+    let plan = plan_doc(
+        spec,
+        spec_file,
+        traj.duration_s(),
+        TrajectoryDoc::PointToPoint(doc),
+        verification_doc(&v, feasible, false),
+    );
+    Ok(Planned::new(plan, report, summary, outputs))
 }
 
 /// Largest translational jerk along a leg (sampled every 1/200 of it) [m/s³].
@@ -738,7 +720,7 @@ mod tests {
         let spec = example("3dof-star-point-to-point.json");
         let planned = plan(&spec, p2p(&spec), "star.json").unwrap();
         let text = serde_json::to_string(&planned.plan).unwrap();
-        let back: PlanDoc = serde_json::from_str(&text).unwrap();
+        let back: crate::document::PlanDoc = serde_json::from_str(&text).unwrap();
         assert_eq!(back, planned.plan);
         let original = plan_legs(&spec.robot, p2p(&spec)).unwrap().trajectory();
         let rebuilt = back.trajectory.build();

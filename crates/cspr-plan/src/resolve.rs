@@ -126,11 +126,63 @@ pub(crate) fn resolve_periodic(
 #[derive(Debug)]
 pub struct Verified {
     pub verification: Verification,
+    pub outputs: Outputs,
+}
+
+/// The recorded samples of a verification, as written to disk.
+#[derive(Debug)]
+pub struct Outputs {
     pub csv: String,
     pub mcap: Vec<u8>,
     pub view: View,
     /// SVG plots `(file name, document)`.
     pub plots: Vec<(String, String)>,
+}
+
+impl Planned {
+    /// A plan with its report, summary and recorded outputs; feasible as
+    /// `plan.json` records it.
+    pub fn new(plan: PlanDoc, report: Value, summary: String, outputs: Outputs) -> Planned {
+        let Outputs {
+            csv,
+            mcap,
+            view,
+            plots,
+        } = outputs;
+        Planned {
+            feasible: plan.verification.verified,
+            plan,
+            report,
+            csv,
+            mcap,
+            view,
+            plots,
+            summary,
+            extra_files: Vec::new(),
+        }
+    }
+}
+
+/// `plan.json` for `spec` (the robot with its winches, the sampling) with
+/// the planned `trajectory` and its verification summary.
+pub fn plan_doc(
+    spec: &Spec,
+    spec_file: &str,
+    duration_s: f64,
+    trajectory: TrajectoryDoc,
+    verification: VerificationDoc,
+) -> PlanDoc {
+    PlanDoc {
+        format: PLAN_FORMAT.into(),
+        spec_file: spec_file.into(),
+        robot: RobotDoc::from_robot(&spec.robot_name, &spec.robot)
+            .with_winches(spec.winches.as_deref()),
+        sample_rate_hz: spec.sample_rate_hz,
+        min_tension_n: spec.min_tension_n,
+        duration_s,
+        trajectory,
+        verification,
+    }
 }
 
 /// Verify `traj` (any family) and record its samples as `trajectory.csv`,
@@ -176,10 +228,12 @@ pub fn verify_and_record(
         plan_plots(&series, &spec.robot, &view, &verification, name).map_err(output_error)?;
     Ok(Verified {
         verification,
-        csv,
-        mcap: recording.finish().map_err(output_error)?,
-        view,
-        plots,
+        outputs: Outputs {
+            csv,
+            mcap: recording.finish().map_err(output_error)?,
+            view,
+            plots,
+        },
     })
 }
 
@@ -232,10 +286,7 @@ fn plan_periodic(spec: &Spec, p: &PeriodicSpec, spec_file: &str) -> Result<Plann
     let (traj, springs, guarantee) = (&item.translation, &item.springs, &item.guarantee);
     let Verified {
         verification: v,
-        csv,
-        mcap,
-        view,
-        plots,
+        outputs,
     } = verify_and_record(
         spec,
         item.trajectory.as_ref(),
@@ -246,17 +297,13 @@ fn plan_periodic(spec: &Spec, p: &PeriodicSpec, spec_file: &str) -> Result<Plann
         &v,
         "lower `trajectory.center` or reduce the vertical amplitude",
     )?;
-    let plan = PlanDoc {
-        format: PLAN_FORMAT.into(),
-        spec_file: spec_file.into(),
-        robot: RobotDoc::from_robot(&spec.robot_name, &spec.robot)
-            .with_winches(spec.winches.as_deref()),
-        sample_rate_hz: spec.sample_rate_hz,
-        min_tension_n: spec.min_tension_n,
-        duration_s: item.trajectory.duration_s(),
-        trajectory: TrajectoryDoc::Periodic(item.doc.clone()),
-        verification: verification_doc(&v, v.feasible, guarantee.holds),
-    };
+    let plan = plan_doc(
+        spec,
+        spec_file,
+        item.trajectory.duration_s(),
+        TrajectoryDoc::Periodic(item.doc.clone()),
+        verification_doc(&v, v.feasible, guarantee.holds),
+    );
     let mut report = report::report_json(&v, guarantee, springs.is_some());
     if let Some(r) = &item.rotation_report {
         report["rotation"] = r.clone();
@@ -269,15 +316,5 @@ fn plan_periodic(spec: &Spec, p: &PeriodicSpec, spec_file: &str) -> Result<Plann
         guarantee,
         &v,
     );
-    Ok(Planned {
-        plan,
-        report,
-        csv,
-        mcap,
-        view,
-        plots,
-        summary,
-        feasible: v.feasible,
-        extra_files: Vec::new(),
-    })
+    Ok(Planned::new(plan, report, summary, outputs))
 }

@@ -7,12 +7,14 @@
 //! verified as one.
 
 use crate::document::{
-    HoldDoc, MotionRef, PLAN_FORMAT, PieceDoc, PlanDoc, PoseDoc, RobotDoc, SequenceDoc,
-    TrajectoryDoc, TransitionDoc, VerificationDoc,
+    HoldDoc, MotionRef, PieceDoc, PoseDoc, SequenceDoc, TrajectoryDoc, TransitionDoc,
 };
 use crate::plots::{SweepCurve, sweep_svg};
 use crate::report;
-use crate::resolve::{Guarantee, Planned, Verified, display_name, verify_and_record};
+use crate::resolve::{
+    Guarantee, Planned, Verified, check_below_anchors, display_name, plan_doc, verification_doc,
+    verify_and_record,
+};
 use crate::rotation::{ResolvedPeriodic, resolve_item};
 use crate::spec::{SequenceSpec, Spec, SpecError};
 use crate::view::{Marker, MarkerKind};
@@ -270,10 +272,7 @@ pub fn plan_sequence(
 
     let Verified {
         verification: v,
-        csv,
-        mcap,
-        view,
-        mut plots,
+        mut outputs,
     } = verify_and_record(spec, &traj, markers, &display_name(spec_file))?;
     let sweep = sweep_svg(
         &sweeps,
@@ -283,44 +282,28 @@ pub fn plan_sequence(
         path: String::new(),
         message: format!("building the outputs: {e}"),
     })?;
-    plots.push(("sweep.svg".to_string(), sweep));
-    if let Some(a) = v.above_anchor {
-        return Err(SpecError {
-            path: "trajectory.items".into(),
-            message: format!(
-                "the platform reaches the height of cable {}'s anchor at t = {:.4} s (position {:.3?}); \
-                 lower the items' centres or reduce their vertical amplitudes",
-                a.cable, a.t_s, a.position_m
-            ),
-        });
-    }
+    outputs.plots.push(("sweep.svg".to_string(), sweep));
+    check_below_anchors(
+        &v,
+        "lower `trajectory.items` centres or reduce their vertical amplitudes",
+    )?;
     let guarantee = Guarantee {
         holds: false,
         conditions: guarantee_conditions,
     };
-    let plan = PlanDoc {
-        format: PLAN_FORMAT.into(),
-        spec_file: spec_file.into(),
-        robot: RobotDoc::from_robot(&spec.robot_name, robot),
-        sample_rate_hz: spec.sample_rate_hz,
-        min_tension_n: spec.min_tension_n,
-        duration_s: traj.duration_s(),
-        trajectory: TrajectoryDoc::Sequence(SequenceDoc {
+    let plan = plan_doc(
+        spec,
+        spec_file,
+        traj.duration_s(),
+        TrajectoryDoc::Sequence(SequenceDoc {
             blend: seq.blend.into(),
             start: PoseDoc::from_pose(&seq.start),
             end: PoseDoc::from_pose(&seq.end),
             items: item_docs,
             pieces: piece_docs,
         }),
-        verification: VerificationDoc {
-            verified: v.feasible,
-            guaranteed: false,
-            min_tension_n: v.min_tension.value_n,
-            max_tension_n: v.max_tension.value_n,
-            cable_speed_mps_max: v.cable_speed_max_mps,
-            cable_accel_mps2_max: v.cable_accel_max_mps2,
-        },
-    };
+        verification_doc(&v, v.feasible, false),
+    );
     let mut report_value = report::report_json(&v, &guarantee, true);
     report_value["transitions"] = json!(transitions_report);
 
@@ -346,15 +329,8 @@ pub fn plan_sequence(
     }
     report::verification_lines(&mut summary, &guarantee, &v);
     Ok(Planned {
-        plan,
-        report: report_value,
-        csv,
-        mcap,
-        view,
-        plots,
-        summary,
-        feasible: v.feasible,
         extra_files,
+        ..Planned::new(plan, report_value, summary, outputs)
     })
 }
 
@@ -395,7 +371,7 @@ mod tests {
         let p = planned(spec(two_items(), json!({"blend": "septic"}))).unwrap();
         assert!(p.feasible, "{}", p.summary);
         let text = serde_json::to_string(&p.plan).unwrap();
-        let back: PlanDoc = serde_json::from_str(&text).unwrap();
+        let back: crate::document::PlanDoc = serde_json::from_str(&text).unwrap();
         assert_eq!(back, p.plan);
         back.trajectory.check().unwrap();
         let TrajectoryDoc::Sequence(seq) = &back.trajectory else {

@@ -29,6 +29,17 @@ pub struct Segment {
     pub duration_s: Seconds,
 }
 
+impl Segment {
+    /// The segment list of a trajectory that is one stretch of `kind`.
+    pub fn whole(kind: &str, duration_s: Seconds) -> Vec<Segment> {
+        vec![Segment {
+            kind: kind.into(),
+            start_s: 0.0,
+            duration_s,
+        }]
+    }
+}
+
 /// A planned platform motion.
 pub trait Trajectory: Send + Sync {
     /// Total duration [s]; the motion is defined on `[0, duration_s]`.

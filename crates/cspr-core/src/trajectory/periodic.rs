@@ -88,11 +88,7 @@ impl Trajectory for Periodic {
     }
 
     fn segments(&self) -> Vec<Segment> {
-        vec![Segment {
-            kind: "periodic".into(),
-            start_s: 0.0,
-            duration_s: self.duration_s(),
-        }]
+        Segment::whole("periodic", self.duration_s())
     }
 }
 

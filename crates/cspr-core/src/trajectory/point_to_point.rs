@@ -129,11 +129,7 @@ impl Trajectory for Leg {
     }
 
     fn segments(&self) -> Vec<Segment> {
-        vec![Segment {
-            kind: "point_to_point".into(),
-            start_s: 0.0,
-            duration_s: Leg::duration_s(self),
-        }]
+        Segment::whole("point_to_point", Leg::duration_s(self))
     }
 }
 

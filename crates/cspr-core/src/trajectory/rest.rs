@@ -21,10 +21,6 @@ impl Trajectory for Rest {
     }
 
     fn segments(&self) -> Vec<Segment> {
-        vec![Segment {
-            kind: "rest".into(),
-            start_s: 0.0,
-            duration_s: self.duration_s,
-        }]
+        Segment::whole("rest", self.duration_s)
     }
 }
