@@ -233,7 +233,7 @@ pub fn golden_section_min(
 /// Whether cable `j`'s attachment is at or above its base anchor (along
 /// gravity): the robot would no longer hang from it.
 fn is_above_anchor(kin: &CableKinematics, j: usize, down: &nalgebra::Vector3<f64>) -> bool {
-    kin.rho_m[j].dot(down) <= 0.0
+    kin.rho_m(j).dot(down) <= 0.0
 }
 
 /// The outcome of [`screen`]: the sampled extremes, or the first violation.

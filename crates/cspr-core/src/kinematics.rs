@@ -11,8 +11,6 @@ use nalgebra::Vector3;
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct CableKinematics {
     pub n: usize,
-    /// `ρ_j`, from base anchor to platform attachment, fixed frame [m].
-    pub rho_m: [Vector3<f64>; MAX_CABLES],
     /// `Q a_j`, the attachment offset in the fixed frame [m].
     pub attach_world_m: [Vector3<f64>; MAX_CABLES],
     /// `ρ_j = |ρ_j|` [m].
@@ -26,12 +24,18 @@ pub struct CableKinematics {
 }
 
 impl CableKinematics {
+    /// `ρ_j = ρ_j e_j`, from base anchor to platform attachment, fixed frame [m]
+    /// (not stored: every sample would carry 144 more bytes).
+    #[inline]
+    pub fn rho_m(&self, j: usize) -> Vector3<f64> {
+        self.unit[j] * self.length_m[j]
+    }
+
     /// All entries zero (a constant, so filling a fresh value costs no copies).
     const ZERO: CableKinematics = {
         const O: Vector3<f64> = Vector3::new(0.0, 0.0, 0.0);
         CableKinematics {
             n: 0,
-            rho_m: [O; MAX_CABLES],
             attach_world_m: [O; MAX_CABLES],
             length_m: [0.0; MAX_CABLES],
             unit: [O; MAX_CABLES],
@@ -56,7 +60,6 @@ impl CableKinematics {
         let inv = 1.0 / len;
         let e = rho * inv;
         let rate = e.dot(rho_dot);
-        self.rho_m[j] = rho;
         self.attach_world_m[j] = qa;
         self.length_m[j] = len;
         self.unit[j] = e;

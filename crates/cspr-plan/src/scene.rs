@@ -149,7 +149,7 @@ pub fn robot_scene(
     for (j, c) in robot.cables.iter().enumerate() {
         let color = tension_n.map_or(SINGULAR, |f| scale.color(f[j]));
         line.points.push(c.base_m.into());
-        line.points.push((c.base_m + kin.rho_m[j]).into());
+        line.points.push((c.base_m + kin.rho_m(j)).into());
         line.colors.extend([color, color]);
     }
     cables.lines.push(line);
