@@ -226,8 +226,22 @@ pub fn static_tensions(
 /// Whether holding `pose` at rest needs every tension at least `min_tension_n`
 /// (the static workspace for `min_tension_n = 0`).
 pub fn is_statically_feasible(robot: &Robot, pose: &Pose, min_tension_n: f64) -> bool {
-    match static_tensions(robot, pose) {
-        Ok((_, t)) => t.min().1 >= min_tension_n,
+    let kin = cable_kinematics(robot, &Motion::rest(*pose));
+    holds_statically(robot, &kin, pose, min_tension_n)
+}
+
+/// [`is_statically_feasible`] for the pose whose cable geometry `kin` is
+/// already known (the structure matrix depends on the pose only, so a
+/// moving sample's kinematics serve its static check too).
+#[inline]
+pub fn holds_statically(
+    robot: &Robot,
+    kin: &CableKinematics,
+    pose: &Pose,
+    min_tension_n: f64,
+) -> bool {
+    match tensions(robot, kin, &Motion::rest(*pose)) {
+        Ok(t) => t.min().1 >= min_tension_n,
         Err(_) => false,
     }
 }

@@ -12,7 +12,7 @@
 //! The analytic guarantee (where one exists) is reported apart and never
 //! replaces this check.
 
-use crate::dynamics::{Tensions, is_statically_feasible, tensions};
+use crate::dynamics::{Tensions, holds_statically, tensions};
 use crate::kinematics::{CableKinematics, cable_kinematics};
 use crate::motion::{Motion, Seconds};
 use crate::robot::{MAX_CABLES, Robot};
@@ -366,7 +366,7 @@ pub fn verify(
     for i in 0..=steps {
         let t = (i as f64 * dt).min(duration);
         let (motion, kin, ten) = evaluate(robot, traj, t);
-        let outside_static = !is_statically_feasible(robot, &motion.pose, 0.0);
+        let outside_static = !holds_statically(robot, &kin, &motion.pose, 0.0);
         outside += outside_static as usize;
         for j in 0..n {
             speed_max = speed_max.max(kin.rate_mps[j].abs());
