@@ -33,6 +33,7 @@ fn program(duration_s: f64) -> Program {
             duration_s,
         }),
         stops: vec![],
+        stops_end_s: duration_s,
         rest,
         robot,
     }

@@ -19,7 +19,7 @@ fn program(example: &str) -> Program {
     let planned = cspr_plan::plan(&spec, example).unwrap();
     let loaded = cspr_rt::session::from_doc(planned.plan, None).unwrap();
     // No stop grid: only the main trajectory is evaluated per tick.
-    cspr_rt::session::prepare(&loaded, f64::INFINITY, 12.0).unwrap()
+    cspr_rt::session::prepare(&loaded, &cspr_rt::supervisor::StopOptions::none()).unwrap()
 }
 
 fn tick(c: &mut Criterion) {

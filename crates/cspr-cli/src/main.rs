@@ -117,6 +117,11 @@ struct RunCmd {
     /// Longest stop trajectory searched [s].
     #[arg(long, default_value_t = 12.0)]
     max_stop_s: f64,
+    /// Longest the robot may keep following the plan after a stop request
+    /// before a verified stop departs [s]. Departures inside transitions may
+    /// have no verified stop; a plan with a longer stretch without one is refused.
+    #[arg(long, default_value_t = 2.0)]
+    max_stop_wait_s: f64,
     /// Missed deadlines (1–64) within --miss-window-s that trigger a stop.
     #[arg(long, default_value_t = 10)]
     max_misses: u32,
@@ -202,8 +207,11 @@ fn run_run(c: RunCmd) -> Result<bool, Failure> {
         log: c.log,
         assume_at_start: c.assume_at_start,
         start_tolerance_m: c.start_tolerance_mm * 1e-3,
-        stop_grid_s: c.stop_grid_ms * 1e-3,
-        max_stop_s: c.max_stop_s,
+        stops: cspr_rt::supervisor::StopOptions {
+            grid_s: c.stop_grid_ms * 1e-3,
+            max_duration_s: c.max_stop_s,
+            max_wait_s: c.max_stop_wait_s,
+        },
         realtime: c.realtime.then_some(session::Realtime {
             priority: c.priority,
             cpu: c.cpu,

@@ -197,7 +197,8 @@ fn serial_end_to_end_every_frame_once_in_order_equal_to_the_plan() {
     // Equal to the plan's cable lengths (as run: from rest, plan, back to
     // rest) within quantisation.
     let loaded = cspr_rt::session::load(&plan, None).unwrap();
-    let program = cspr_rt::session::prepare(&loaded, 1e9, 12.0).unwrap();
+    let program =
+        cspr_rt::session::prepare(&loaded, &cspr_rt::supervisor::StopOptions::none()).unwrap();
     for r in &rows {
         let t = r[1] as f64 * 1e-6;
         let kin = cable_kinematics(&program.robot, &program.main.motion(t));

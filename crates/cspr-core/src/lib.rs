@@ -7,6 +7,7 @@
 //! | robot geometry, presets | [`robot`] | Tables 2.1, 4.1, Fig. 3.4 |
 //! | pose and rates | [`motion`] | Sec. 1.5 |
 //! | cable vectors, lengths, rates | [`kinematics`] | Eqs. 2.5, 4.1 |
+//! | pose from cable lengths | [`forward_kinematics`] | Eqs. 2.5, 4.1 (inverted) |
 //! | inverse dynamics `M k = γ` | [`dynamics`] | Eqs. 2.5, 3.4–3.7, 4.2–4.8 |
 //! | equivalent springs, ω_n | [`equivalent_spring`] | Eqs. 2.7–2.17, 4.22–4.31 |
 //! | unit quaternions, modified SLERP, ω = 2Eᵀq̇ | [`quat`] | Eqs. 6.9–6.22, 6.37–6.40, 6.45 |
@@ -28,6 +29,7 @@ pub mod dynamics;
 pub mod elliptic;
 pub mod equivalent_spring;
 pub mod feasibility;
+pub mod forward_kinematics;
 pub mod kinematics;
 pub mod motion;
 pub mod quat;

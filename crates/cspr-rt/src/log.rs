@@ -80,8 +80,19 @@ impl std::fmt::Display for StopReason {
 /// A supervisor event.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum Event {
-    Started,
+    /// The loop starts; a stop request waits at most `longest_stop_wait_s`
+    /// on the main trajectory for a stop to depart.
+    Started {
+        longest_stop_wait_s: f64,
+    },
     StopRequested(StopReason),
+    /// The requested stop `index` departs at `depart_s`, `wait_s` after the
+    /// request; until then the main trajectory plays on.
+    StopScheduled {
+        index: usize,
+        depart_s: f64,
+        wait_s: f64,
+    },
     /// Left the main trajectory onto stop `index`, departing at `depart_s`.
     StopDeparted {
         index: usize,
@@ -103,7 +114,15 @@ pub enum Event {
 impl Event {
     fn to_json(self) -> Value {
         match self {
-            Event::Started => json!({"event": "started"}),
+            Event::Started {
+                longest_stop_wait_s,
+            } => json!({"event": "started", "longest_stop_wait_s": longest_stop_wait_s}),
+            Event::StopScheduled {
+                index,
+                depart_s,
+                wait_s,
+            } => json!({"event": "stop_scheduled", "stop_index": index, "depart_s": depart_s,
+                        "wait_s": wait_s}),
             Event::StopRequested(r) => {
                 json!({"event": "stop_requested", "reason": r.to_string(), "on_request": r.on_request()})
             }

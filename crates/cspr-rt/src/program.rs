@@ -1,6 +1,8 @@
 //! What the runner executes: the robot, its winches, the main trajectory
 //! (which starts and ends at rest) and the precomputed stop trajectories,
-//! one per departure time, each verified before the run starts.
+//! one per departure time, each verified before the run starts. A stop
+//! requested at `t` leaves at the first departure at or after `t`; until
+//! then the main trajectory plays on ([`Program::longest_stop_wait`]).
 
 use cspr_core::Pose;
 use cspr_core::robot::Robot;
@@ -38,6 +40,9 @@ pub struct Program {
     pub main: Arc<dyn Trajectory>,
     /// Sorted by `depart_s`.
     pub stops: Vec<Stop>,
+    /// From here on the main trajectory itself comes to rest (its
+    /// lead-out, or its end at rest): a stop requested later finishes it.
+    pub stops_end_s: f64,
     /// Where the main trajectory starts and ends at rest (stops come to
     /// rest there or at another equilibrium of the plan, see [`Stop::rest`]).
     pub rest: Pose,
@@ -53,7 +58,37 @@ impl std::fmt::Debug for Program {
     }
 }
 
+/// The longest a stop request may wait for a stop to depart: a request
+/// just after `after_s` waits `wait_s` (until the next departure, or
+/// until [`Program::stops_end_s`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct StopWait {
+    pub wait_s: f64,
+    pub after_s: f64,
+}
+
 impl Program {
+    /// The longest gap between consecutive stop departures (from the start,
+    /// to [`Program::stops_end_s`]).
+    pub fn longest_stop_wait(&self) -> StopWait {
+        let mut w = StopWait {
+            wait_s: 0.0,
+            after_s: 0.0,
+        };
+        let mut prev = 0.0;
+        let departures = self.stops.iter().map(|s| s.depart_s);
+        for next in departures.chain(std::iter::once(self.stops_end_s)) {
+            if next - prev > w.wait_s {
+                w = StopWait {
+                    wait_s: next - prev,
+                    after_s: prev,
+                };
+            }
+            prev = next.max(prev);
+        }
+        w
+    }
+
     /// The first stop departing at or after `t_s` (`None`: past the last
     /// departure, where the main trajectory itself is the way to rest).
     #[inline]

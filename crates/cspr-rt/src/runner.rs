@@ -208,7 +208,14 @@ pub fn run<C: Clock, T: Transport + ?Sized>(
             l.push(Record::Event { seq, t_s, event });
         }
     };
-    emit(&mut log, 0, 0.0, Event::Started);
+    emit(
+        &mut log,
+        0,
+        0.0,
+        Event::Started {
+            longest_stop_wait_s: program.longest_stop_wait().wait_s,
+        },
+    );
 
     let mut k: u64 = 0;
     let outcome = loop {
@@ -300,8 +307,24 @@ pub fn run<C: Clock, T: Transport + ?Sized>(
         }
         if let (Some(reason), Mode::Main) = (request, mode) {
             emit(&mut log, seq, t, Event::StopRequested(reason));
+            // The first stop departing from the next tick on; until it
+            // departs the main trajectory plays on (grid times without a
+            // verified stop have none in the table).
             mode = match program.stop_after(t + dt) {
-                Some(index) => Mode::Pending { index, reason },
+                Some(index) => {
+                    let depart_s = program.stops[index].depart_s;
+                    emit(
+                        &mut log,
+                        seq,
+                        t,
+                        Event::StopScheduled {
+                            index,
+                            depart_s,
+                            wait_s: depart_s - t,
+                        },
+                    );
+                    Mode::Pending { index, reason }
+                }
                 None => {
                     emit(&mut log, seq, t, Event::StopByMainEnd);
                     Mode::FinishMain { reason }

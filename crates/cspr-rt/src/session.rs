@@ -8,7 +8,7 @@ use crate::emulator::{self, Emulator, Faults, Protocol};
 use crate::log::{self, McapLog};
 use crate::program::Program;
 use crate::runner::{self, RunConfig, RunReport};
-use crate::supervisor::{self, PrepareOptions, Refusal};
+use crate::supervisor::{self, PrepareOptions, Refusal, StopOptions};
 use crate::sys;
 use crate::transport::canopen::CanOpenTransport;
 use crate::transport::serial::SerialTransport;
@@ -63,8 +63,7 @@ pub struct RunArgs {
     pub log: Option<PathBuf>,
     pub assume_at_start: bool,
     pub start_tolerance_m: f64,
-    pub stop_grid_s: f64,
-    pub max_stop_s: f64,
+    pub stops: StopOptions,
     pub realtime: Option<Realtime>,
     pub quiet: bool,
 }
@@ -153,18 +152,13 @@ pub fn from_doc(
 }
 
 /// Build and check the program (main trajectory + verified stops).
-pub fn prepare(
-    loaded: &Loaded,
-    stop_grid_s: f64,
-    max_stop_s: f64,
-) -> Result<Program, SessionError> {
+pub fn prepare(loaded: &Loaded, stops: &StopOptions) -> Result<Program, SessionError> {
     let plan: Arc<dyn Trajectory> = Arc::from(loaded.doc.trajectory.build());
     let mut opts = PrepareOptions::new(VerifyOptions {
         sample_rate_hz: loaded.doc.sample_rate_hz,
         min_tension_n: loaded.doc.min_tension_n,
     });
-    opts.stop_grid_s = stop_grid_s;
-    opts.max_stop_s = max_stop_s;
+    opts.stops = *stops;
     Ok(supervisor::prepare(
         plan,
         &loaded.doc.trajectory.rest_poses(),
@@ -172,6 +166,28 @@ pub fn prepare(
         &loaded.winches,
         &opts,
     )?)
+}
+
+/// The pre-run summary of a program's stops: how many, how long, and the
+/// longest a stop request waits on the main trajectory for one to depart.
+pub fn stop_summary(program: &Program, stops: &StopOptions) -> String {
+    let longest = program
+        .stops
+        .iter()
+        .map(|s| s.duration_s)
+        .fold(0.0, f64::max);
+    let wait = program.longest_stop_wait();
+    format!(
+        "verified    {:.3} s from rest to rest; {} stop trajectories to rest (grid {:.0} ms, longest {:.2} s); \
+         longest stop wait {:.3} s (after t = {:.3} s, limit {:.3} s)",
+        program.main.duration_s(),
+        program.stops.len(),
+        stops.grid_s * 1e3,
+        longest,
+        wait.wait_s,
+        wait.after_s,
+        stops.max_wait_s
+    )
 }
 
 /// Winch limits in counts/s and counts/s² (for simulated drives).
@@ -259,6 +275,27 @@ pub fn run(args: &RunArgs) -> Result<RunReport, SessionError> {
             args.config.max_misses
         )));
     }
+    let st = &args.stops;
+    if !(st.grid_s.is_finite() && st.grid_s > 0.0) {
+        return Err(SessionError::Input(format!(
+            "--stop-grid-ms {}: give a positive spacing",
+            st.grid_s * 1e3
+        )));
+    }
+    if !(st.max_duration_s > 0.0) {
+        return Err(SessionError::Input(format!(
+            "--max-stop-s {}: give a positive duration",
+            st.max_duration_s
+        )));
+    }
+    if !(st.max_wait_s >= st.grid_s) {
+        return Err(SessionError::Input(format!(
+            "--max-stop-wait-s {} is shorter than the stop grid (--stop-grid-ms {}): a request may wait \
+             up to one grid spacing for the next departure; give a longer wait or a finer grid",
+            st.max_wait_s,
+            st.grid_s * 1e3
+        )));
+    }
     say(format!(
         "cspr run {} ({} s planned, {} cables, {} Hz){}",
         args.plan.display(),
@@ -271,19 +308,8 @@ pub fn run(args: &RunArgs) -> Result<RunReport, SessionError> {
             ""
         }
     ));
-    let program = prepare(&loaded, args.stop_grid_s, args.max_stop_s)?;
-    let longest = program
-        .stops
-        .iter()
-        .map(|s| s.duration_s)
-        .fold(0.0, f64::max);
-    say(format!(
-        "verified    {:.3} s from rest to rest; {} stop trajectories to rest (every {:.0} ms, longest {:.2} s)",
-        program.main.duration_s(),
-        program.stops.len(),
-        args.stop_grid_s * 1e3,
-        longest
-    ));
+    let program = prepare(&loaded, &args.stops)?;
+    say(stop_summary(&program, &args.stops));
     let mut transport = open_transport(&args.transport, &program, args.config.rate_hz)?;
     let reported = transport.start().map_err(|e| SessionError::Input(e.0))?;
     supervisor::check_start(
@@ -373,7 +399,7 @@ pub fn winch_sim(args: &SimArgs) -> Result<emulator::End, SessionError> {
             let loaded = load(p, None)?;
             let n = loaded.robot.cables.len();
             // The start pose of the program as run: prepare it like `cspr run`.
-            let program = prepare(&loaded, f64::INFINITY, 12.0)?;
+            let program = prepare(&loaded, &StopOptions::none())?;
             let (s, a) = count_limits(&loaded.winches);
             (n, program.start_counts()[..n].to_vec(), s, a)
         }

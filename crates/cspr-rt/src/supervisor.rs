@@ -10,8 +10,14 @@
 //! `p(t) = p_i(t) + U(τ) (p_rest − p_i(t))` (Eq. 7.8 with a rest goal),
 //! departing from the main trajectory at a grid of departure times
 //! `δ_k = k·Δ`, each with the shortest duration that verifies (and fits the
-//! winches). A stop requested at `t` leaves at the first `δ_k ≥ t`, so the
-//! robot keeps following the verified main trajectory for at most `Δ`.
+//! winches) and comes to rest at the nearest equilibrium of the plan (its
+//! start, the centres of a sequence's items, its end) from which one exists.
+//! Inside a Ch. 7 transition between periodic motions there may be no
+//! verified stop for some `δ_k`: those grid times are left out, and a stop
+//! requested at `t` leaves at the first remaining `δ_k ≥ t`. Until then the
+//! robot keeps following the verified main trajectory. The longest such
+//! wait is bounded (`max_wait_s`, `cspr run --max-stop-wait-s`): a plan
+//! with a longer stretch without a stop is refused before it starts.
 //!
 //! A plan that does not start (end) at rest gets a verified lead-in
 //! (lead-out) transition from (to) rest at its equilibrium centre.
@@ -70,10 +76,24 @@ pub enum Refusal {
     )]
     RestNotStatic { position_m: [f64; 3] },
     #[error(
-        "no verified stop to rest exists when departing at t = {depart_s:.3} s (tried stop durations up to \
-         {max_s:.1} s); the plan is refused before it starts: raise `--max-stop-s` or plan a gentler motion"
+        "no verified stop to rest departs between t = {from_s:.3} s and t = {to_s:.3} s of the {what} \
+         (tried stop durations up to {max_stop_s:.1} s{detail}): a stop requested just after t = {from_s:.3} s \
+         would follow the plan for {wait_s:.3} s before leaving it, more than --max-stop-wait-s {max_wait_s:.3} s; \
+         the plan is refused before it starts: raise `--max-stop-wait-s` (the robot keeps moving that long \
+         after a stop request), raise `--max-stop-s`, or plan a gentler motion"
     )]
-    NoStop { depart_s: f64, max_s: f64 },
+    StopWait {
+        what: String,
+        /// The last departure with a stop before the gap (or the start).
+        from_s: f64,
+        /// The next departure with a stop (or the end of the stops).
+        to_s: f64,
+        wait_s: f64,
+        max_wait_s: f64,
+        max_stop_s: f64,
+        /// Why the last departure in the gap had none (e.g. a winch limit), if known.
+        detail: String,
+    },
     #[error(
         "the plan does not start at rest and has no equilibrium to start from; plan a trajectory that starts at rest"
     )]
@@ -99,14 +119,44 @@ pub enum Refusal {
     NoStartFeedback,
 }
 
+/// How the stop table is built.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct StopOptions {
+    /// Spacing Δ of the stop departure grid [s].
+    pub grid_s: f64,
+    /// Longest stop (and lead-in/lead-out) searched [s].
+    pub max_duration_s: f64,
+    /// Longest the robot may keep following the main trajectory after a
+    /// stop request before a stop departs [s].
+    pub max_wait_s: f64,
+}
+
+impl Default for StopOptions {
+    fn default() -> Self {
+        StopOptions {
+            grid_s: 0.1,
+            max_duration_s: 12.0,
+            max_wait_s: 2.0,
+        }
+    }
+}
+
+impl StopOptions {
+    /// No stop table (only the main trajectory as run, e.g. for its start pose).
+    pub fn none() -> StopOptions {
+        StopOptions {
+            grid_s: f64::INFINITY,
+            max_wait_s: f64::INFINITY,
+            ..StopOptions::default()
+        }
+    }
+}
+
 /// Pre-run settings.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct PrepareOptions {
     pub verify: VerifyOptions,
-    /// Spacing Δ of the stop departure grid [s].
-    pub stop_grid_s: f64,
-    /// Longest stop (and lead-in/lead-out) searched [s].
-    pub max_stop_s: f64,
+    pub stops: StopOptions,
     pub blend: Blend,
 }
 
@@ -114,8 +164,7 @@ impl PrepareOptions {
     pub fn new(verify: VerifyOptions) -> PrepareOptions {
         PrepareOptions {
             verify,
-            stop_grid_s: 0.1,
-            max_stop_s: 12.0,
+            stops: StopOptions::default(),
             blend: Blend::Quintic,
         }
     }
@@ -126,7 +175,7 @@ impl PrepareOptions {
             screen_rate_hz: 200.0,
             screen_min_samples: 64,
             min_duration_s: 0.2,
-            max_duration_s: self.max_stop_s,
+            max_duration_s: self.stops.max_duration_s,
             duration_grid: 16,
             tolerance: 1e-2,
             sweep_tolerance: 1e-2,
@@ -250,7 +299,10 @@ fn shortest_transition(
     let search = opts.search();
     let mut last = Refusal::Reverification {
         what: what.into(),
-        detail: format!("no feasible duration up to {:.1} s", opts.max_stop_s),
+        detail: format!(
+            "no feasible duration up to {:.1} s",
+            opts.stops.max_duration_s
+        ),
     };
     let Some(screened) = min_duration(robot, template, &search) else {
         return Err(last);
@@ -260,7 +312,7 @@ fn shortest_transition(
         return Err(last);
     };
     // Winch limits: a slower transition lowers rates and accelerations.
-    while tr.duration_s <= opts.max_stop_s {
+    while tr.duration_s <= opts.stops.max_duration_s {
         match verify_with_winches(robot, winches, &tr, &opts.verify, what) {
             Ok(v) => return Ok((tr, v)),
             Err(e) => last = e,
@@ -339,7 +391,7 @@ pub fn prepare(
         kind: "plan".into(),
         trajectory: plan.clone(),
         local_start_s: plan_from,
-        duration_s: d - plan_from + opts.max_stop_s,
+        duration_s: d - plan_from + opts.stops.max_duration_s,
     });
     pieces.push(Piece {
         kind: "plan".into(),
@@ -363,8 +415,15 @@ pub fn prepare(
         _ => plan.clone(),
     };
 
-    // Stops: one per departure time on the grid, up to the plan's end
-    // (after it the lead-out is the way to rest).
+    // Stops: one per departure time on the grid, up to where the main
+    // trajectory itself comes to rest: the plan's end (after it the
+    // lead-out is the way to rest), or the start of the plan's last piece
+    // when that is a transition ending at rest (a sequence's arrival at its
+    // end pose, Sec. 7.4.2): a stop requested later finishes the plan.
+    let stops_end_s = match plan.segments().last() {
+        Some(s) if is_at_rest(&end) && s.kind == "transition" => s.start_s.max(plan_from),
+        _ => d,
+    };
     let mut candidates = vec![rest];
     for r in rests {
         let new = candidates
@@ -374,60 +433,108 @@ pub fn prepare(
             candidates.push(*r);
         }
     }
-    let mut stops = Vec::new();
-    let count = (d / opts.stop_grid_s).ceil() as usize;
-    for k in 0..count {
-        let depart_s = k as f64 * opts.stop_grid_s;
-        if k == 0 && is_at_rest(&main.motion(0.0)) {
-            // At rest before the first tick: halting is the stop.
-            stops.push(Stop {
-                depart_s,
-                duration_s: 0.0,
-                rest,
-                trajectory: rest_traj.clone(),
-            });
-            continue;
-        }
-        let here = main.motion(depart_s).pose.position_m;
-        let mut by_distance = candidates.clone();
-        by_distance.sort_by(|a, b| {
-            (a.position_m - here)
-                .norm()
-                .total_cmp(&(b.position_m - here).norm())
-        });
-        let what = format!("stop departing at t = {depart_s:.3} s");
-        let mut found = Err(Refusal::NoStop {
-            depart_s,
-            max_s: opts.max_stop_s,
-        });
-        for r in by_distance {
-            let template = Transition::to_rest(source.clone(), depart_s, r, 1.0, opts.blend);
-            match shortest_transition(robot, winches, &template, opts, &what) {
-                Ok((tr, _)) => {
-                    found = Ok((tr, r));
-                    break;
-                }
-                Err(e @ (Refusal::WinchLimit { .. } | Refusal::OutOfRange { .. })) => {
-                    found = Err(e)
-                }
-                Err(_) => {}
-            }
-        }
-        let (tr, r) = found?;
-        stops.push(Stop {
-            depart_s,
-            duration_s: tr.duration_s,
-            rest: r,
-            trajectory: Arc::new(tr),
-        });
-    }
-    Ok(Program {
+    let (stops, detail) = stop_grid(robot, winches, &source, &candidates, 0.0, stops_end_s, opts);
+    let program = Program {
         robot: robot.clone(),
         winches: winches.to_vec(),
         main,
         stops,
+        stops_end_s,
         rest,
-    })
+    };
+    check_stop_wait(&program, opts, "plan", &detail)?;
+    Ok(program)
+}
+
+/// The verified stops departing from `source` at the grid times
+/// `from_s + k·Δ < to_s`, each to the nearest of `candidates` from which
+/// one verifies (a departure at rest halts there). Grid times without a
+/// verified stop are left out; the second value says why the last of them
+/// had none (a winch limit or range, if that was the reason).
+fn stop_grid(
+    robot: &Robot,
+    winches: &[WinchModel],
+    source: &Arc<dyn Trajectory>,
+    candidates: &[Pose],
+    from_s: f64,
+    to_s: f64,
+    opts: &PrepareOptions,
+) -> (Vec<Stop>, String) {
+    let mut stops = Vec::new();
+    let mut detail = String::new();
+    let count = ((to_s - from_s) / opts.stops.grid_s).ceil() as usize;
+    for k in 0..count {
+        let depart_s = from_s + k as f64 * opts.stops.grid_s;
+        let here = source.motion(depart_s);
+        if is_at_rest(&here) && is_statically_feasible(robot, &here.pose, opts.verify.min_tension_n)
+        {
+            // At rest (before the first tick): halting is the stop.
+            stops.push(Stop {
+                depart_s,
+                duration_s: 0.0,
+                rest: here.pose,
+                trajectory: Arc::new(cspr_core::trajectory::Rest {
+                    pose: here.pose,
+                    duration_s: 0.0,
+                }),
+            });
+            continue;
+        }
+        let p = here.pose.position_m;
+        let mut by_distance = candidates.to_vec();
+        by_distance.sort_by(|a, b| {
+            (a.position_m - p)
+                .norm()
+                .total_cmp(&(b.position_m - p).norm())
+        });
+        let what = format!("stop departing at t = {depart_s:.3} s");
+        let mut found = None;
+        for r in by_distance {
+            let template = Transition::to_rest(source.clone(), depart_s, r, 1.0, opts.blend);
+            match shortest_transition(robot, winches, &template, opts, &what) {
+                Ok((tr, _)) => {
+                    found = Some((tr, r));
+                    break;
+                }
+                Err(e @ (Refusal::WinchLimit { .. } | Refusal::OutOfRange { .. })) => {
+                    detail = format!("; at t = {depart_s:.3} s: {e}");
+                }
+                Err(_) => {}
+            }
+        }
+        if let Some((tr, r)) = found {
+            stops.push(Stop {
+                depart_s,
+                duration_s: tr.duration_s,
+                rest: r,
+                trajectory: Arc::new(tr),
+            });
+        }
+    }
+    (stops, detail)
+}
+
+/// Refuse a program in which a stop request may have to wait longer than
+/// `opts.stops.max_wait_s` for a stop to depart.
+fn check_stop_wait(
+    program: &Program,
+    opts: &PrepareOptions,
+    what: &str,
+    detail: &str,
+) -> Result<(), Refusal> {
+    let w = program.longest_stop_wait();
+    if w.wait_s > opts.stops.max_wait_s * (1.0 + 1e-9) {
+        return Err(Refusal::StopWait {
+            what: what.into(),
+            from_s: w.after_s,
+            to_s: w.after_s + w.wait_s,
+            wait_s: w.wait_s,
+            max_wait_s: opts.stops.max_wait_s,
+            max_stop_s: opts.stops.max_duration_s,
+            detail: detail.into(),
+        });
+    }
+    Ok(())
 }
 
 fn piece(kind: &str, trajectory: Arc<Transition>, local_start_s: f64) -> Piece {

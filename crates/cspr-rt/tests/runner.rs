@@ -319,7 +319,7 @@ fn unverified_plan_is_refused() {
 #[test]
 fn winch_speed_limit_is_refused_naming_cable_time_and_excess() {
     let l = support::loaded(&support::circle_spec(0.5, 2.0, 0.3)).unwrap();
-    let e = session::prepare(&l, 0.1, 12.0).unwrap_err();
+    let e = session::prepare(&l, &supervisor::StopOptions::default()).unwrap_err();
     match &e {
         SessionError::Refused(Refusal::WinchLimit {
             cable,

@@ -4,6 +4,7 @@
 
 use cspr_rt::program::Program;
 use cspr_rt::session::{self, Loaded, SessionError};
+use cspr_rt::supervisor::StopOptions;
 use serde_json::{Value, json};
 
 /// A winch entry for the laval-3dof preset.
@@ -31,5 +32,5 @@ pub fn loaded(spec: &Value) -> Result<Loaded, SessionError> {
 /// Program for a 2-cycle circle of `radius_m` with stops every 100 ms.
 pub fn program(radius_m: f64) -> Program {
     let l = loaded(&circle_spec(radius_m, 2.0, 3.0)).unwrap();
-    session::prepare(&l, 0.1, 12.0).unwrap()
+    session::prepare(&l, &StopOptions::default()).unwrap()
 }

@@ -1,0 +1,227 @@
+//! Forward kinematics: the pose at which the cables have given lengths,
+//! the inverse of `ρ_j = |p + Q a_j − b_j|` (Eq. 4.1; 2.5 with `a_j = 0`).
+//! Used to find where the robot is from the winches' reported positions.
+//!
+//! - Point mass: trilateration of the three spheres `|p − b_j| = ρ_j`; of
+//!   the two mirror solutions the one below the anchors (along gravity) is
+//!   the suspended robot.
+//! - Planar and spatial platforms: Newton iteration on the length equations
+//!   from a guess (e.g. the plan's start pose). The length Jacobian row of
+//!   cable `j` is `[e_jᵀ, (Q a_j × e_j)ᵀ]` for a position step `δp` and a
+//!   fixed-frame rotation step `δφ` (`Q ← exp(δφ) Q`), since
+//!   `δρ_j = e_j · (δp + δφ × Q a_j)`. Planar platforms step in `x, y` and
+//!   about `z` only.
+
+use crate::kinematics::cable_kinematics;
+use crate::motion::{Motion, Pose};
+use crate::robot::{PlatformKind, Robot};
+use nalgebra::{DMatrix, DVector, UnitQuaternion, Vector3};
+use thiserror::Error;
+
+/// Why no pose was found.
+#[derive(Debug, Clone, PartialEq, Error)]
+pub enum FkError {
+    #[error("expected {expected} cable lengths, got {got}")]
+    Count { expected: usize, got: usize },
+    #[error(
+        "the cable lengths {lengths_m:?} m do not meet at one point (the spheres around the anchors do not \
+         intersect; off by {gap_m:.4} m)"
+    )]
+    NoIntersection { lengths_m: Vec<f64>, gap_m: f64 },
+    #[error("the anchors are collinear: trilateration has no unique solution")]
+    Collinear,
+    #[error("the length equations are singular at iteration {iteration}")]
+    Singular { iteration: usize },
+    #[error(
+        "Newton iteration did not converge in {iterations} iterations (largest length residual {residual_m:.2e} m)"
+    )]
+    NotConverged { iterations: usize, residual_m: f64 },
+}
+
+/// Largest length residual accepted [m].
+pub const TOLERANCE_M: f64 = 1e-9;
+const MAX_ITERATIONS: usize = 50;
+
+/// The pose with cable lengths `lengths_m`; `guess` starts the Newton
+/// iteration of rigid platforms (and is ignored for point masses).
+pub fn forward_kinematics(robot: &Robot, lengths_m: &[f64], guess: &Pose) -> Result<Pose, FkError> {
+    let n = robot.cables.len();
+    if lengths_m.len() != n {
+        return Err(FkError::Count {
+            expected: n,
+            got: lengths_m.len(),
+        });
+    }
+    match robot.kind {
+        PlatformKind::PointMass => trilaterate(robot, lengths_m),
+        PlatformKind::Planar | PlatformKind::Rigid => newton(robot, lengths_m, guess),
+    }
+}
+
+/// Largest `|ρ_j(pose) − lengths_j|` [m].
+pub fn length_residual_m(robot: &Robot, lengths_m: &[f64], pose: &Pose) -> f64 {
+    let kin = cable_kinematics(robot, &Motion::rest(*pose));
+    (0..robot.cables.len())
+        .map(|j| (kin.length_m[j] - lengths_m[j]).abs())
+        .fold(0.0, f64::max)
+}
+
+fn trilaterate(robot: &Robot, r: &[f64]) -> Result<Pose, FkError> {
+    let b: Vec<Vector3<f64>> = robot.cables.iter().map(|c| c.base_m).collect();
+    // A frame at b₁: x towards b₂, y in the plane of the anchors.
+    let d = (b[1] - b[0]).norm();
+    let ex = (b[1] - b[0]) / d;
+    let i = ex.dot(&(b[2] - b[0]));
+    let ey_raw = b[2] - b[0] - i * ex;
+    let j = ey_raw.norm();
+    if j < 1e-9 * d {
+        return Err(FkError::Collinear);
+    }
+    let ey = ey_raw / j;
+    let ez = ex.cross(&ey);
+    let x = (r[0] * r[0] - r[1] * r[1] + d * d) / (2.0 * d);
+    let y = (r[0] * r[0] - r[2] * r[2] + i * i + j * j) / (2.0 * j) - i * x / j;
+    let z2 = r[0] * r[0] - x * x - y * y;
+    // Rounding of the reported lengths may push a pose in the anchors'
+    // plane slightly negative.
+    let tol = 1e-12 * r[0] * r[0];
+    if z2 < -tol {
+        return Err(FkError::NoIntersection {
+            lengths_m: r.to_vec(),
+            gap_m: r[0] - (x * x + y * y).sqrt(),
+        });
+    }
+    let z = z2.max(0.0).sqrt();
+    let down = robot.down();
+    let sign = if ez.dot(&down) >= 0.0 { 1.0 } else { -1.0 };
+    Ok(Pose::at(b[0] + x * ex + y * ey + sign * z * ez))
+}
+
+fn newton(robot: &Robot, lengths_m: &[f64], guess: &Pose) -> Result<Pose, FkError> {
+    let n = robot.cables.len();
+    let planar = robot.kind == PlatformKind::Planar;
+    // Unknowns: planar (x, y, φ_z); rigid (p, φ).
+    let mut pose = *guess;
+    let mut residual = f64::INFINITY;
+    for iteration in 0..MAX_ITERATIONS {
+        let kin = cable_kinematics(robot, &Motion::rest(pose));
+        let mut jac = DMatrix::zeros(n, n);
+        let mut rhs = DVector::zeros(n);
+        residual = 0.0;
+        for j in 0..n {
+            let e = kin.unit[j];
+            let m = kin.attach_world_m[j].cross(&e);
+            let row: Vec<f64> = if planar {
+                vec![e.x, e.y, m.z]
+            } else {
+                vec![e.x, e.y, e.z, m.x, m.y, m.z]
+            };
+            for (k, v) in row.into_iter().enumerate() {
+                jac[(j, k)] = v;
+            }
+            rhs[j] = lengths_m[j] - kin.length_m[j];
+            residual = f64::max(residual, rhs[j].abs());
+        }
+        if residual <= TOLERANCE_M {
+            return Ok(pose);
+        }
+        let Some(step) = jac.lu().solve(&rhs) else {
+            return Err(FkError::Singular { iteration });
+        };
+        if !step.iter().all(|s| s.is_finite()) {
+            return Err(FkError::Singular { iteration });
+        }
+        let (dp, dphi) = if planar {
+            (
+                Vector3::new(step[0], step[1], 0.0),
+                Vector3::new(0.0, 0.0, step[2]),
+            )
+        } else {
+            (
+                Vector3::new(step[0], step[1], step[2]),
+                Vector3::new(step[3], step[4], step[5]),
+            )
+        };
+        pose = Pose {
+            position_m: pose.position_m + dp,
+            orientation: UnitQuaternion::from_scaled_axis(dphi) * pose.orientation,
+        };
+    }
+    Err(FkError::NotConverged {
+        iterations: MAX_ITERATIONS,
+        residual_m: residual,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::quat;
+
+    fn lengths(robot: &Robot, pose: &Pose) -> Vec<f64> {
+        let kin = cable_kinematics(robot, &Motion::rest(*pose));
+        kin.length_m[..robot.cables.len()].to_vec()
+    }
+
+    #[test]
+    fn point_mass_trilateration_inverts_the_lengths_below_the_anchors() {
+        let robot = Robot::laval_3dof();
+        for p in [
+            Vector3::new(0.0, 0.0, -1.2),
+            Vector3::new(0.23, -0.11, -0.9),
+            Vector3::new(-0.4, 0.3, -1.6),
+        ] {
+            let l = lengths(&robot, &Pose::at(p));
+            // The guess plays no part for a point mass.
+            let got =
+                forward_kinematics(&robot, &l, &Pose::at(Vector3::new(5.0, 5.0, 5.0))).unwrap();
+            assert!((got.position_m - p).norm() < 1e-12, "{got:?} vs {p}");
+        }
+        // The mirror image above the anchors has the same lengths.
+        let up = lengths(&robot, &Pose::at(Vector3::new(0.1, 0.0, 0.8)));
+        let got = forward_kinematics(&robot, &up, &Pose::at(Vector3::zeros())).unwrap();
+        assert!((got.position_m - Vector3::new(0.1, 0.0, -0.8)).norm() < 1e-12);
+    }
+
+    #[test]
+    fn lengths_that_do_not_meet_are_reported() {
+        let robot = Robot::laval_3dof();
+        let e = forward_kinematics(&robot, &[0.1, 0.1, 0.1], &Pose::at(Vector3::zeros()));
+        assert!(matches!(e, Err(FkError::NoIntersection { .. })), "{e:?}");
+        assert!(matches!(
+            forward_kinematics(&robot, &[1.0, 1.0], &Pose::at(Vector3::zeros())),
+            Err(FkError::Count {
+                expected: 3,
+                got: 2
+            })
+        ));
+    }
+
+    #[test]
+    fn rigid_newton_recovers_position_and_orientation() {
+        let robot = Robot::laval_6dof(0.035);
+        let start = Pose::at(Vector3::new(0.0, 0.0, -1.0));
+        let truth = Pose {
+            position_m: Vector3::new(0.03, -0.02, -0.97),
+            orientation: UnitQuaternion::from_euler_angles(0.04, -0.03, 0.05),
+        };
+        let got = forward_kinematics(&robot, &lengths(&robot, &truth), &start).unwrap();
+        assert!((got.position_m - truth.position_m).norm() < 1e-9);
+        assert!(got.orientation.angle_to(&truth.orientation) < 1e-9);
+    }
+
+    #[test]
+    fn planar_newton_recovers_position_and_angle() {
+        // x points down in the Ch. 3 plane.
+        let robot = Robot::laval_planar(1.0);
+        let start = Pose::at(Vector3::new(1.0, 0.1, 0.0));
+        let truth = Pose {
+            position_m: Vector3::new(1.04, 0.07, 0.0),
+            orientation: quat::planar(0.05),
+        };
+        let got = forward_kinematics(&robot, &lengths(&robot, &truth), &start).unwrap();
+        assert!(length_residual_m(&robot, &lengths(&robot, &truth), &got) < 1e-9);
+        assert!((got.position_m - truth.position_m).norm() < 1e-9);
+        assert!(got.orientation.angle_to(&truth.orientation) < 1e-9);
+    }
+}
