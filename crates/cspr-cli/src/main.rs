@@ -111,6 +111,16 @@ struct RunCmd {
     /// Start-pose tolerance per cable [mm].
     #[arg(long, default_value_t = 2.0)]
     start_tolerance_mm: f64,
+    /// When the drives report the robot off the plan's start pose: find its
+    /// pose from the reported cable lengths and move it to the start first,
+    /// slowly along a straight line inside the static workspace (verified
+    /// like the plan). Without it the run is refused.
+    #[arg(long)]
+    move_to_start: bool,
+    /// Fastest any platform point moves during --move-to-start [m/s]
+    /// (accelerations stay below 2 % of gravity).
+    #[arg(long, default_value_t = 0.05)]
+    move_speed_mps: f64,
     /// Spacing of the precomputed stop departures [ms].
     #[arg(long, default_value_t = 100.0)]
     stop_grid_ms: f64,
@@ -157,6 +167,11 @@ struct WinchSimCmd {
     /// Start positions [counts], comma-separated (overrides --plan's start pose).
     #[arg(long, value_delimiter = ',', allow_hyphen_values = true)]
     initial_counts: Option<Vec<i32>>,
+    /// Start with the platform displaced by X,Y,Z [mm] from --plan's start
+    /// pose (the drives report the matching cable lengths), e.g. to try
+    /// `cspr run --move-to-start`.
+    #[arg(long, value_delimiter = ',', allow_hyphen_values = true, num_args = 1)]
+    start_offset_mm: Option<Vec<f64>>,
     /// Fault: close the link after N setpoints (serial) or SYNCs (slcan).
     #[arg(long)]
     drop_after: Option<u64>,
@@ -207,6 +222,11 @@ fn run_run(c: RunCmd) -> Result<bool, Failure> {
         log: c.log,
         assume_at_start: c.assume_at_start,
         start_tolerance_m: c.start_tolerance_mm * 1e-3,
+        move_to_start: c
+            .move_to_start
+            .then_some(cspr_rt::move_to_start::MoveOptions {
+                max_speed_mps: c.move_speed_mps,
+            }),
         stops: cspr_rt::supervisor::StopOptions {
             grid_s: c.stop_grid_ms * 1e-3,
             max_duration_s: c.max_stop_s,
@@ -264,11 +284,28 @@ fn run_winch_sim(c: WinchSimCmd) -> Result<bool, Failure> {
             }
         }
     };
+    let start_offset_m = match c.start_offset_mm.as_deref() {
+        None => None,
+        Some(&[x, y, z]) if [x, y, z].iter().all(|v| v.is_finite()) => {
+            Some([x * 1e-3, y * 1e-3, z * 1e-3])
+        }
+        Some(_) => {
+            return Err(Failure::Input(anyhow::anyhow!(
+                "--start-offset-mm: give three finite values X,Y,Z in millimetres"
+            )));
+        }
+    };
+    if start_offset_m.is_some() && c.initial_counts.is_some() {
+        return Err(Failure::Input(anyhow::anyhow!(
+            "--start-offset-mm and --initial-counts both set the start positions: give one"
+        )));
+    }
     let args = cspr_rt::session::SimArgs {
         protocol,
         plan: c.plan,
         cables: c.cables,
         initial: c.initial_counts,
+        start_offset_m,
         faults: Faults {
             drop_after: c.drop_after,
             delay: c.delay_ms.map(std::time::Duration::from_millis),

@@ -8,6 +8,7 @@
 //! | clocks (monotonic, stepped) | [`clock`] |
 //! | safety checks before moving, stop trajectories | [`supervisor`] |
 //! | what runs: main trajectory + stops | [`program`] |
+//! | slow static move to the plan's start | [`move_to_start`] |
 //! | links to the winches | [`transport`] (sim, serial, slcan, SocketCAN) |
 //! | wire encodings (sans-IO) | [`protocol`] |
 //! | simulated winch drive | [`drive`] |
@@ -21,6 +22,7 @@ pub mod clock;
 pub mod drive;
 pub mod emulator;
 pub mod log;
+pub mod move_to_start;
 pub mod program;
 pub mod protocol;
 pub mod runner;

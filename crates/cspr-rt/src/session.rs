@@ -6,6 +6,7 @@
 use crate::clock::MonotonicClock;
 use crate::emulator::{self, Emulator, Faults, Protocol};
 use crate::log::{self, McapLog};
+use crate::move_to_start::{self, MoveOptions};
 use crate::program::Program;
 use crate::runner::{self, RunConfig, RunReport};
 use crate::supervisor::{self, PrepareOptions, Refusal, StopOptions};
@@ -63,6 +64,8 @@ pub struct RunArgs {
     pub log: Option<PathBuf>,
     pub assume_at_start: bool,
     pub start_tolerance_m: f64,
+    /// Off the start pose: move there first (`None`: refuse).
+    pub move_to_start: Option<MoveOptions>,
     pub stops: StopOptions,
     pub realtime: Option<Realtime>,
     pub quiet: bool,
@@ -151,14 +154,62 @@ pub fn from_doc(
     })
 }
 
-/// Build and check the program (main trajectory + verified stops).
-pub fn prepare(loaded: &Loaded, stops: &StopOptions) -> Result<Program, SessionError> {
-    let plan: Arc<dyn Trajectory> = Arc::from(loaded.doc.trajectory.build());
+/// The supervisor's settings for `loaded`: verified at the plan's own
+/// sample rate and minimum tension.
+pub fn prepare_options(loaded: &Loaded, stops: &StopOptions) -> PrepareOptions {
     let mut opts = PrepareOptions::new(VerifyOptions {
         sample_rate_hz: loaded.doc.sample_rate_hz,
         min_tension_n: loaded.doc.min_tension_n,
     });
     opts.stops = *stops;
+    opts
+}
+
+/// The program to run from where the drives are: `program` when they
+/// report its start (or `assume_at_start`); else, with `move_to`, the
+/// program with a verified slow move from the reported pose prepended
+/// (and a line for the summary); else the refusal.
+pub fn from_reported(
+    loaded: &Loaded,
+    program: Program,
+    reported: Option<&[i32; cspr_core::robot::MAX_CABLES]>,
+    args: &RunArgs,
+) -> Result<(Program, Option<String>), SessionError> {
+    let tol = args.start_tolerance_m;
+    match supervisor::check_start(&program, reported, args.assume_at_start, tol) {
+        Ok(()) => Ok((program, None)),
+        Err(Refusal::StartMismatch { .. })
+            if let (Some(m), Some(r)) = (&args.move_to_start, reported) =>
+        {
+            let opts = prepare_options(loaded, &args.stops);
+            let (moved, mv) = move_to_start::prepend_move(&program, r, m, &opts)?;
+            // The move starts where the drives are.
+            supervisor::check_start(&moved, Some(r), false, tol)?;
+            let (a, b) = (mv.from.position_m, mv.to.position_m);
+            let line = format!(
+                "move        to the start first: from [{:.4}, {:.4}, {:.4}] m to [{:.4}, {:.4}, {:.4}] m \
+                 ({:.1} mm, {:.2}°) in {:.2} s, static and verified, {} stops",
+                a.x,
+                a.y,
+                a.z,
+                b.x,
+                b.y,
+                b.z,
+                mv.distance_m * 1e3,
+                mv.angle_rad.to_degrees(),
+                mv.duration_s,
+                mv.stops
+            );
+            Ok((moved, Some(line)))
+        }
+        Err(e) => Err(e.into()),
+    }
+}
+
+/// Build and check the program (main trajectory + verified stops).
+pub fn prepare(loaded: &Loaded, stops: &StopOptions) -> Result<Program, SessionError> {
+    let plan: Arc<dyn Trajectory> = Arc::from(loaded.doc.trajectory.build());
+    let opts = prepare_options(loaded, stops);
     Ok(supervisor::prepare(
         plan,
         &loaded.doc.trajectory.rest_poses(),
@@ -275,6 +326,14 @@ pub fn run(args: &RunArgs) -> Result<RunReport, SessionError> {
             args.config.max_misses
         )));
     }
+    if let Some(m) = &args.move_to_start
+        && !(m.max_speed_mps.is_finite() && m.max_speed_mps > 0.0)
+    {
+        return Err(SessionError::Input(format!(
+            "--move-speed-mps {}: give a positive speed",
+            m.max_speed_mps
+        )));
+    }
     let st = &args.stops;
     if !(st.grid_s.is_finite() && st.grid_s > 0.0) {
         return Err(SessionError::Input(format!(
@@ -312,12 +371,11 @@ pub fn run(args: &RunArgs) -> Result<RunReport, SessionError> {
     say(stop_summary(&program, &args.stops));
     let mut transport = open_transport(&args.transport, &program, args.config.rate_hz)?;
     let reported = transport.start().map_err(|e| SessionError::Input(e.0))?;
-    supervisor::check_start(
-        &program,
-        reported.as_ref(),
-        args.assume_at_start,
-        args.start_tolerance_m,
-    )?;
+    let (program, moved) = from_reported(&loaded, program, reported.as_ref(), args)?;
+    if let Some(line) = moved {
+        say(line);
+        say(stop_summary(&program, &args.stops));
+    }
     sys::install_stop_handler()
         .map_err(|e| SessionError::Input(format!("installing the SIGINT/SIGTERM handler: {e}")))?;
     if let Some(rt) = &args.realtime {
@@ -384,12 +442,37 @@ pub struct SimArgs {
     pub plan: Option<PathBuf>,
     pub cables: Option<usize>,
     pub initial: Option<Vec<i32>>,
+    /// Start this far [m] from the plan's start position (with `plan`).
+    pub start_offset_m: Option<[f64; 3]>,
     pub faults: Faults,
     pub can_rate_hz: f64,
     pub record: Option<PathBuf>,
     pub once: bool,
     /// Write the pty path here too (for scripts).
     pub path_file: Option<PathBuf>,
+}
+
+/// Winch positions with the platform displaced by `offset_m` from the
+/// start pose of `program` (orientation kept).
+fn offset_counts(
+    program: &Program,
+    offset_m: [f64; 3],
+) -> Result<[i32; cspr_core::robot::MAX_CABLES], SessionError> {
+    let mut pose = program.main.motion(0.0).pose;
+    pose.position_m += nalgebra::Vector3::from(offset_m);
+    let kin =
+        cspr_core::kinematics::cable_kinematics(&program.robot, &cspr_core::Motion::rest(pose));
+    let mut c = [0; cspr_core::robot::MAX_CABLES];
+    for (j, w) in program.winches.iter().enumerate() {
+        c[j] = w.counts(kin.length_m[j]).map_err(|_| {
+            SessionError::Input(format!(
+                "--start-offset-mm: cable {} length {:.4} m does not fit the winch's position range",
+                j + 1,
+                kin.length_m[j]
+            ))
+        })?;
+    }
+    Ok(c)
 }
 
 /// `cspr winch-sim`: serve until the session ends.
@@ -401,7 +484,16 @@ pub fn winch_sim(args: &SimArgs) -> Result<emulator::End, SessionError> {
             // The start pose of the program as run: prepare it like `cspr run`.
             let program = prepare(&loaded, &StopOptions::none())?;
             let (s, a) = count_limits(&loaded.winches);
-            (n, program.start_counts()[..n].to_vec(), s, a)
+            let counts = match args.start_offset_m {
+                None => program.start_counts(),
+                Some(d) => offset_counts(&program, d)?,
+            };
+            (n, counts[..n].to_vec(), s, a)
+        }
+        None if args.start_offset_m.is_some() => {
+            return Err(SessionError::Input(
+                "--start-offset-mm needs --plan (the offset is from the plan's start pose)".into(),
+            ));
         }
         None => {
             let n = args.cables.unwrap_or(3);

@@ -103,6 +103,7 @@ pub enum Refusal {
     #[error(
         "start pose mismatch: winch {cable} is at {reported_m:.4} m of cable, the plan starts at {expected_m:.4} m \
          ({diff_mm:.1} mm off, tolerance {tolerance_mm:.1} mm); move the robot to the start pose at rest, \
+         pass --move-to-start to move there slowly first (a verified static move from the reported pose), \
          or pass --assume-at-start if the drives' positions are not referenced"
     )]
     StartMismatch {
@@ -111,6 +112,31 @@ pub enum Refusal {
         expected_m: f64,
         diff_mm: f64,
         tolerance_mm: f64,
+    },
+    #[error(
+        "--move-to-start: the pose cannot be found from the reported cable lengths {lengths_m:.4?} m: {detail}; \
+         check the drives' referencing (`home_length_m`) or move the robot to the start pose by hand"
+    )]
+    ForwardKinematics { lengths_m: Vec<f64>, detail: String },
+    #[error(
+        "--move-to-start: the robot's pose {position_m:.4?} m found from the drives' positions is outside the \
+         static workspace (holding it needs a tension below {min_tension_n} N): no static move starts there; \
+         move the robot into the workspace by hand"
+    )]
+    StartNotStatic {
+        position_m: [f64; 3],
+        min_tension_n: f64,
+    },
+    #[error(
+        "--move-to-start: the straight move from {from_m:.4?} m to the start pose {to_m:.4?} m leaves the static \
+         workspace at {at_m:.4?} m (a cable tension would fall below {min_tension_n} N): move the robot closer to \
+         the start pose by hand"
+    )]
+    MoveLeavesStatic {
+        from_m: [f64; 3],
+        to_m: [f64; 3],
+        at_m: [f64; 3],
+        min_tension_n: f64,
     },
     #[error(
         "the drives report no position, so the start pose cannot be checked; pass --assume-at-start \
@@ -433,7 +459,16 @@ pub fn prepare(
             candidates.push(*r);
         }
     }
-    let (stops, detail) = stop_grid(robot, winches, &source, &candidates, 0.0, stops_end_s, opts);
+    let (stops, detail) = stop_grid(
+        robot,
+        winches,
+        &source,
+        &candidates,
+        false,
+        0.0,
+        stops_end_s,
+        opts,
+    );
     let program = Program {
         robot: robot.clone(),
         winches: winches.to_vec(),
@@ -447,15 +482,18 @@ pub fn prepare(
 }
 
 /// The verified stops departing from `source` at the grid times
-/// `from_s + k·Δ < to_s`, each to the nearest of `candidates` from which
-/// one verifies (a departure at rest halts there). Grid times without a
+/// `from_s + k·Δ < to_s`, each to the nearest of `candidates` (with
+/// `here_too`, also the departure pose when it is statically feasible)
+/// from which one verifies (a departure at rest halts there). Grid times without a
 /// verified stop are left out; the second value says why the last of them
 /// had none (a winch limit or range, if that was the reason).
-fn stop_grid(
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn stop_grid(
     robot: &Robot,
     winches: &[WinchModel],
     source: &Arc<dyn Trajectory>,
     candidates: &[Pose],
+    here_too: bool,
     from_s: f64,
     to_s: f64,
     opts: &PrepareOptions,
@@ -482,6 +520,9 @@ fn stop_grid(
         }
         let p = here.pose.position_m;
         let mut by_distance = candidates.to_vec();
+        if here_too && is_statically_feasible(robot, &here.pose, opts.verify.min_tension_n) {
+            by_distance.push(here.pose);
+        }
         by_distance.sort_by(|a, b| {
             (a.position_m - p)
                 .norm()
@@ -516,7 +557,7 @@ fn stop_grid(
 
 /// Refuse a program in which a stop request may have to wait longer than
 /// `opts.stops.max_wait_s` for a stop to depart.
-fn check_stop_wait(
+pub(crate) fn check_stop_wait(
     program: &Program,
     opts: &PrepareOptions,
     what: &str,

@@ -34,3 +34,16 @@ pub fn program(radius_m: f64) -> Program {
     let l = loaded(&circle_spec(radius_m, 2.0, 3.0)).unwrap();
     session::prepare(&l, &StopOptions::default()).unwrap()
 }
+
+/// The repository's examples directory.
+pub fn example(name: &str) -> std::path::PathBuf {
+    std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../../examples")
+        .join(name)
+}
+
+/// Plan an example spec file.
+pub fn loaded_example(name: &str) -> Loaded {
+    let text = std::fs::read_to_string(example(name)).unwrap();
+    loaded(&serde_json::from_str(&text).unwrap()).unwrap()
+}
