@@ -434,3 +434,147 @@ fn unverified_plan_and_winch_limits_are_refused() {
         "{t}"
     );
 }
+
+/// Winch positions of the plan's start pose displaced by `offset_m`.
+fn counts_off(plan: &Path, offset_m: [f64; 3]) -> (Vec<i64>, Vec<i64>) {
+    let loaded = cspr_rt::session::load(plan, None).unwrap();
+    let program =
+        cspr_rt::session::prepare(&loaded, &cspr_rt::supervisor::StopOptions::none()).unwrap();
+    let mut pose = program.main.motion(0.0).pose;
+    pose.position_m += nalgebra::Vector3::from(offset_m);
+    let kin = cable_kinematics(&program.robot, &cspr_core::Motion::rest(pose));
+    let off = (0..3)
+        .map(|j| i64::from(program.winches[j].counts(kin.length_m[j]).unwrap()))
+        .collect();
+    let start = program.start_counts()[..3]
+        .iter()
+        .map(|&c| i64::from(c))
+        .collect();
+    (off, start)
+}
+
+#[test]
+fn off_the_start_pose_move_to_start_moves_there_first_and_completes() {
+    let dir = tempfile::tempdir().unwrap();
+    let plan = plan(&example(), dir.path());
+    let offset = ["--start-offset-mm", "30,-20,25"];
+    // Without the flag: refused, naming it.
+    let mut sim = winch_sim(dir.path(), &plan, &offset);
+    let out = run_cmd(
+        &plan,
+        &format!("serial:{}", sim.path),
+        &dir.path().join("x.mcap"),
+        &[],
+    )
+    .output()
+    .unwrap();
+    assert_eq!(out.status.code(), Some(3), "{}", text(&out));
+    let t = text(&out);
+    assert!(
+        t.contains("start pose mismatch") && t.contains("--move-to-start"),
+        "{t}"
+    );
+    let _ = sim.child.kill();
+    let _ = sim.child.wait();
+
+    // With it: the move, then the plan, to the end.
+    let sim = winch_sim(dir.path(), &plan, &offset);
+    let log_path = dir.path().join("run.mcap");
+    let out = run_cmd(
+        &plan,
+        &format!("serial:{}", sim.path),
+        &log_path,
+        &["--ack-timeout-ms", "5000", "--move-to-start"],
+    )
+    .output()
+    .unwrap();
+    let rows = finish(sim);
+    assert_eq!(out.status.code(), Some(0), "{}", text(&out));
+    let t = text(&out);
+    assert!(t.contains("move        to the start first"), "{t}");
+    let (off, start) = counts_off(&plan, [0.03, -0.02, 0.025]);
+    // The first setpoint is where the drives reported (within quantisation).
+    for j in 0..3 {
+        assert!(
+            (rows[0][3 + j] - off[j]).abs() <= 1,
+            "{:?} vs {off:?}",
+            rows[0]
+        );
+    }
+    assert_ne!(off, start);
+    // The plan's start is reached (commanded at rest between move and plan).
+    assert!(
+        rows.iter()
+            .any(|r| (0..3).all(|j| (r[3 + j] - start[j]).abs() <= 1)),
+        "the start pose {start:?} is never commanded"
+    );
+    assert_eq!(
+        event_names(&log(&log_path)).last().map(String::as_str),
+        Some("completed")
+    );
+}
+
+fn sequence_plan(dir: &Path) -> PathBuf {
+    plan(
+        &Path::new(env!("CARGO_MANIFEST_DIR")).join("../../examples/3dof-sequence.json"),
+        dir,
+    )
+}
+
+#[test]
+fn the_sequence_example_runs_on_sim_with_stops_that_wait() {
+    let dir = tempfile::tempdir().unwrap();
+    let plan = sequence_plan(dir.path());
+    let log_path = dir.path().join("seq.mcap");
+    let out = run_cmd(&plan, "sim", &log_path, &[]).output().unwrap();
+    assert_eq!(out.status.code(), Some(0), "{}", text(&out));
+    let t = text(&out);
+    assert!(
+        t.contains("longest stop wait") && t.contains("completed"),
+        "{t}"
+    );
+    let l = log(&log_path);
+    let started = topic(&l, "/cspr/events")
+        .into_iter()
+        .find(|e| e["event"] == "started")
+        .unwrap()
+        .clone();
+    let wait = started["longest_stop_wait_s"].as_f64().unwrap();
+    assert!(wait > 0.1 && wait <= 2.0, "{wait}");
+}
+
+#[test]
+fn a_stop_wait_limit_too_small_for_the_sequence_is_refused() {
+    let dir = tempfile::tempdir().unwrap();
+    let plan = sequence_plan(dir.path());
+    let out = run_cmd(
+        &plan,
+        "sim",
+        &dir.path().join("x.mcap"),
+        &["--max-stop-wait-s", "0.3"],
+    )
+    .output()
+    .unwrap();
+    assert_eq!(out.status.code(), Some(3), "{}", text(&out));
+    let t = text(&out);
+    assert!(
+        t.contains("no verified stop to rest departs between t = ")
+            && t.contains("raise `--max-stop-wait-s`"),
+        "{t}"
+    );
+    // A limit below the grid spacing is a usage error.
+    let out = run_cmd(
+        &plan,
+        "sim",
+        &dir.path().join("y.mcap"),
+        &["--max-stop-wait-s", "0.05"],
+    )
+    .output()
+    .unwrap();
+    assert_eq!(out.status.code(), Some(1), "{}", text(&out));
+    assert!(
+        text(&out).contains("shorter than the stop grid"),
+        "{}",
+        text(&out)
+    );
+}
