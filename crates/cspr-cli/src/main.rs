@@ -78,7 +78,10 @@ enum Command {
     Schema,
     /// Stream a verified plan to the winches at a fixed rate, with the
     /// safety supervisor: verified stop trajectories to rest on SIGINT/SIGTERM,
-    /// drive faults, missing acknowledgements or missed deadlines.
+    /// drive faults, missing acknowledgements or missed deadlines. A stop
+    /// request waits on the plan for the next departure with a verified stop
+    /// (at most --max-stop-wait-s). The drives must report the plan's start
+    /// pose; --move-to-start moves the robot there first.
     ///
     /// Exit status: 0 completed, 3 refused before moving (the message says
     /// why), 4 stopped safely on request, 5 aborted on fault (link lost,
@@ -121,7 +124,8 @@ struct RunCmd {
     /// (accelerations stay below 2 % of gravity).
     #[arg(long, default_value_t = 0.05)]
     move_speed_mps: f64,
-    /// Spacing of the precomputed stop departures [ms].
+    /// Spacing of the precomputed stop departures [ms] (departures without a
+    /// verified stop are left out, see --max-stop-wait-s).
     #[arg(long, default_value_t = 100.0)]
     stop_grid_ms: f64,
     /// Longest stop trajectory searched [s].

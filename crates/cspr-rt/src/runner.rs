@@ -137,7 +137,8 @@ pub fn command(
 #[derive(Debug, Clone, Copy, PartialEq)]
 enum Mode {
     Main,
-    /// A stop is requested; leave at stop `index`'s departure.
+    /// A stop is requested; the main trajectory plays on until stop
+    /// `index` departs (the first departure with a verified stop).
     Pending {
         index: usize,
         reason: StopReason,
