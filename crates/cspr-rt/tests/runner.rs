@@ -7,9 +7,17 @@
 //! - drive fault, missing acknowledgements and link loss;
 //! - the commanded positions stay continuous through a stop;
 //! - every stop trajectory joins the main trajectory and ends at rest;
-//! - refusals: unverified plan, winch speed limit, start pose mismatch.
+//! - refusals: unverified plan, winch speed limit, start pose mismatch;
+//! - [`stop_wait`]: a Ch. 7 sequence whose transitions have departures
+//!   without a verified stop: requests wait on the plan, bounded;
+//! - [`move_to_start`]: `--move-to-start` from a reported pose off the start.
 
 mod support;
+
+#[path = "runner/move_to_start.rs"]
+mod move_to_start;
+#[path = "runner/stop_wait.rs"]
+mod stop_wait;
 
 use cspr_core::dynamics::is_statically_feasible;
 use cspr_core::kinematics::cable_kinematics;

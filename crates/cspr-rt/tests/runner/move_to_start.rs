@@ -9,7 +9,7 @@
 //! - without the flag the mismatch is refused, naming the flag;
 //! - a reported pose outside the static workspace is refused.
 
-mod support;
+use crate::support;
 
 use cspr_core::Motion;
 use cspr_core::dynamics::is_statically_feasible;
@@ -245,4 +245,56 @@ fn a_reported_pose_outside_the_static_workspace_is_refused() {
     )
     .unwrap_err();
     assert!(matches!(e, Refusal::ForwardKinematics { .. }), "{e}");
+}
+
+#[test]
+fn a_rigid_platform_off_in_position_and_orientation_moves_back_by_newton_fk() {
+    // The 6-DOF sequence example: Newton iteration from the plan's start.
+    let l = support::loaded_example("6dof-sequence.json");
+    let p = session::prepare(&l, &StopOptions::none()).unwrap();
+    let n = p.n_cables();
+    let start = p.main.motion(0.0).pose;
+    let truth = cspr_core::Pose {
+        position_m: start.position_m + Vector3::new(0.02, 0.015, -0.01),
+        orientation: nalgebra::UnitQuaternion::from_euler_angles(0.03, -0.02, 0.04)
+            * start.orientation,
+    };
+    let kin = cable_kinematics(&p.robot, &Motion::rest(truth));
+    let mut reported = [0; MAX_CABLES];
+    for j in 0..n {
+        reported[j] = p.winches[j].counts(kin.length_m[j]).unwrap();
+    }
+    // Stops for the move only (the plan part has none here).
+    let opts = session::prepare_options(
+        &l,
+        &StopOptions {
+            max_wait_s: f64::INFINITY,
+            ..StopOptions::default()
+        },
+    );
+    let (moved, mv) = prepend_move(&p, &reported, &MoveOptions::default(), &opts).unwrap();
+    assert!((mv.from.position_m - truth.position_m).norm() < 1e-5);
+    assert!(mv.from.orientation.angle_to(&truth.orientation) < 1e-4);
+    assert!(mv.angle_rad > 0.03, "{}", mv.angle_rad);
+    // First command = the reported lengths, within quantisation.
+    let k0 = cable_kinematics(&p.robot, &moved.main.motion(0.0));
+    for j in 0..n {
+        let w = p.winches[j];
+        assert!((k0.length_m[j] - w.length_m(reported[j])).abs() <= w.quantisation_m());
+    }
+    // The plan's start pose at the end of the move.
+    let end = moved.main.motion(mv.duration_s);
+    assert!(is_at_rest(&end));
+    assert!((end.pose.position_m - start.position_m).norm() < 1e-12);
+    assert!(end.pose.orientation.angle_to(&start.orientation) < 1e-9);
+    assert!(mv.stops >= (mv.duration_s / 0.1) as usize);
+    // The platform's attachment points move at most the move speed.
+    for i in 0..=200 {
+        let m = moved.main.motion(mv.duration_s * i as f64 / 200.0);
+        let w = m.pose.orientation * m.angular_velocity_rps;
+        for c in &p.robot.cables {
+            let v = m.velocity_mps + w.cross(&(m.pose.orientation * c.attach_m));
+            assert!(v.norm() <= 0.05 + 1e-9, "{}", v.norm());
+        }
+    }
 }

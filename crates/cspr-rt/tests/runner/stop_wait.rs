@@ -10,7 +10,7 @@
 //!   motion as commanded (main up to the departure, then the stop) verifies;
 //! - a wait limit below the longest gap refuses the plan, naming the gap.
 
-mod support;
+use crate::support;
 
 use cspr_core::feasibility::VerifyOptions;
 use cspr_core::kinematics::cable_kinematics;
