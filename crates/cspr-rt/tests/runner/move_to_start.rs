@@ -298,3 +298,47 @@ fn a_rigid_platform_off_in_position_and_orientation_moves_back_by_newton_fk() {
         }
     }
 }
+
+#[test]
+fn the_move_is_followed_under_its_tensions_which_stay_near_the_static_ones() {
+    use cspr_core::dynamics::{inverse_dynamics, static_tensions};
+    use cspr_core::sim::{BodyState, rk4_step};
+    let p = program();
+    let reported = counts_off(p, Vector3::new(-0.04, 0.03, -0.03));
+    let opts = session::prepare_options(loaded(), &StopOptions::default());
+    let (moved, mv) = prepend_move(p, &reported, &MoveOptions::default(), &opts).unwrap();
+    let tension_at = |t: f64| {
+        let m = moved.main.motion(t);
+        inverse_dynamics(&p.robot, &m).unwrap().1.tension_n
+    };
+    // Dynamic vs static tensions along the move: within 5 % (peak
+    // acceleration 2 % of gravity).
+    let mut worst = 0.0f64;
+    for i in 0..=400 {
+        let t = mv.duration_s * i as f64 / 400.0;
+        let dynamic = tension_at(t);
+        let (_, st) = static_tensions(&p.robot, &moved.main.motion(t).pose).unwrap();
+        for j in 0..3 {
+            worst = worst.max((dynamic[j] - st.tension_n[j]).abs() / st.tension_n[j]);
+        }
+    }
+    assert!(
+        worst < 0.05,
+        "dynamic tensions {:.1} % off the static ones",
+        worst * 100.0
+    );
+    // Forward simulation under those tensions follows the move to the start.
+    let mut s = BodyState::from_motion(&moved.main.motion(0.0));
+    let steps = 4000;
+    let h = mv.duration_s / steps as f64;
+    for i in 0..steps {
+        s = rk4_step(&p.robot, &s, i as f64 * h, h, &tension_at);
+    }
+    let start = p.main.motion(0.0).pose.position_m;
+    assert!(
+        (s.position_m - start).norm() < 1e-6,
+        "{:?}",
+        s.position_m - start
+    );
+    assert!(s.velocity_mps.norm() < 1e-6);
+}
