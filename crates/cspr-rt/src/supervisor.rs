@@ -98,7 +98,10 @@ pub enum Refusal {
         "the plan does not start at rest and has no equilibrium to start from; plan a trajectory that starts at rest"
     )]
     NoRest,
-    #[error("no verified start from rest fits into the plan ({plan_s:.3} s): {detail}")]
+    #[error(
+        "no verified start from rest fits into the plan ({plan_s:.3} s): {detail}; plan more cycles, \
+         or plan the motion as a `sequence` from rest (cspr plan then optimises the start's phase and duration)"
+    )]
     NoLeadIn { plan_s: f64, detail: String },
     #[error(
         "start pose mismatch: winch {cable} is at {reported_m:.4} m of cable, the plan starts at {expected_m:.4} m \
