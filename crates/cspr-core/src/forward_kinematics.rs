@@ -5,12 +5,17 @@
 //! - Point mass: trilateration of the three spheres `|p − b_j| = ρ_j`; of
 //!   the two mirror solutions the one below the anchors (along gravity) is
 //!   the suspended robot.
-//! - Planar and spatial platforms: Newton iteration on the length equations
-//!   from a guess (e.g. the plan's start pose). The length Jacobian row of
-//!   cable `j` is `[e_jᵀ, (Q a_j × e_j)ᵀ]` for a position step `δp` and a
-//!   fixed-frame rotation step `δφ` (`Q ← exp(δφ) Q`), since
+//! - Planar and spatial platforms, and robots with more cables than degrees
+//!   of freedom: Gauss–Newton iteration on the length equations from a guess
+//!   (e.g. the plan's start pose). The length Jacobian row of cable `j` is
+//!   `[e_jᵀ, (Q a_j × e_j)ᵀ]` for a position step `δp` and a fixed-frame
+//!   rotation step `δφ` (`Q ← exp(δφ) Q`), since
 //!   `δρ_j = e_j · (δp + δφ × Q a_j)`. Planar platforms step in `x, y` and
-//!   about `z` only.
+//!   about `z` only, point masses in `p` only. With more cables than
+//!   unknowns the step is the least-squares one (SVD), and reported lengths
+//!   that no pose has exactly (quantisation, stretch) converge to the
+//!   best-fitting pose, accepted while its residual is within
+//!   [`CONSISTENCY_M`].
 
 use crate::kinematics::cable_kinematics;
 use crate::motion::{Motion, Pose};
@@ -36,14 +41,23 @@ pub enum FkError {
         "Newton iteration did not converge in {iterations} iterations (largest length residual {residual_m:.2e} m)"
     )]
     NotConverged { iterations: usize, residual_m: f64 },
+    #[error(
+        "the cable lengths disagree: the best-fitting pose still misses a length by {residual_m:.4} m \
+         (more than {max_m} m); a cable may be slack or a drive wrongly referenced"
+    )]
+    Inconsistent { residual_m: f64, max_m: f64 },
 }
 
 /// Largest length residual accepted [m].
 pub const TOLERANCE_M: f64 = 1e-9;
+/// Largest residual of a least-squares pose (more cables than unknowns) [m].
+pub const CONSISTENCY_M: f64 = 1e-3;
+/// Step below which the iteration has converged (least-squares case) [m, rad].
+const STEP_TOLERANCE: f64 = 1e-13;
 const MAX_ITERATIONS: usize = 50;
 
 /// The pose with cable lengths `lengths_m`; `guess` starts the Newton
-/// iteration of rigid platforms (and is ignored for point masses).
+/// iteration (it is ignored for a point mass on three cables).
 pub fn forward_kinematics(robot: &Robot, lengths_m: &[f64], guess: &Pose) -> Result<Pose, FkError> {
     let n = robot.cables.len();
     if lengths_m.len() != n {
@@ -53,8 +67,8 @@ pub fn forward_kinematics(robot: &Robot, lengths_m: &[f64], guess: &Pose) -> Res
         });
     }
     match robot.kind {
-        PlatformKind::PointMass => trilaterate(robot, lengths_m),
-        PlatformKind::Planar | PlatformKind::Rigid => newton(robot, lengths_m, guess),
+        PlatformKind::PointMass if n == 3 => trilaterate(robot, lengths_m),
+        _ => newton(robot, lengths_m, guess),
     }
 }
 
@@ -99,25 +113,27 @@ fn trilaterate(robot: &Robot, r: &[f64]) -> Result<Pose, FkError> {
 
 fn newton(robot: &Robot, lengths_m: &[f64], guess: &Pose) -> Result<Pose, FkError> {
     let n = robot.cables.len();
-    let planar = robot.kind == PlatformKind::Planar;
-    // Unknowns: planar (x, y, φ_z); rigid (p, φ).
+    let kind = robot.kind;
+    // Unknowns: point mass p; planar (x, y, φ_z); rigid (p, φ).
+    let unknowns = kind.dof();
     let mut pose = *guess;
     let mut residual = f64::INFINITY;
     for iteration in 0..MAX_ITERATIONS {
         let kin = cable_kinematics(robot, &Motion::rest(pose));
-        let mut jac = DMatrix::zeros(n, n);
+        let mut jac = DMatrix::zeros(n, unknowns);
         let mut rhs = DVector::zeros(n);
         residual = 0.0;
         for j in 0..n {
             let e = kin.unit[j];
             let m = kin.attach_world_m[j].cross(&e);
-            let row: Vec<f64> = if planar {
-                vec![e.x, e.y, m.z]
-            } else {
-                vec![e.x, e.y, e.z, m.x, m.y, m.z]
+            let row = [e.x, e.y, e.z, m.x, m.y, m.z];
+            let cols: &[usize] = match kind {
+                PlatformKind::PointMass => &[0, 1, 2],
+                PlatformKind::Planar => &[0, 1, 5],
+                PlatformKind::Rigid => &[0, 1, 2, 3, 4, 5],
             };
-            for (k, v) in row.into_iter().enumerate() {
-                jac[(j, k)] = v;
+            for (k, &c) in cols.iter().enumerate() {
+                jac[(j, k)] = row[c];
             }
             rhs[j] = lengths_m[j] - kin.length_m[j];
             residual = f64::max(residual, rhs[j].abs());
@@ -125,27 +141,39 @@ fn newton(robot: &Robot, lengths_m: &[f64], guess: &Pose) -> Result<Pose, FkErro
         if residual <= TOLERANCE_M {
             return Ok(pose);
         }
-        let Some(step) = jac.lu().solve(&rhs) else {
-            return Err(FkError::Singular { iteration });
+        let svd = jac.svd(true, true);
+        let rank_ok = svd.singular_values.min() > 1e-9 * svd.singular_values.max().max(1e-300);
+        let step = match svd.solve(&rhs, 0.0) {
+            Ok(step) if rank_ok && step.iter().all(|s| s.is_finite()) => step,
+            _ => return Err(FkError::Singular { iteration }),
         };
-        if !step.iter().all(|s| s.is_finite()) {
-            return Err(FkError::Singular { iteration });
-        }
-        let (dp, dphi) = if planar {
-            (
+        let (dp, dphi) = match kind {
+            PlatformKind::PointMass => (Vector3::new(step[0], step[1], step[2]), Vector3::zeros()),
+            PlatformKind::Planar => (
                 Vector3::new(step[0], step[1], 0.0),
                 Vector3::new(0.0, 0.0, step[2]),
-            )
-        } else {
-            (
+            ),
+            PlatformKind::Rigid => (
                 Vector3::new(step[0], step[1], step[2]),
                 Vector3::new(step[3], step[4], step[5]),
-            )
+            ),
         };
         pose = Pose {
             position_m: pose.position_m + dp,
             orientation: UnitQuaternion::from_scaled_axis(dphi) * pose.orientation,
         };
+        if n > unknowns && step.norm() < STEP_TOLERANCE {
+            // The least-squares pose: as close as the lengths allow.
+            let residual_m = length_residual_m(robot, lengths_m, &pose);
+            return if residual_m <= CONSISTENCY_M {
+                Ok(pose)
+            } else {
+                Err(FkError::Inconsistent {
+                    residual_m,
+                    max_m: CONSISTENCY_M,
+                })
+            };
+        }
     }
     Err(FkError::NotConverged {
         iterations: MAX_ITERATIONS,
