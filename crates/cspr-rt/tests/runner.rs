@@ -22,9 +22,9 @@ mod stop_wait;
 use cspr_core::dynamics::is_statically_feasible;
 use cspr_core::kinematics::cable_kinematics;
 use cspr_rt::clock::SteppedClock;
-use cspr_rt::log::{self, Event, Record, StopReason};
+use cspr_rt::log::{Event, Record, StopReason};
 use cspr_rt::program::Program;
-use cspr_rt::runner::{self, Outcome, RunConfig, RunReport};
+use cspr_rt::runner::{Outcome, RunConfig, RunReport};
 use cspr_rt::session::{self, SessionError};
 use cspr_rt::supervisor::{self, Refusal, is_at_rest};
 use cspr_rt::transport::sim::{SimFaults, SimTransport};
@@ -38,9 +38,7 @@ fn program() -> &'static Program {
 }
 
 fn sim(p: &Program, faults: SimFaults) -> SimTransport {
-    let n = p.n_cables();
-    let (speed, accel) = session::count_limits(&p.winches);
-    SimTransport::new(&p.start_counts()[..n], &speed, &accel, 1.0 / RATE, faults)
+    support::sim_at(p, &p.start_counts(), RATE, faults)
 }
 
 fn cfg() -> RunConfig {
@@ -58,43 +56,13 @@ fn run_with(
     signal_at_tick: Option<u64>,
 ) -> (RunReport, Vec<Record>) {
     let p = program();
-    let mut t = sim(p, faults);
-    let (mut tx, mut rx) = log::ring(1 << 16);
-    let mut calls = 0u64;
-    let report = runner::run(p, cfg, clock, &mut t, Some(&mut tx), || {
-        calls += 1;
-        signal_at_tick.filter(|&k| calls >= k).map(|_| libc::SIGINT)
-    });
-    let mut records = Vec::new();
-    while let Ok(r) = rx.pop() {
-        records.push(r);
-    }
-    assert_eq!(tx.dropped, 0);
-    (report, records)
+    support::run_logged(p, cfg, clock, &mut sim(p, faults), signal_at_tick)
 }
 
-fn events(records: &[Record]) -> Vec<Event> {
-    records
-        .iter()
-        .filter_map(|r| match r {
-            Record::Event { event, .. } => Some(*event),
-            _ => None,
-        })
-        .collect()
-}
-
-fn ticks(records: &[Record]) -> Vec<log::TickRecord> {
-    records
-        .iter()
-        .filter_map(|r| match r {
-            Record::Tick(t) => Some(*t),
-            _ => None,
-        })
-        .collect()
-}
+use support::{events, ticks};
 
 /// Largest change of commanded position between consecutive ticks [counts].
-fn max_step(ticks: &[log::TickRecord], n: usize) -> i64 {
+fn max_step(ticks: &[cspr_rt::log::TickRecord], n: usize) -> i64 {
     ticks
         .windows(2)
         .flat_map(|w| {

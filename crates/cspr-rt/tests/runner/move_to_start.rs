@@ -16,13 +16,13 @@ use cspr_core::dynamics::is_statically_feasible;
 use cspr_core::kinematics::cable_kinematics;
 use cspr_core::robot::MAX_CABLES;
 use cspr_rt::clock::SteppedClock;
-use cspr_rt::log::{self, Event, Record};
+use cspr_rt::log::Event;
 use cspr_rt::move_to_start::{MoveOptions, prepend_move};
 use cspr_rt::program::Program;
-use cspr_rt::runner::{self, Outcome, RunConfig};
+use cspr_rt::runner::{Outcome, RunConfig};
 use cspr_rt::session::{self, Loaded, RunArgs, SessionError};
 use cspr_rt::supervisor::{Refusal, StopOptions, is_at_rest};
-use cspr_rt::transport::sim::{SimFaults, SimTransport};
+use cspr_rt::transport::sim::SimFaults;
 use nalgebra::Vector3;
 use std::sync::OnceLock;
 
@@ -127,30 +127,15 @@ fn off_the_start_with_move_to_start_the_run_completes_from_the_reported_pose() {
     }
 
     // Run it on winches that start where they reported.
-    let (speed, accel) = session::count_limits(&moved.winches);
-    let mut t = SimTransport::new(
-        &reported[..n],
-        &speed,
-        &accel,
-        1.0 / RATE,
-        SimFaults::default(),
-    );
+    let mut t = support::sim_at(&moved, &reported, RATE, SimFaults::default());
     let cfg = RunConfig {
         rate_hz: RATE,
         ..RunConfig::default()
     };
-    let (mut tx, mut rx) = log::ring(1 << 16);
     let mut clock = SteppedClock::new(vec![], 0);
-    let report = runner::run(&moved, &cfg, &mut clock, &mut t, Some(&mut tx), || None);
+    let (report, records) = support::run_logged(&moved, &cfg, &mut clock, &mut t, None);
     assert_eq!(report.outcome, Outcome::Completed);
-    let mut ticks = Vec::new();
-    let mut events = Vec::new();
-    while let Ok(r) = rx.pop() {
-        match r {
-            Record::Tick(t) => ticks.push(t),
-            Record::Event { event, .. } => events.push(event),
-        }
-    }
+    let (ticks, events) = (support::ticks(&records), support::events(&records));
     assert_eq!(events.last(), Some(&Event::Completed));
     // The first command is where the drives are (within quantisation).
     for j in 0..n {

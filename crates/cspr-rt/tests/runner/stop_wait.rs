@@ -16,12 +16,12 @@ use cspr_core::feasibility::VerifyOptions;
 use cspr_core::kinematics::cable_kinematics;
 use cspr_core::trajectory::{Piece, Piecewise};
 use cspr_rt::clock::SteppedClock;
-use cspr_rt::log::{self, Event, Record, StopReason};
+use cspr_rt::log::{Event, Record, StopReason};
 use cspr_rt::program::Program;
-use cspr_rt::runner::{self, Outcome, RunConfig};
+use cspr_rt::runner::{Outcome, RunConfig};
 use cspr_rt::session::{self, Loaded, SessionError};
 use cspr_rt::supervisor::{self, Refusal, StopOptions, is_at_rest};
-use cspr_rt::transport::sim::{SimFaults, SimTransport};
+use cspr_rt::transport::sim::SimFaults;
 use std::sync::OnceLock;
 
 const RATE: f64 = 250.0;
@@ -39,53 +39,17 @@ fn program() -> &'static Program {
 /// Run on the simulated winches; SIGINT from the `signal_at`-th tick on.
 fn run(signal_at: Option<u64>) -> (Outcome, Vec<Record>) {
     let p = program();
-    let n = p.n_cables();
-    let (speed, accel) = session::count_limits(&p.winches);
-    let mut t = SimTransport::new(
-        &p.start_counts()[..n],
-        &speed,
-        &accel,
-        1.0 / RATE,
-        SimFaults::default(),
-    );
     let cfg = RunConfig {
         rate_hz: RATE,
         ..RunConfig::default()
     };
-    let (mut tx, mut rx) = log::ring(1 << 16);
+    let mut t = support::sim_at(p, &p.start_counts(), RATE, SimFaults::default());
     let mut clock = SteppedClock::new(vec![], 0);
-    let mut calls = 0u64;
-    let report = runner::run(p, &cfg, &mut clock, &mut t, Some(&mut tx), || {
-        calls += 1;
-        signal_at.filter(|&k| calls >= k).map(|_| libc::SIGINT)
-    });
-    let mut records = Vec::new();
-    while let Ok(r) = rx.pop() {
-        records.push(r);
-    }
-    assert_eq!(tx.dropped, 0);
+    let (report, records) = support::run_logged(p, &cfg, &mut clock, &mut t, signal_at);
     (report.outcome, records)
 }
 
-fn events(records: &[Record]) -> Vec<(f64, Event)> {
-    records
-        .iter()
-        .filter_map(|r| match r {
-            Record::Event { t_s, event, .. } => Some((*t_s, *event)),
-            _ => None,
-        })
-        .collect()
-}
-
-fn ticks(records: &[Record]) -> Vec<log::TickRecord> {
-    records
-        .iter()
-        .filter_map(|r| match r {
-            Record::Tick(t) => Some(*t),
-            _ => None,
-        })
-        .collect()
-}
+use support::{ticks, timed_events as events};
 
 #[test]
 fn departures_without_a_stop_are_left_out_and_the_wait_is_bounded() {
