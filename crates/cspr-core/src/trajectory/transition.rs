@@ -100,10 +100,6 @@ impl Trajectory for Transition {
     }
 
     fn segments(&self) -> Vec<Segment> {
-        vec![Segment {
-            kind: "transition".into(),
-            start_s: 0.0,
-            duration_s: self.duration_s,
-        }]
+        Segment::whole("transition", self.duration_s)
     }
 }
