@@ -21,6 +21,7 @@
 use crate::kinematics::{CableKinematics, cable_kinematics};
 use crate::motion::{Motion, Pose};
 use crate::robot::{MAX_CABLES, PlatformKind, Robot};
+use crate::tension_distribution::{self, MAX_ROWS, WrenchSystem};
 use nalgebra::Vector3;
 use thiserror::Error;
 
@@ -159,7 +160,76 @@ fn solve<const N: usize>(
     (x, if pmax > 0.0 { pmin / pmax } else { 0.0 })
 }
 
+/// The fully actuated case `n = m`: one solution of the square system.
+#[inline(always)]
+fn square(robot: &Robot, kin: &CableKinematics, wrench: &[f64; 6], out: &mut Tensions) {
+    match robot.kind {
+        PlatformKind::PointMass => {
+            let (x, r) = solve::<3>(kin, wrench, |c| [c[0], c[1], c[2]]);
+            out.tension_n[..3].copy_from_slice(&x);
+            out.pivot_ratio = r;
+        }
+        PlatformKind::Planar => {
+            let (x, r) = solve::<3>(kin, wrench, |c| [c[0], c[1], c[5]]);
+            out.tension_n[..3].copy_from_slice(&x);
+            out.pivot_ratio = r;
+        }
+        PlatformKind::Rigid => {
+            let (x, r) = solve::<6>(kin, wrench, |c| *c);
+            out.tension_n[..6].copy_from_slice(&x);
+            out.pivot_ratio = r;
+        }
+    }
+}
+
+/// The wrench rows a platform kind balances: force `x, y, z`, moment `x, y, z`.
+fn balanced_rows(kind: PlatformKind) -> &'static [usize] {
+    match kind {
+        PlatformKind::PointMass => &[0, 1, 2],
+        PlatformKind::Planar => &[0, 1, 5],
+        PlatformKind::Rigid => &[0, 1, 2, 3, 4, 5],
+    }
+}
+
+/// The redundant case `n > m`: the max-margin distribution of
+/// [`crate::tension_distribution`] with the robot's upper limit; returns the
+/// tensions and the pivot ratio of the `m × n` structure matrix.
+#[inline(never)]
+fn redundant(robot: &Robot, kin: &CableKinematics, wrench: &[f64; 6]) -> ([f64; MAX_CABLES], f64) {
+    let rows = balanced_rows(robot.kind);
+    let mut sys = WrenchSystem {
+        m: rows.len(),
+        n: kin.n,
+        w: [[0.0; MAX_CABLES]; MAX_ROWS],
+        wrench: [0.0; MAX_ROWS],
+    };
+    for j in 0..kin.n {
+        let e = kin.unit[j];
+        let m = e.cross(&kin.attach_world_m[j]);
+        let col = [e.x, e.y, e.z, m.x, m.y, m.z];
+        for (i, &r) in rows.iter().enumerate() {
+            sys.w[i][j] = col[r];
+        }
+    }
+    for (i, &r) in rows.iter().enumerate() {
+        sys.wrench[i] = wrench[r];
+    }
+    let ratio = tension_distribution::pivot_ratio(&sys);
+    if !(ratio >= SINGULAR_PIVOT_RATIO) {
+        return ([f64::NAN; MAX_CABLES], ratio);
+    }
+    match tension_distribution::max_margin(&sys, robot.max_tension_n) {
+        Some(f) => (f, ratio),
+        None => ([f64::NAN; MAX_CABLES], 0.0),
+    }
+}
+
 /// Cable tensions that produce `motion` (inverse dynamics, Eqs. 2.5, 3.6, 4.4–4.8).
+///
+/// With as many cables as degrees of freedom (the thesis' robots) the
+/// solution is unique. With more (`n > m`, beyond the thesis) it is the
+/// max-margin distribution of [`crate::tension_distribution`]: the largest
+/// smallest tension within `robot.max_tension_n`.
 #[inline(always)]
 pub fn tensions(
     robot: &Robot,
@@ -172,22 +242,12 @@ pub fn tensions(
         tension_n: [0.0; MAX_CABLES],
         pivot_ratio: 0.0,
     };
-    match robot.kind {
-        PlatformKind::PointMass => {
-            let (x, r) = solve::<3>(kin, &wrench, |c| [c[0], c[1], c[2]]);
-            out.tension_n[..3].copy_from_slice(&x);
-            out.pivot_ratio = r;
-        }
-        PlatformKind::Planar => {
-            let (x, r) = solve::<3>(kin, &wrench, |c| [c[0], c[1], c[5]]);
-            out.tension_n[..3].copy_from_slice(&x);
-            out.pivot_ratio = r;
-        }
-        PlatformKind::Rigid => {
-            let (x, r) = solve::<6>(kin, &wrench, |c| *c);
-            out.tension_n.copy_from_slice(&x);
-            out.pivot_ratio = r;
-        }
+    if kin.n > robot.kind.dof() {
+        let (f, r) = redundant(robot, kin, &wrench);
+        out.tension_n = f;
+        out.pivot_ratio = r;
+    } else {
+        square(robot, kin, &wrench, &mut out);
     }
     if !(out.pivot_ratio >= SINGULAR_PIVOT_RATIO)
         || out.tension_n[..out.n].iter().any(|f| !f.is_finite())

@@ -8,6 +8,7 @@
 //! | pose and rates | [`motion`] | Sec. 1.5 |
 //! | cable vectors, lengths, rates | [`kinematics`] | Eqs. 2.5, 4.1 |
 //! | inverse dynamics `M k = γ` | [`dynamics`] | Eqs. 2.5, 3.4–3.7, 4.2–4.8 |
+//! | tension distribution of redundant robots (n > m, max-margin LP) | [`tension_distribution`] | beyond the thesis |
 //! | equivalent springs, ω_n | [`equivalent_spring`] | Eqs. 2.7–2.17, 4.22–4.31 |
 //! | unit quaternions, modified SLERP, ω = 2Eᵀq̇ | [`quat`] | Eqs. 6.9–6.22, 6.37–6.40, 6.45 |
 //! | basis motions s₁, s₂, recursion | [`basis`] | Eqs. 5.9–5.22, Table 5.1 |
@@ -35,6 +36,7 @@ pub mod region;
 pub mod robot;
 pub mod sim;
 pub mod static_workspace;
+pub mod tension_distribution;
 pub mod trajectory;
 pub mod transition_search;
 pub mod winch;

@@ -16,8 +16,11 @@ use thiserror::Error;
 /// Standard gravity used by the thesis (ω_n = √(9.81/1.2) = 2.8592 rad/s, Sec. 2.3.3).
 pub const THESIS_GRAVITY_MPS2: f64 = 9.81;
 
-/// Largest cable count any platform kind uses (the 6-DOF robot).
-pub const MAX_CABLES: usize = 6;
+/// Largest cable count of any robot: the degrees of freedom plus up to two
+/// redundant cables for a 6-DOF platform (e.g. the common 8-cable designs),
+/// up to five for a 3-DOF one (sizes the per-cable arrays everywhere,
+/// including the real-time frames, `docs/protocol.md`).
+pub const MAX_CABLES: usize = 8;
 
 /// The kind of moving platform, which fixes its degrees of freedom and cable count.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -31,8 +34,9 @@ pub enum PlatformKind {
 }
 
 impl PlatformKind {
-    /// Degrees of freedom, which is also the number of cables of a fully
-    /// actuated robot of this kind (the structure matrix must be square).
+    /// Degrees of freedom: the number of cables of a fully actuated robot
+    /// of this kind and the least any robot of the kind needs; more cables
+    /// (up to [`MAX_CABLES`]) make it redundantly actuated.
     pub fn dof(self) -> usize {
         match self {
             PlatformKind::PointMass | PlatformKind::Planar => 3,
@@ -80,10 +84,11 @@ pub struct Robot {
 pub enum RobotError {
     #[error("mass must be positive and finite, got {mass_kg} kg")]
     Mass { mass_kg: f64 },
-    #[error("a {kind} platform needs exactly {expected} cables, got {got}")]
+    #[error("a {kind} platform needs {min} to {max} cables, got {got}")]
     CableCount {
         kind: &'static str,
-        expected: usize,
+        min: usize,
+        max: usize,
         got: usize,
     },
     #[error("inertia tensor must be symmetric positive definite")]
@@ -115,10 +120,11 @@ impl Robot {
         if !(mass_kg.is_finite() && mass_kg > 0.0) {
             return Err(RobotError::Mass { mass_kg });
         }
-        if cables.len() != kind.dof() {
+        if !(kind.dof()..=MAX_CABLES).contains(&cables.len()) {
             return Err(RobotError::CableCount {
                 kind: kind.name(),
-                expected: kind.dof(),
+                min: kind.dof(),
+                max: MAX_CABLES,
                 got: cables.len(),
             });
         }
