@@ -47,9 +47,10 @@ enum Command {
     /// Regions for the target after point N of a point-to-point spec (thesis
     /// Sec. 5.5.1, 6.4.2): where the next target can be reached in one leg,
     /// and where an intermediate point before the spec's next target may go.
-    /// Point mass: exact polygons (attainable.csv, intermediate.csv,
-    /// intersection.csv, region.svg); rigid platform: a screened grid
-    /// (grid.csv). Both write region.json.
+    /// Three-cable point mass: exact polygons (attainable.csv,
+    /// intermediate.csv, intersection.csv, region.svg); rigid platform or
+    /// redundant robot (more cables than DOF): a screened grid (grid.csv).
+    /// Both write region.json.
     Region {
         /// A spec with a `point_to_point` trajectory.
         spec: PathBuf,
@@ -62,8 +63,8 @@ enum Command {
         /// Height of the next point [m] (default: the spec's next target).
         #[arg(long, allow_negative_numbers = true)]
         z: Option<f64>,
-        /// Grid axes for rigid platforms, comma-separated from x, y, z, tilt,
-        /// azimuth, torsion (default x,y,tilt; unset azimuth follows the position).
+        /// Grid axes, comma-separated from x, y, z, tilt, azimuth, torsion
+        /// (default x,y,tilt; x,y for a point mass; unset azimuth follows the position).
         #[arg(long, value_delimiter = ',')]
         axes: Vec<String>,
         /// Candidates per grid axis, comma-separated (default: the spec's `search.grid`).

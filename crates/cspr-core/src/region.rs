@@ -37,6 +37,12 @@ pub enum RegionError {
     /// constraints are not linear in the unknown point: use a grid).
     #[error("exact polygon regions are for point-mass robots; use a grid for a {0} platform")]
     NotPointMass(&'static str),
+    /// Cramer's rule (Eqs. 5.6–5.7, 5.35) needs exactly three cables: with
+    /// more, `f ≥ 0` for some distribution is not a half-plane in `C`.
+    #[error(
+        "exact polygon regions need exactly 3 cables (Eq. 5.35 uses Cramer's rule on a square structure matrix); this robot has {cables}: use a grid"
+    )]
+    Redundant { cables: usize },
 }
 
 /// A convex polygon in the horizontal plane, vertices counter-clockwise.
@@ -243,6 +249,11 @@ pub fn exact_region(
 ) -> Result<Polygon, RegionError> {
     if robot.kind != PlatformKind::PointMass {
         return Err(RegionError::NotPointMass(robot.kind.name()));
+    }
+    if robot.cables.len() != 3 {
+        return Err(RegionError::Redundant {
+            cables: robot.cables.len(),
+        });
     }
     // The sign of det A well below the anchors (it holds wherever the
     // platform is below the anchors' plane).

@@ -4,13 +4,16 @@
 //! The history is planned first (points `1..=N`, with the spec's automatic
 //! intermediate points), which fixes the previous point and the
 //! acceleration carried in. Then:
-//! - point mass: exact polygons at height `z` ([`cspr_core::region`]): the
+//! - point mass with three cables: exact polygons at height `z` ([`cspr_core::region`]): the
 //!   attainable region of the next target, and, when the spec has a target
 //!   `N + 1`, the feasible region of an intermediate point before it
 //!   (Eq. 5.28) and its intersection with the attainable region;
 //! - rigid platform: a grid over two or three chosen coordinates (default
 //!   `x, y, θ` at height `z`, tilt axis along the position and no torsion,
-//!   Sec. 6.4.2), each candidate's legs screened in parallel.
+//!   Sec. 6.4.2), each candidate's legs screened in parallel; the same grid
+//!   (default `x, y`) for a redundant point mass (more than three cables),
+//!   whose feasible set is not cut by half-planes (Eq. 5.35 needs Cramer's
+//!   rule on a square structure matrix).
 
 use crate::plots::{Region, regions_svg};
 use crate::point_to_point::{linspace, plan_legs, search_window, searched_orientation};
@@ -73,7 +76,8 @@ pub struct RegionRequest {
     pub after: usize,
     /// Height of the next point; default: the spec's target `N + 1`, else point `N`.
     pub z_m: Option<f64>,
-    /// Grid axes (rigid platforms): default `x, y, tilt`.
+    /// Grid axes (rigid platforms and redundant point masses): default
+    /// `x, y, tilt` (`x, y` for a point mass).
     pub axes: Vec<Axis>,
     /// Candidates per axis; default: the spec's `search.grid`.
     pub grid: Option<Vec<usize>>,
@@ -344,7 +348,9 @@ pub fn regions(
         "screen_sample_rate_hz": opts.sample_rate_hz,
     });
     let mut files: Vec<(String, Vec<u8>)> = Vec::new();
-    if robot.kind == PlatformKind::PointMass {
+    // Exact polygons need the square structure matrix of a 3-cable point
+    // mass (Eq. 5.35); redundant point masses are screened on a grid.
+    if robot.kind == PlatformKind::PointMass && robot.cables.len() == 3 {
         let w_in = omega(robot, h.from.position_m.z, z)?;
         let (wx, wy) = search_window(robot);
         let pad = (wx[1] - wx[0]) * 2.0;
@@ -424,7 +430,9 @@ pub fn regions(
             .map_err(|e| request_error(format!("drawing region.svg: {e}")))?;
         files.push(("region.svg".into(), svg.into_bytes()));
     } else {
-        let axes = if req.axes.is_empty() {
+        let axes = if req.axes.is_empty() && robot.kind == PlatformKind::PointMass {
+            vec![Axis::X, Axis::Y]
+        } else if req.axes.is_empty() {
             vec![Axis::X, Axis::Y, Axis::Tilt]
         } else {
             req.axes.clone()

@@ -3,7 +3,7 @@
 //! every error naming its JSON path and the fix.
 
 use cspr_core::blend::Blend;
-use cspr_core::robot::{Cable, PlatformKind, Robot, RobotError};
+use cspr_core::robot::{Cable, MAX_CABLES, PlatformKind, Robot, RobotError};
 use cspr_core::trajectory::pendulum::PendulumStart;
 use cspr_core::winch::WinchModel;
 use cspr_core::{Pose, quat};
@@ -121,14 +121,18 @@ pub(crate) struct RawPreset {
     winches: Option<Vec<RawWinch>>,
 }
 
-/// A robot described in full: as many cables as degrees of freedom (3, 3, 6).
+/// A robot described in full: at least as many cables as degrees of freedom
+/// (3, 3, 6) and at most 8; more cables than degrees of freedom make it
+/// redundantly actuated (tensions from the max-margin distribution).
 #[derive(Debug, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
 #[schemars(rename = "CustomRobot")]
 pub(crate) struct RawRobot {
     platform: RawPlatform,
-    /// One entry per cable, numbered from 1.
-    #[schemars(length(min = 3, max = 6))]
+    /// One entry per cable, numbered from 1: at least one per degree of
+    /// freedom (3 for point masses and planar platforms, 6 for rigid ones),
+    /// at most 8.
+    #[schemars(length(min = 3, max = 8))]
     cables: Vec<RawCable>,
     /// Largest admissible cable tension [N] (default unlimited).
     #[serde(default)]
@@ -762,13 +766,22 @@ fn custom_robot(raw: RawRobot, path: &str) -> Result<Robot, SpecError> {
         mass,
     )?;
     let cpath = join(path, "cables");
-    if raw.cables.len() != kind.dof() {
+    if raw.cables.len() < kind.dof() {
         return err(
             cpath,
             format!(
-                "a {} platform needs exactly {} cables (one per degree of freedom), got {}",
+                "a {} platform needs at least {} cables (one per degree of freedom), got {}; add cables",
                 kind.name(),
                 kind.dof(),
+                raw.cables.len()
+            ),
+        );
+    }
+    if raw.cables.len() > MAX_CABLES {
+        return err(
+            cpath,
+            format!(
+                "at most {MAX_CABLES} cables are supported, got {}; remove cables",
                 raw.cables.len()
             ),
         );
@@ -1578,6 +1591,37 @@ mod tests {
         let mut v = base();
         v["trajectory"]["cycles"] = json!("three");
         assert_eq!(check(v).unwrap_err().path, "trajectory.cycles");
+    }
+
+    /// A point-mass robot with `n` cables on a circle of radius 1 m at z = 0.
+    fn point_mass_with(n: usize) -> Value {
+        let cables: Vec<Value> = (0..n)
+            .map(|j| {
+                let a = std::f64::consts::TAU * j as f64 / n as f64;
+                json!({"base": [a.cos(), a.sin(), 0.0]})
+            })
+            .collect();
+        json!({"robot": {"platform": {"type": "point_mass", "mass_kg": 1.0}, "cables": cables},
+            "trajectory": {"type": "periodic", "center": [0, 0, -1], "sin": [0.1, 0, 0]}})
+    }
+
+    #[test]
+    fn redundant_cable_counts_are_accepted_within_limits() {
+        for n in [3, 4, 8] {
+            assert_eq!(check(point_mass_with(n)).unwrap().robot.cables.len(), n);
+        }
+        let e = check(point_mass_with(2)).unwrap_err();
+        assert_eq!(e.path, "robot.cables");
+        assert!(e.message.contains("at least 3"), "{e}");
+        let e = check(point_mass_with(9)).unwrap_err();
+        assert_eq!(e.path, "robot.cables");
+        assert!(e.message.contains("at most 8"), "{e}");
+        // A rigid platform needs six.
+        let mut v = point_mass_with(5);
+        v["robot"]["platform"] =
+            json!({"type": "rigid", "mass_kg": 1.0, "inertia_kgm2": [0.1, 0.1, 0.1]});
+        let e = check(v).unwrap_err();
+        assert!(e.message.contains("at least 6"), "{e}");
     }
 
     #[test]

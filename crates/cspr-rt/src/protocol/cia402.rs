@@ -1,6 +1,6 @@
 //! CANopen (CiA 301) frames and the CiA 402 drive state machine for
 //! cyclic synchronous position (mode of operation 8). Node IDs are the
-//! cable numbers (1…6). PDO mapping used (the common CSP default, see
+//! cable numbers (1…8). PDO mapping used (the common CSP default, see
 //! `docs/protocol.md`):
 //!
 //! - RPDO1 `0x200 + node`: controlword `0x6040` (u16) + target position `0x607A` (i32);

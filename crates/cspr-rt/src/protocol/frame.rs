@@ -21,7 +21,8 @@ pub mod kind {
     pub const STATUS: u8 = 0x81;
 }
 
-/// Largest raw message (a 6-winch setpoint: 2 + 4 + 8 + 2 + 6·8 + 2 = 66 bytes).
+/// Largest raw message (an 8-winch setpoint, [`MAX_CABLES`] = 8:
+/// 2 + 4 + 8 + 2 + 8·8 + 2 = 82 bytes; 84 on the wire).
 pub const MAX_RAW: usize = 2 + 4 + 8 + 2 + MAX_CABLES * 8 + 2;
 /// Largest frame on the wire (COBS + delimiter).
 pub const MAX_FRAME: usize = cobs::max_encoded_len(MAX_RAW) + 1;
@@ -259,16 +260,16 @@ mod tests {
 
     fn arb_message() -> impl Strategy<Value = Message> {
         prop_oneof![
-            (1usize..=6, any::<u32>(), any::<i32>())
+            (1usize..=MAX_CABLES, any::<u32>(), any::<i32>())
                 .prop_map(|(n, s, b)| Message::Setpoint(setpoint(n, s, b))),
-            (0u8..=6).prop_map(|n| Message::Hello { n }),
+            (0u8..=MAX_CABLES as u8).prop_map(|n| Message::Hello { n }),
             any::<u32>().prop_map(|seq| Message::Bye { seq }),
             (
-                1usize..=6,
+                1usize..=MAX_CABLES,
                 any::<u32>(),
                 any::<u64>(),
-                any::<[i32; 6]>(),
-                any::<[u8; 6]>()
+                any::<[i32; MAX_CABLES]>(),
+                any::<[u8; MAX_CABLES]>()
             )
                 .prop_map(|(n, ack_seq, t_us, mut position, mut faults)| {
                     position[n..].fill(0);
@@ -291,9 +292,11 @@ mod tests {
     }
 
     #[test]
-    fn six_cable_setpoint_fits() {
-        let f = frame(&Message::Setpoint(setpoint(6, 7, i32::MAX)));
+    fn eight_cable_setpoint_fits() {
+        assert_eq!((MAX_RAW, MAX_FRAME), (82, 84));
+        let f = frame(&Message::Setpoint(setpoint(8, 7, i32::MAX)));
         assert!(f.len() <= MAX_FRAME);
+        assert!(matches!(decode(&f[..f.len() - 1]), Ok(Message::Setpoint(sp)) if sp.n == 8));
         assert_eq!(*f.last().unwrap(), 0);
         assert!(!f[..f.len() - 1].contains(&0));
     }

@@ -1,0 +1,364 @@
+//! Redundantly actuated robots (more cables than degrees of freedom; beyond
+//! the thesis), through the public API:
+//! - forward simulation: a 4-cable point mass, a 4-cable planar body and an
+//!   8-cable rigid body driven by the max-margin tensions follow the plan;
+//! - inverse dynamics reproduces the wrench (property test, all three kinds);
+//! - the max-margin distribution is no worse than any other: not than the
+//!   equivalent springs `k_j ρ_j(t)` of a natural motion, which are an exact
+//!   distribution (the guarantee argument of Sec. 2.3.2 for redundant robots);
+//! - equivalent springs: with anchors in one plane `Σ k_j = −m g / z_s`;
+//! - verification: the minimum tension found by the adaptive scan agrees
+//!   with dense brute-force sampling despite the distribution's kinks;
+//! - static workspace: a pose outside any three anchors' triangle holds.
+
+use cspr_core::dynamics::{cable_wrench, inverse_dynamics, is_statically_feasible};
+use cspr_core::equivalent_spring::at_equilibrium;
+use cspr_core::feasibility::{VerifyOptions, verify};
+use cspr_core::robot::{Cable, MAX_CABLES, PlatformKind};
+use cspr_core::sim::{BodyState, rk4_step};
+use cspr_core::trajectory::{Periodic, Trajectory, periodic};
+use cspr_core::{Motion, Pose, Robot, quat};
+use cspr_suite::{TumblingMotion, unit_quaternion};
+use nalgebra::{Matrix3, UnitQuaternion, Vector3};
+use proptest::prelude::*;
+
+/// Four anchors at the corners of a 2 m square, at three heights
+/// (`examples/4cable-point-mass-circle.json`).
+fn skycam(heights: [f64; 4]) -> Robot {
+    let corners = [[1.0, 1.0], [-1.0, 1.0], [-1.0, -1.0], [1.0, -1.0]];
+    let cables = (0..4)
+        .map(|j| Cable {
+            base_m: Vector3::new(corners[j][0], corners[j][1], heights[j]),
+            attach_m: Vector3::zeros(),
+        })
+        .collect();
+    Robot::new(
+        PlatformKind::PointMass,
+        1.0,
+        Matrix3::zeros(),
+        cables,
+        Robot::default_gravity(PlatformKind::PointMass),
+        f64::INFINITY,
+    )
+    .unwrap()
+}
+
+/// A planar body (Ch. 3 plane, `x` down) hanging from four anchors.
+fn planar4() -> Robot {
+    let cable = |b: f64, a: f64| Cable {
+        base_m: Vector3::new(0.0, b, 0.0),
+        attach_m: Vector3::new(0.0, a, 0.0),
+    };
+    Robot::new(
+        PlatformKind::Planar,
+        1.0,
+        Matrix3::from_diagonal(&Vector3::new(0.0, 0.0, 0.02)),
+        vec![
+            cable(-1.0, -0.2),
+            cable(-0.4, 0.2),
+            cable(0.4, -0.2),
+            cable(1.0, 0.2),
+        ],
+        Robot::default_gravity(PlatformKind::Planar),
+        f64::INFINITY,
+    )
+    .unwrap()
+}
+
+/// An 8-cable spatial platform: anchors on a circle of radius 1 m at
+/// `z = 0`, attachments on a square of half-side 0.1 m, cables crossed.
+fn rigid8() -> Robot {
+    let cables = (0..8)
+        .map(|j| {
+            let b = std::f64::consts::FRAC_PI_4 * j as f64 + std::f64::consts::PI / 8.0;
+            let corner = [[0.1, 0.1], [-0.1, 0.1], [-0.1, -0.1], [0.1, -0.1]][((j + 1) / 2) % 4];
+            Cable {
+                base_m: Vector3::new(b.cos(), b.sin(), 0.0),
+                attach_m: Vector3::new(corner[0], corner[1], 0.05 * (j % 2) as f64),
+            }
+        })
+        .collect();
+    Robot::new(
+        PlatformKind::Rigid,
+        2.0,
+        Matrix3::from_diagonal(&Vector3::new(0.01, 0.01, 0.015)),
+        cables,
+        Robot::default_gravity(PlatformKind::Rigid),
+        f64::INFINITY,
+    )
+    .unwrap()
+}
+
+/// Largest position and orientation errors of `robot` simulated under the
+/// planned tensions of `traj`.
+fn track(robot: &Robot, traj: &dyn Trajectory, t_end: f64, h: f64) -> (f64, f64) {
+    let tension_at = |t: f64| -> [f64; MAX_CABLES] {
+        inverse_dynamics(robot, &traj.motion(t))
+            .expect("plan is regular")
+            .1
+            .tension_n
+    };
+    let mut s = BodyState::from_motion(&traj.motion(0.0));
+    let (mut e_pos, mut e_rot) = (0.0f64, 0.0f64);
+    for i in 0..(t_end / h).round() as usize {
+        let t = i as f64 * h;
+        s = rk4_step(robot, &s, t, h, &tension_at);
+        let want = traj.motion(t + h).pose;
+        e_pos = e_pos.max((s.position_m - want.position_m).norm());
+        e_rot = e_rot.max(s.orientation.angle_to(&want.orientation));
+    }
+    (e_pos, e_rot)
+}
+
+/// The natural circle of the example: ω from the equivalent springs of the
+/// max-margin distribution at the centre.
+fn natural_circle(robot: &Robot, radius_m: f64) -> Periodic {
+    let center = Vector3::new(0.0, 0.0, -1.5);
+    let springs = at_equilibrium(robot, &Pose::at(center)).unwrap();
+    let (c, s) = periodic::circle(&Vector3::z(), radius_m);
+    Periodic {
+        center_m: center,
+        cos_m: c,
+        sin_m: s,
+        omega_rps: springs.omega_n_rps,
+        cycles: 1.0,
+        orientation: UnitQuaternion::identity(),
+    }
+}
+
+#[test]
+fn four_cable_point_mass_follows_natural_circle() {
+    let robot = skycam([0.0, 0.2, 0.0, -0.1]);
+    let traj = natural_circle(&robot, 1.3);
+    let (e_pos, _) = track(&robot, &traj, traj.duration_s(), 1e-3);
+    assert!(e_pos < 1e-6, "position error {e_pos} m");
+}
+
+#[test]
+fn four_cable_planar_body_follows_tilted_translation() {
+    let robot = planar4();
+    let traj = Periodic {
+        center_m: Vector3::new(1.2, 0.1, 0.0),
+        cos_m: Vector3::new(0.2, 0.0, 0.0),
+        sin_m: Vector3::new(0.0, 0.6, 0.0),
+        omega_rps: 2.0,
+        cycles: 1.0,
+        orientation: quat::planar(0.2),
+    };
+    let (e_pos, e_rot) = track(&robot, &traj, traj.duration_s(), 1e-3);
+    assert!(
+        e_pos < 1e-6 && e_rot < 1e-6,
+        "errors {e_pos} m, {e_rot} rad"
+    );
+}
+
+#[test]
+fn eight_cable_rigid_body_follows_tumbling_motion() {
+    let robot = rigid8();
+    let traj = TumblingMotion {
+        center_m: Vector3::new(0.05, 0.0, -1.2),
+        amplitude_m: Vector3::new(0.2, 0.15, 0.1),
+        omega_rps: 1.5,
+        q0: quat::from_tilt_torsion(0.3, 0.2, -0.1),
+        u1: Vector3::new(1.0, 0.5, 0.2).normalize(),
+        u2: Vector3::new(-0.3, 0.2, 1.0).normalize(),
+        alpha_amp_rad: 0.3,
+        beta_amp_rad: 0.2,
+        duration_s: 2.0,
+    };
+    let (e_pos, e_rot) = track(&robot, &traj, traj.duration_s, 5e-4);
+    assert!(
+        e_pos < 1e-6 && e_rot < 1e-6,
+        "errors {e_pos} m, {e_rot} rad"
+    );
+}
+
+/// The equivalent springs of the equilibrium distribution, kept constant,
+/// give the exact tensions `k_j ρ_j(t)` of the natural motion (the linear
+/// system of Sec. 2.3.2 holds for any equilibrium distribution of a point
+/// mass), all positive; the max-margin distribution's smallest tension is
+/// never below theirs.
+#[test]
+fn max_margin_is_no_worse_than_the_natural_springs() {
+    let robot = skycam([0.0, 0.2, 0.0, -0.1]);
+    let traj = natural_circle(&robot, 1.3);
+    let springs = at_equilibrium(&robot, &Pose::at(traj.center_m)).unwrap();
+    assert!(springs.is_linear());
+    for i in 0..200 {
+        let m = traj.motion(traj.duration_s() * i as f64 / 200.0);
+        let (kin, ten) = inverse_dynamics(&robot, &m).unwrap();
+        let spring_f: Vec<f64> = (0..4)
+            .map(|j| springs.stiffness_npm[j] * kin.length_m[j])
+            .collect();
+        let (force, _) = cable_wrench(&kin, &spring_f);
+        let want = (m.acceleration_mps2 - robot.gravity_mps2) * robot.mass_kg;
+        assert!((force - want).norm() < 1e-9, "springs miss the wrench");
+        let spring_min = spring_f.iter().copied().fold(f64::INFINITY, f64::min);
+        assert!(spring_min > 0.0);
+        assert!(
+            ten.min().1 >= spring_min - 1e-9,
+            "{} < {spring_min}",
+            ten.min().1
+        );
+    }
+}
+
+/// With the anchors in one plane `z = 0` every equilibrium distribution has
+/// `Σ k_j = −m g / z_s` (Eq. 2.14), so `ω_n² = −g/z_s` as for three cables.
+#[test]
+fn anchors_in_one_plane_keep_the_thesis_frequency() {
+    let robot = skycam([0.0; 4]);
+    for p in [
+        Vector3::new(0.0, 0.0, -1.5),
+        Vector3::new(0.4, -0.3, -1.1),
+        Vector3::new(-0.7, 0.6, -2.0),
+    ] {
+        let s = at_equilibrium(&robot, &Pose::at(p)).unwrap();
+        assert!((s.omega_n_rps.powi(2) - 9.81 / -p.z).abs() < 1e-10);
+        assert!((s.total_npm - robot.mass_kg * s.omega_n_rps.powi(2)).abs() < 1e-12);
+    }
+}
+
+/// Min tension of the adaptive verification against brute force at 100 kHz
+/// (the max-margin tensions have kinks where the active cables change).
+#[test]
+fn verification_minimum_matches_dense_sampling() {
+    let robot = skycam([0.0, 0.2, 0.0, -0.1]);
+    let traj = natural_circle(&robot, 1.3);
+    let v = verify(
+        &robot,
+        &traj,
+        &VerifyOptions {
+            sample_rate_hz: 100.0,
+            min_tension_n: 0.0,
+        },
+        |_| {},
+    );
+    let steps = (traj.duration_s() * 1e5) as usize;
+    let dt = traj.duration_s() / steps as f64;
+    let (mut lo, mut hi, mut step_max) = (f64::INFINITY, f64::NEG_INFINITY, 0.0f64);
+    let mut prev: Option<[f64; MAX_CABLES]> = None;
+    for i in 0..=steps {
+        let (_, ten) = inverse_dynamics(&robot, &traj.motion(dt * i as f64)).unwrap();
+        lo = lo.min(ten.min().1);
+        hi = hi.max(ten.max().1);
+        if let Some(p) = prev {
+            for j in 0..4 {
+                step_max = step_max.max((ten.tension_n[j] - p[j]).abs());
+            }
+        }
+        prev = Some(ten.tension_n);
+    }
+    assert!(v.feasible);
+    // Never beyond what sampling finds, and within its error (an extremum at
+    // a kink is missed by up to one step's change).
+    assert!(
+        v.min_tension.value_n <= lo + 1e-9,
+        "{} > {lo}",
+        v.min_tension.value_n
+    );
+    assert!(
+        lo - v.min_tension.value_n <= step_max,
+        "{} vs {lo}",
+        v.min_tension.value_n
+    );
+    assert!(
+        v.max_tension.value_n >= hi - 1e-9,
+        "{} < {hi}",
+        v.max_tension.value_n
+    );
+    assert!(
+        v.max_tension.value_n - hi <= step_max,
+        "{} vs {hi}",
+        v.max_tension.value_n
+    );
+    assert!(step_max < 1e-4, "dense sampling too coarse: {step_max}");
+}
+
+/// A finite upper limit shapes the distribution: where the max-margin
+/// tensions would exceed it but a distribution within it exists, the
+/// tensions respect it.
+#[test]
+fn upper_limit_is_respected_where_possible() {
+    let mut robot = skycam([0.0; 4]);
+    let p = Pose::at(Vector3::new(0.6, 0.5, -0.4));
+    let (_, free) = inverse_dynamics(&robot, &Motion::rest(p)).unwrap();
+    let (_, top) = free.max();
+    robot.max_tension_n = 0.9 * top;
+    let (kin, ten) = inverse_dynamics(&robot, &Motion::rest(p)).unwrap();
+    assert!(ten.max().1 <= robot.max_tension_n + 1e-9, "{:?}", ten);
+    assert!(ten.min().1 <= free.min().1 + 1e-9);
+    let (force, _) = cable_wrench(&kin, &ten.tension_n);
+    assert!((force + robot.gravity_mps2 * robot.mass_kg).norm() < 1e-9);
+}
+
+#[test]
+fn static_workspace_is_the_square_prism() {
+    let robot = skycam([0.0; 4]);
+    // Outside the triangle of anchors 1–3 (beyond their diagonal), inside the square.
+    for p in [[0.8, -0.8], [-0.9, 0.9], [0.95, 0.95], [0.0, 0.0]] {
+        assert!(is_statically_feasible(
+            &robot,
+            &Pose::at(Vector3::new(p[0], p[1], -1.0)),
+            1e-6
+        ));
+    }
+    for p in [[1.05, 0.0], [0.0, -1.1], [1.2, 1.2]] {
+        assert!(!is_statically_feasible(
+            &robot,
+            &Pose::at(Vector3::new(p[0], p[1], -1.0)),
+            0.0
+        ));
+    }
+}
+
+proptest! {
+    /// Inverse dynamics reproduces the wrench for every redundant kind.
+    #[test]
+    fn redundant_inverse_dynamics_reproduces_the_wrench(
+        kind in 0usize..3,
+        q in unit_quaternion(),
+        p in (-0.3..0.3f64, -0.3..0.3f64, -1.8..-0.8f64),
+        a in (-3.0..3.0f64, -3.0..3.0f64, -3.0..3.0f64),
+        w in (-2.0..2.0f64, -2.0..2.0f64, -2.0..2.0f64),
+        dw in (-5.0..5.0f64, -5.0..5.0f64, -5.0..5.0f64),
+    ) {
+        let (robot, pose) = match kind {
+            0 => (skycam([0.0, 0.2, 0.0, -0.1]), Pose::at(Vector3::new(p.0, p.1, p.2))),
+            1 => (planar4(), Pose { position_m: Vector3::new(-p.2, p.0, 0.0), orientation: quat::planar(p.1) }),
+            _ => (rigid8(), Pose { position_m: Vector3::new(p.0, p.1, p.2), orientation: q }),
+        };
+        let mut m = Motion::rest(pose);
+        m.acceleration_mps2 = Vector3::new(a.0, a.1, a.2);
+        match robot.kind {
+            PlatformKind::PointMass => {}
+            PlatformKind::Planar => {
+                m.acceleration_mps2.z = 0.0;
+                m.angular_velocity_rps = Vector3::new(0.0, 0.0, w.2);
+                m.angular_acceleration_rps2 = Vector3::new(0.0, 0.0, dw.2);
+            }
+            PlatformKind::Rigid => {
+                m.angular_velocity_rps = Vector3::new(w.0, w.1, w.2);
+                m.angular_acceleration_rps2 = Vector3::new(dw.0, dw.1, dw.2);
+            }
+        }
+        let Ok((kin, ten)) = inverse_dynamics(&robot, &m) else { return Ok(()) };
+        let (force, moment) = cable_wrench(&kin, &ten.tension_n);
+        let i = robot.inertia_kgm2;
+        let (wv, dwv) = (m.angular_velocity_rps, m.angular_acceleration_rps2);
+        let want_force = (m.acceleration_mps2 - robot.gravity_mps2) * robot.mass_kg;
+        let scale = 1.0 + ten.tension_n[..ten.n].iter().fold(0.0f64, |a, f| a.max(f.abs()));
+        prop_assert!((force - want_force).norm() < 1e-9 * scale, "force {force} vs {want_force}");
+        match robot.kind {
+            PlatformKind::PointMass => {}
+            PlatformKind::Planar => {
+                let want = i[(2, 2)] * dwv.z;
+                prop_assert!((moment.z - want).abs() < 1e-9 * scale);
+            }
+            PlatformKind::Rigid => {
+                let want = pose.orientation * (i * dwv + wv.cross(&(i * wv)));
+                prop_assert!((moment - want).norm() < 1e-9 * scale);
+            }
+        }
+    }
+}
