@@ -1,12 +1,14 @@
 //! Hot paths of planning: one sample (evaluate + inverse kinematics +
-//! inverse dynamics) for the 3-DOF and 6-DOF prototypes, and whole
-//! trajectory verification at 1 kHz.
+//! inverse dynamics) for the 3-DOF and 6-DOF prototypes and for redundant
+//! robots (4-cable point mass, 8-cable rigid platform: the max-margin LP),
+//! and whole trajectory verification at 1 kHz.
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use cspr_core::dynamics::inverse_dynamics;
 use cspr_core::feasibility::{VerifyOptions, verify};
 use cspr_core::trajectory::{Periodic, Trajectory, periodic};
 use cspr_core::{Robot, quat};
+use cspr_suite::{rigid8, skycam};
 use nalgebra::{UnitQuaternion, Vector3};
 use std::hint::black_box;
 
@@ -33,12 +35,30 @@ fn ellipse_6dof() -> Periodic {
     }
 }
 
-fn per_sample(c: &mut Criterion) {
-    let mut g = c.benchmark_group("sample");
-    for (name, robot, traj) in [
+fn circle_4cable() -> Periodic {
+    let (c, s) = periodic::circle(&Vector3::z(), 1.3);
+    Periodic {
+        center_m: Vector3::new(0.0, 0.0, -1.5),
+        cos_m: c,
+        sin_m: s,
+        omega_rps: 2.5359,
+        cycles: 3.0,
+        orientation: UnitQuaternion::identity(),
+    }
+}
+
+fn cases() -> [(&'static str, Robot, Periodic); 4] {
+    [
         ("3dof", Robot::laval_3dof(), ellipse_3dof()),
         ("6dof", Robot::laval_6dof(0.035), ellipse_6dof()),
-    ] {
+        ("4cable", skycam([0.0, 0.2, 0.0, -0.1]), circle_4cable()),
+        ("8cable", rigid8(), ellipse_6dof()),
+    ]
+}
+
+fn per_sample(c: &mut Criterion) {
+    let mut g = c.benchmark_group("sample");
+    for (name, robot, traj) in cases() {
         let mut t = 0.0;
         g.bench_function(format!("evaluate+ik+id/{name}"), |b| {
             b.iter(|| {
@@ -62,10 +82,7 @@ fn whole_trajectory(c: &mut Criterion) {
         sample_rate_hz: 1000.0,
         min_tension_n: 0.0,
     };
-    for (name, robot, traj) in [
-        ("3dof", Robot::laval_3dof(), ellipse_3dof()),
-        ("6dof", Robot::laval_6dof(0.035), ellipse_6dof()),
-    ] {
+    for (name, robot, traj) in cases() {
         g.bench_function(format!("1kHz/{name}"), |b| {
             b.iter(|| black_box(verify(&robot, &traj, &opts, |_| {}).feasible))
         });

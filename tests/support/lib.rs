@@ -1,10 +1,12 @@
 //! Shared helpers for the workspace tests and benches: proptest strategies
 //! and test-only trajectories with known closed-form derivatives.
 
+use cspr_core::Robot;
 use cspr_core::motion::{Motion, Pose, Seconds};
 use cspr_core::quat;
+use cspr_core::robot::{Cable, PlatformKind};
 use cspr_core::trajectory::{Segment, Trajectory};
-use nalgebra::{Quaternion, UnitQuaternion, Vector3};
+use nalgebra::{Matrix3, Quaternion, UnitQuaternion, Vector3};
 use proptest::prelude::*;
 
 /// Uniform-ish random unit quaternions.
@@ -85,4 +87,49 @@ impl Trajectory for TumblingMotion {
             duration_s: self.duration_s,
         }]
     }
+}
+
+/// Four anchors at the corners of a 2 m square, at three heights
+/// (`examples/4cable-point-mass-circle.json`).
+pub fn skycam(heights: [f64; 4]) -> Robot {
+    let corners = [[1.0, 1.0], [-1.0, 1.0], [-1.0, -1.0], [1.0, -1.0]];
+    let cables = (0..4)
+        .map(|j| Cable {
+            base_m: Vector3::new(corners[j][0], corners[j][1], heights[j]),
+            attach_m: Vector3::zeros(),
+        })
+        .collect();
+    Robot::new(
+        PlatformKind::PointMass,
+        1.0,
+        Matrix3::zeros(),
+        cables,
+        Robot::default_gravity(PlatformKind::PointMass),
+        f64::INFINITY,
+    )
+    .unwrap()
+}
+
+/// An 8-cable spatial platform: anchors on a circle of radius 1 m at
+/// `z = 0`, attachments on a square of half-side 0.1 m, cables crossed.
+pub fn rigid8() -> Robot {
+    let cables = (0..8)
+        .map(|j| {
+            let b = std::f64::consts::FRAC_PI_4 * j as f64 + std::f64::consts::PI / 8.0;
+            let corner = [[0.1, 0.1], [-0.1, 0.1], [-0.1, -0.1], [0.1, -0.1]][j.div_ceil(2) % 4];
+            Cable {
+                base_m: Vector3::new(b.cos(), b.sin(), 0.0),
+                attach_m: Vector3::new(corner[0], corner[1], 0.05 * (j % 2) as f64),
+            }
+        })
+        .collect();
+    Robot::new(
+        PlatformKind::Rigid,
+        2.0,
+        Matrix3::from_diagonal(&Vector3::new(0.01, 0.01, 0.015)),
+        cables,
+        Robot::default_gravity(PlatformKind::Rigid),
+        f64::INFINITY,
+    )
+    .unwrap()
 }

@@ -8,6 +8,18 @@
 //! With those constant stiffnesses the translation obeys
 //! `m p̈_d + K p_d = 0` (2.10, 4.27) and `ω_n = √(K/m)` (2.13, 4.31),
 //! provided the coupling term vanishes: `Σ k_j Q a_j = 0` (4.23, 3.28).
+//!
+//! Redundant robots (more cables than degrees of freedom, beyond the
+//! thesis): the equilibrium stiffnesses are not unique. cspr takes those of
+//! the max-margin distribution ([`crate::tension_distribution`]) at the
+//! pose. With all anchors in one plane `z = 0` every equilibrium
+//! distribution has `K = −m g / z_s` (the vertical balance), so
+//! `ω_n² = −g/z_s` whatever the choice; with anchors at different heights
+//! `K`, hence `ω_n`, depends on it. The thesis' argument holds for the chosen
+//! distribution unchanged: constant springs `k_j > 0` with `Σ k_j Q a_j = 0`
+//! reproduce the natural motion with tensions `k_j ρ_j(t) > 0`, and the
+//! max-margin tensions used along the motion are never below those; so
+//! [`EquivalentSprings::is_linear`] is evaluated on the chosen `k_j`.
 
 use crate::dynamics::{Singular, static_tensions};
 use crate::motion::Pose;

@@ -1,7 +1,8 @@
 //! The static workspace: the poses the platform can hold at rest with every
 //! cable in tension (Sec. 2.3.2: the region where all equivalent stiffnesses
 //! `k_j > 0`, Riechel and Ebert-Uphoff 2004). Used to draw the workspace
-//! that dynamic trajectories leave.
+//! that dynamic trajectories leave. For a redundant robot a pose holds when
+//! some distribution does (the max-margin one of [`crate::dynamics::tensions`]).
 //!
 //! The region is traced on a plane by rays from an interior point, each ray
 //! cut at the boundary by bisection on [`is_statically_feasible`]. This is

@@ -26,13 +26,16 @@ use std::ops::Range;
 pub const MAX_PLOT_POINTS: usize = 2000;
 
 /// Cable colours (Tableau 10), cable `j` (from 0) is `CABLE_COLORS[j]`.
-pub const CABLE_COLORS: [RGBColor; 6] = [
+/// One per cable up to `MAX_CABLES` (grey is skipped: it is the anchors').
+pub const CABLE_COLORS: [RGBColor; cspr_core::robot::MAX_CABLES] = [
     RGBColor(31, 119, 180),
     RGBColor(255, 127, 14),
     RGBColor(44, 160, 44),
     RGBColor(214, 39, 40),
     RGBColor(148, 103, 189),
     RGBColor(140, 86, 75),
+    RGBColor(227, 119, 194),
+    RGBColor(188, 189, 34),
 ];
 /// Colours of the x, y, z components.
 const AXIS_COLORS: [RGBColor; 3] = [
