@@ -113,7 +113,7 @@ pub fn skycam(heights: [f64; 4]) -> Robot {
 /// An 8-cable spatial platform: anchors on a circle of radius 1 m at
 /// `z = 0`, attachments on a square of half-side 0.1 m, cables crossed.
 pub fn rigid8() -> Robot {
-    let cables = (0..8)
+    let cables = (0..8usize)
         .map(|j| {
             let b = std::f64::consts::FRAC_PI_4 * j as f64 + std::f64::consts::PI / 8.0;
             let corner = [[0.1, 0.1], [-0.1, 0.1], [-0.1, -0.1], [0.1, -0.1]][j.div_ceil(2) % 4];

@@ -326,6 +326,25 @@ fn region_grid_for_the_rigid_platform() {
     assert_eq!(csv.lines().count(), 8 * 8 * 3 + 1);
 }
 
+/// A redundant point mass (4 cables) has no exact polygons (Eq. 5.35 needs
+/// a square structure matrix): `cspr region` screens an x, y grid.
+#[test]
+fn region_grid_for_the_redundant_point_mass() {
+    let out = tempfile::tempdir().unwrap();
+    cspr()
+        .args(["region", "--after", "2", "--grid", "12,12", "-o"])
+        .arg(out.path())
+        .arg(root().join("examples/4cable-star-point-to-point.json"))
+        .assert()
+        .code(0);
+    let doc = read_json(&out.path().join("region.json"));
+    assert_eq!(doc["kind"], "grid");
+    assert_eq!(doc["axes"], serde_json::json!(["x_m", "y_m"]));
+    assert_eq!(doc["candidates"], 12 * 12);
+    let both = doc["both"].as_u64().unwrap();
+    assert!(both > 0 && both < 12 * 12, "{both}");
+}
+
 #[test]
 fn region_rejects_a_point_that_does_not_exist() {
     let out = tempfile::tempdir().unwrap();

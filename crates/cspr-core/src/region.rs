@@ -408,6 +408,21 @@ mod tests {
         assert_relative_eq!(sq.intersect(&tri).area(), 1.0, epsilon = 1e-15);
     }
 
+    /// Four cables: Cramer's rule does not apply; the error says so.
+    #[test]
+    fn redundant_point_mass_is_refused() {
+        let mut robot = Robot::laval_3dof();
+        let mut extra = robot.cables[0];
+        extra.base_m = Vector3::new(0.0, 0.0, 0.5);
+        robot.cables.push(extra);
+        let from = Pose::at(Vector3::new(0.0, 0.0, -1.2));
+        let window = Polygon::rectangle([-1.0, 1.0], [-1.0, 1.0]);
+        let err = attainable_region(&robot, &from, &Vector3::zeros(), -1.2, 2.8, &window, 100.0)
+            .unwrap_err();
+        assert_eq!(err, RegionError::Redundant { cables: 4 });
+        assert!(err.to_string().contains("use a grid"), "{err}");
+    }
+
     /// Eqs. 5.36–5.37: on the plane z = z_s at the natural frequency, the
     /// attainable region of point i+1 is the triangle of circumradius 4R/3
     /// centred at −c_i + 2c₁/3, with the anchors' orientation.
