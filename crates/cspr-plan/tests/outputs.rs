@@ -179,6 +179,32 @@ mod schema {
         }
     }
 
+    /// Redundant robots: 4 and 8 cables pass the schema and `validate`; 9
+    /// fail both, at `robot.cables`.
+    #[test]
+    fn cable_counts_agree_with_validate() {
+        let v = validator();
+        for (n, ok) in [(4usize, true), (8, true), (9, false)] {
+            let cables: Vec<Value> = (0..n)
+                .map(|j| {
+                    let a = std::f64::consts::TAU * j as f64 / n as f64;
+                    json!({"base": [a.cos(), a.sin(), 0.0]})
+                })
+                .collect();
+            let spec = json!({"robot": {"platform": {"type": "point_mass", "mass_kg": 1.0},
+                "cables": cables}, "trajectory": {"type": "periodic",
+                "center": [0, 0, -1.2], "sin": [0.3, 0, 0]}});
+            assert_eq!(v.is_valid(&spec), ok, "{n} cables");
+            match cspr_plan::spec::validate(&spec) {
+                Ok(_) => assert!(ok, "{n} cables validated"),
+                Err(e) => {
+                    assert!(!ok, "{n} cables: {e}");
+                    assert_eq!(e.path, "robot.cables");
+                }
+            }
+        }
+    }
+
     /// Whatever the schema rejects, `validate` rejects too (and the other way
     /// round for these cases), at the same path.
     #[test]
