@@ -133,6 +133,44 @@ fn thesis_numbers_reach_plan_json() {
     );
 }
 
+/// A redundant robot says which tension distribution its numbers are; with
+/// anchors in one plane its natural frequency is still √(−g/z_s) (Eq. 2.15),
+/// and the CSV has one tension column per cable.
+#[test]
+fn redundant_robot_plans_with_max_margin_tensions() {
+    let mut spec = read_json(
+        &Path::new(env!("CARGO_MANIFEST_DIR")).join("../../examples/4cable-point-mass-circle.json"),
+    );
+    for c in spec["robot"]["cables"].as_array_mut().unwrap() {
+        c["base"][2] = json!(0.0);
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let file = dir.path().join("flat.json");
+    std::fs::write(&file, spec.to_string()).unwrap();
+    let out = dir.path().join("out");
+    let assert = cspr()
+        .arg("plan")
+        .arg(&file)
+        .arg("-o")
+        .arg(&out)
+        .assert()
+        .code(0);
+    let stdout = String::from_utf8_lossy(&assert.get_output().stdout).to_string();
+    assert!(
+        stdout.contains("4 cables, 1 kg; 1 redundant, max-margin tensions"),
+        "{stdout}"
+    );
+    let plan = read_json(&out.join("plan.json"));
+    let w = plan["trajectory"]["omega_rad_s"].as_f64().unwrap();
+    assert!((w - (9.81f64 / 1.5).sqrt()).abs() < 1e-9, "{w}");
+    let csv = std::fs::read_to_string(out.join("trajectory.csv")).unwrap();
+    let header = csv.lines().next().unwrap();
+    assert!(
+        header.contains("tension4_n") && !header.contains("tension5_n"),
+        "{header}"
+    );
+}
+
 /// Run `plan` on a spec given as JSON text; return (exit code, stderr, temp dir).
 fn plan_text(text: &str) -> (i32, String, tempfile::TempDir) {
     let dir = tempfile::tempdir().unwrap();
@@ -195,6 +233,10 @@ fn bad_inputs_exit_1_naming_file_and_path() {
         ),
         "robot.cables[2].base",
     );
+    let nine: Vec<Value> = (0..9)
+        .map(|j| json!({"base": [(j as f64).cos(), (j as f64).sin(), 0.0]}))
+        .collect();
+    add(custom(json!(1.0), json!(nine)), "robot.cables");
     let mut v = base();
     v["trajectory"]["sin"] = json!([0.0, 0.0, 1.5]);
     add(v, "trajectory");

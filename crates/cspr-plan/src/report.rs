@@ -163,11 +163,18 @@ pub fn summary(
     s
 }
 
-/// The first summary line: which robot.
+/// The first summary line: which robot (and, for a redundant one, which
+/// tension distribution the numbers below are).
 pub fn robot_line(spec: &Spec) -> String {
     let r = &spec.robot;
+    let redundancy = r.cables.len() - r.kind.dof();
+    let distribution = if redundancy > 0 {
+        format!("; {redundancy} redundant, max-margin tensions")
+    } else {
+        String::new()
+    };
     format!(
-        "robot       {} ({}, {} cables, {} kg)\n",
+        "robot       {} ({}, {} cables, {} kg{distribution})\n",
         spec.robot_name,
         r.kind.name(),
         r.cables.len(),
