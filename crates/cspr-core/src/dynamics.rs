@@ -193,7 +193,9 @@ fn balanced_rows(kind: PlatformKind) -> &'static [usize] {
 
 /// The redundant case `n > m`: the max-margin distribution of
 /// [`crate::tension_distribution`] with the robot's upper limit; returns the
-/// tensions and the pivot ratio of the `m × n` structure matrix.
+/// tensions and the pivot ratio of the `m × n` structure matrix. Cold and
+/// out of line, so the square path keeps its code layout.
+#[cold]
 #[inline(never)]
 fn redundant(robot: &Robot, kin: &CableKinematics, wrench: &[f64; 6]) -> ([f64; MAX_CABLES], f64) {
     let rows = balanced_rows(robot.kind);
