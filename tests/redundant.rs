@@ -230,6 +230,64 @@ fn verification_minimum_matches_dense_sampling() {
     assert!(step_max < 1e-4, "dense sampling too coarse: {step_max}");
 }
 
+/// The 8-cable example robot on a small ellipse through its symmetry plane
+/// `y = 0`, where several cables share the smallest tension (a degenerate
+/// LP vertex; pivoting on round-off there once gave wrong tensions between
+/// samples): the verification agrees with dense sampling around it.
+#[test]
+fn eight_cable_symmetry_plane_is_verified_like_dense_sampling() {
+    let path = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/examples/8cable-rigid-ellipse.json"
+    );
+    let mut v: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap();
+    v["trajectory"]["ellipse"] =
+        serde_json::json!({"major_m": 0.4, "minor_m": 0.25, "angle_rad": 0.3, "vertical_m": 0.1});
+    let spec = cspr_plan::spec::validate(&v).unwrap();
+    let robot = &spec.robot;
+    let cspr_plan::spec::TrajectorySpec::Periodic(p) = &spec.trajectory else {
+        panic!("periodic example")
+    };
+    let springs = at_equilibrium(robot, &p.center_pose()).unwrap();
+    let traj = Periodic {
+        center_m: p.center_m,
+        cos_m: p.cos_m,
+        sin_m: p.sin_m,
+        omega_rps: springs.omega_n_rps,
+        cycles: 1.0,
+        orientation: p.orientation,
+    };
+    let ver = verify(
+        robot,
+        &traj,
+        &VerifyOptions {
+            sample_rate_hz: 1000.0,
+            min_tension_n: 0.2,
+        },
+        |_| {},
+    );
+    assert!(ver.feasible, "{:?} {:?}", ver.min_tension, ver.max_tension);
+    // Dense sampling, finest across the symmetry plane (y = 0 near t = 0.938 s).
+    let mut lo = f64::INFINITY;
+    let mut check = |t: f64| {
+        let (_, ten) = inverse_dynamics(robot, &traj.motion(t)).unwrap();
+        lo = lo.min(ten.min().1);
+    };
+    for i in 0..=20_000 {
+        check(traj.duration_s() * i as f64 / 20_000.0);
+    }
+    for i in 0..=20_000 {
+        check(0.938 + 1e-4 * i as f64 / 20_000.0);
+    }
+    assert!(ver.min_tension.value_n <= lo + 1e-9);
+    assert!(
+        lo - ver.min_tension.value_n < 1e-3,
+        "{} vs {lo}",
+        ver.min_tension.value_n
+    );
+}
+
 /// A finite upper limit shapes the distribution: where the max-margin
 /// tensions would exceed it but a distribution within it exists, the
 /// tensions respect it.

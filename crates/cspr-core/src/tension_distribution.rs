@@ -42,8 +42,15 @@ pub const MAX_ROWS: usize = 6;
 /// (see the module docs).
 pub const UNBOUNDED_CAP_N: f64 = 1e6;
 
-/// Entries of a pivot column smaller than this are treated as zero.
-const PIVOT_EPS: f64 = 1e-11;
+/// Entries of a pivot column smaller than this are treated as zero (the
+/// tableau starts from the column-normalised `W`, entries of order 1).
+const PIVOT_EPS: f64 = 1e-9;
+/// Iterations before the anti-cycling rule takes over, and the hard bound.
+const BLAND_AFTER: usize = 50;
+/// Smallest pivot accepted without looking further, relative to the
+/// largest entry of its column.
+const PIVOT_REL: f64 = 1e-6;
+const MAX_ITERATIONS: usize = 500;
 /// Reduced costs smaller than this (relative) do not improve the objective.
 const COST_EPS: f64 = 1e-11;
 /// Phase-1 residual (relative to `1 + |w|`) accepted as feasible.
@@ -163,40 +170,84 @@ impl Tableau {
         }
     }
 
-    /// Primal simplex with Bland's rule from the current feasible basis.
+    /// Harris' two-pass ratio test for entering column `c`: the largest
+    /// step keeping every basic variable ≥ −δ, then among the rows that
+    /// block within it the largest pivot (`bland`: the smallest basis
+    /// index). `None` if nothing blocks (unbounded along `c`).
+    fn leaving_row(&self, c: usize, bland: bool) -> Option<usize> {
+        let delta = |i: usize| FEASIBLE_EPS * (1.0 + self.b[i].abs());
+        let mut theta = f64::INFINITY;
+        for i in 0..self.rows {
+            let a = self.a[i][c];
+            if a > PIVOT_EPS {
+                theta = theta.min((self.b[i].max(0.0) + delta(i)) / a);
+            }
+        }
+        let mut leave: Option<usize> = None;
+        for i in 0..self.rows {
+            let a = self.a[i][c];
+            if a > PIVOT_EPS && self.b[i].max(0.0) / a <= theta {
+                leave = match leave {
+                    None => Some(i),
+                    Some(r) if bland && self.basis[i] < self.basis[r] => Some(i),
+                    Some(r) if !bland && a > self.a[r][c] => Some(i),
+                    keep => keep,
+                };
+            }
+        }
+        leave
+    }
+
+    /// Primal simplex from the current feasible basis. Entering column: the
+    /// largest reduced cost whose pivot is sound (at least
+    /// [`PIVOT_REL`] of its column's largest entry; else the soundest one),
+    /// leaving row by [`Self::leaving_row`], so degenerate vertices (several
+    /// cables at the same tension, common by symmetry) never pivot on
+    /// round-off-sized entries. After [`BLAND_AFTER`] iterations both
+    /// choices fall back to Bland's smallest-index rule, which cannot cycle.
     fn run(&mut self) -> Outcome {
         let scale = self.obj.iter().fold(1.0f64, |s, v| s.max(v.abs()));
-        // Bland's rule terminates; the bound only guards against round-off loops.
-        for _ in 0..500 {
-            let Some(c) =
-                (0..self.cols).find(|&k| self.allowed[k] && self.obj[k] > COST_EPS * scale)
-            else {
-                return Outcome::Optimal;
-            };
-            let mut leave: Option<(usize, f64)> = None;
-            for i in 0..self.rows {
-                let a = self.a[i][c];
-                if a > PIVOT_EPS {
-                    let ratio = self.b[i].max(0.0) / a;
-                    leave = match leave {
-                        None => Some((i, ratio)),
-                        Some((r, best)) => {
-                            if ratio < best - 1e-14 * (1.0 + best)
-                                || (ratio <= best + 1e-14 * (1.0 + best)
-                                    && self.basis[i] < self.basis[r])
-                            {
-                                Some((i, ratio))
-                            } else {
-                                Some((r, best))
-                            }
-                        }
-                    };
+        for it in 0..MAX_ITERATIONS {
+            let bland = it >= BLAND_AFTER;
+            let mut best: Option<(usize, usize, f64)> = None;
+            let mut order = [0usize; COLS];
+            let mut count = 0;
+            for k in 0..self.cols {
+                if self.allowed[k] && self.obj[k] > COST_EPS * scale {
+                    order[count] = k;
+                    count += 1;
                 }
             }
-            let Some((r, _)) = leave else {
-                return Outcome::Unbounded;
+            if count == 0 {
+                return Outcome::Optimal;
+            }
+            if !bland {
+                order[..count].sort_unstable_by(|&x, &y| self.obj[y].total_cmp(&self.obj[x]));
+            }
+            for &c in &order[..count] {
+                let Some(r) = self.leaving_row(c, bland) else {
+                    return Outcome::Unbounded;
+                };
+                let col_max = (0..self.rows).fold(0.0f64, |m, i| m.max(self.a[i][c].abs()));
+                let quality = self.a[r][c] / col_max;
+                if best.is_none_or(|b| quality > b.2) {
+                    best = Some((r, c, quality));
+                }
+                if bland || quality >= PIVOT_REL {
+                    best = Some((r, c, quality));
+                    break;
+                }
+            }
+            let Some((r, c, _)) = best else {
+                return Outcome::Optimal;
             };
             self.pivot(r, c);
+            // Round-off may leave a basic value at −δ: it is zero.
+            for i in 0..self.rows {
+                if self.b[i] < 0.0 {
+                    self.b[i] = 0.0;
+                }
+            }
         }
         Outcome::Optimal
     }
@@ -462,6 +513,98 @@ mod tests {
             }
         }
         assert!(compared > 300, "only {compared} bounded instances");
+    }
+
+    /// A degenerate vertex from an 8-cable platform a hair off its symmetry
+    /// plane (several cables at the same tension, entries ~1e-7 from zero):
+    /// the pivot choice must not amplify round-off.
+    #[test]
+    fn near_symmetric_eight_cable_system() {
+        let w = [
+            [
+                -0.6723394012932142,
+                -0.39497481411675717,
+                -0.060380583071575976,
+                0.32173796141877997,
+                0.3217379862394062,
+                -0.060380594301587966,
+                -0.39497487634368683,
+                -0.6723394329965341,
+            ],
+            [
+                -0.1584969536040958,
+                -0.4945943443040273,
+                -0.5373857060100342,
+                -0.2027300068915433,
+                0.2027296419978421,
+                0.5373854598606049,
+                0.4945941036886406,
+                0.15849666357187056,
+            ],
+            [
+                -0.7230756842591952,
+                -0.7741907586608759,
+                -0.8411722702063077,
+                -0.9248703846960624,
+                -0.9248704560456229,
+                -0.8411724266535329,
+                -0.7741908806319793,
+                -0.7230757183549207,
+            ],
+            [
+                0.07230756842591952,
+                0.0774190758660876,
+                0.08411722702063078,
+                0.09248703846960625,
+                -0.09248704560456229,
+                -0.0841172426653533,
+                -0.07741908806319793,
+                -0.07230757183549207,
+            ],
+            [
+                -0.07230756842591952,
+                -0.0774190758660876,
+                0.08411722702063078,
+                0.09248703846960625,
+                0.09248704560456229,
+                0.0841172426653533,
+                -0.07741908806319793,
+                -0.07230757183549207,
+            ],
+            [
+                -0.05138424476891184,
+                0.009961953018727016,
+                -0.059776628908161024,
+                0.01190079545272367,
+                -0.011900834424156407,
+                0.05977660541621929,
+                -0.009961922734495372,
+                0.05138427694246636,
+            ],
+        ];
+        let sys = WrenchSystem {
+            m: 6,
+            n: 8,
+            w,
+            wrench: [
+                -6.135404074687867,
+                -4.337730605672579e-6,
+                -21.085344167491574,
+                0.0,
+                0.0,
+                0.0,
+            ],
+        };
+        for upper in [f64::INFINITY, 60.0] {
+            let expect = brute_force(&sys, upper).unwrap();
+            let f = max_margin(&sys, upper).unwrap();
+            let t = f[..8].iter().copied().fold(f64::INFINITY, f64::min);
+            assert!(residual(&sys, &f) < 1e-9, "{f:?}");
+            assert!(
+                (t - expect).abs() < 1e-7,
+                "u = {upper}: {t} vs {expect}: {f:?}"
+            );
+        }
     }
 
     /// With an upper limit no distribution can meet, the limit is dropped.
