@@ -37,6 +37,12 @@ pub enum RegionError {
     /// constraints are not linear in the unknown point: use a grid).
     #[error("exact polygon regions are for point-mass robots; use a grid for a {0} platform")]
     NotPointMass(&'static str),
+    /// Cramer's rule (Eqs. 5.6–5.7, 5.35) needs exactly three cables: with
+    /// more, `f ≥ 0` for some distribution is not a half-plane in `C`.
+    #[error(
+        "exact polygon regions need exactly 3 cables (Eq. 5.35 uses Cramer's rule on a square structure matrix); this robot has {cables}: use a grid"
+    )]
+    Redundant { cables: usize },
 }
 
 /// A convex polygon in the horizontal plane, vertices counter-clockwise.
@@ -244,6 +250,11 @@ pub fn exact_region(
     if robot.kind != PlatformKind::PointMass {
         return Err(RegionError::NotPointMass(robot.kind.name()));
     }
+    if robot.cables.len() != 3 {
+        return Err(RegionError::Redundant {
+            cables: robot.cables.len(),
+        });
+    }
     // The sign of det A well below the anchors (it holds wherever the
     // platform is below the anchors' plane).
     let n = robot.cables.len() as f64;
@@ -395,6 +406,21 @@ mod tests {
             ],
         };
         assert_relative_eq!(sq.intersect(&tri).area(), 1.0, epsilon = 1e-15);
+    }
+
+    /// Four cables: Cramer's rule does not apply; the error says so.
+    #[test]
+    fn redundant_point_mass_is_refused() {
+        let mut robot = Robot::laval_3dof();
+        let mut extra = robot.cables[0];
+        extra.base_m = Vector3::new(0.0, 0.0, 0.5);
+        robot.cables.push(extra);
+        let from = Pose::at(Vector3::new(0.0, 0.0, -1.2));
+        let window = Polygon::rectangle([-1.0, 1.0], [-1.0, 1.0]);
+        let err = attainable_region(&robot, &from, &Vector3::zeros(), -1.2, 2.8, &window, 100.0)
+            .unwrap_err();
+        assert_eq!(err, RegionError::Redundant { cables: 4 });
+        assert!(err.to_string().contains("use a grid"), "{err}");
     }
 
     /// Eqs. 5.36–5.37: on the plane z = z_s at the natural frequency, the
