@@ -185,8 +185,9 @@ fn square(robot: &Robot, kin: &CableKinematics, wrench: &[f64; 6], out: &mut Ten
     }
 }
 
-/// The wrench rows a platform kind balances: force `x, y, z`, moment `x, y, z`.
-fn balanced_rows(kind: PlatformKind) -> &'static [usize] {
+/// The wrench rows a platform kind balances: force `x, y, z`, moment `x, y, z`
+/// (also the rows of `[e_j; e_j × Qa_j]` that move a cable's length).
+pub fn balanced_rows(kind: PlatformKind) -> &'static [usize] {
     match kind {
         PlatformKind::PointMass => &[0, 1, 2],
         PlatformKind::Planar => &[0, 1, 5],

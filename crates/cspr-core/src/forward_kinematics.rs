@@ -17,6 +17,7 @@
 //!   best-fitting pose, accepted while its residual is within
 //!   [`CONSISTENCY_M`].
 
+use crate::dynamics::balanced_rows;
 use crate::kinematics::cable_kinematics;
 use crate::motion::{Motion, Pose};
 use crate::robot::{PlatformKind, Robot};
@@ -127,12 +128,7 @@ fn newton(robot: &Robot, lengths_m: &[f64], guess: &Pose) -> Result<Pose, FkErro
             let e = kin.unit[j];
             let m = kin.attach_world_m[j].cross(&e);
             let row = [e.x, e.y, e.z, m.x, m.y, m.z];
-            let cols: &[usize] = match kind {
-                PlatformKind::PointMass => &[0, 1, 2],
-                PlatformKind::Planar => &[0, 1, 5],
-                PlatformKind::Rigid => &[0, 1, 2, 3, 4, 5],
-            };
-            for (k, &c) in cols.iter().enumerate() {
+            for (k, &c) in balanced_rows(kind).iter().enumerate() {
                 jac[(j, k)] = row[c];
             }
             rhs[j] = lengths_m[j] - kin.length_m[j];
@@ -223,6 +219,48 @@ mod tests {
                 got: 2
             })
         ));
+    }
+
+    /// A point mass on four cables (anchors at different heights): the
+    /// least-squares iteration finds the pose, also from lengths rounded to
+    /// 1 µm that no pose has exactly; lengths that disagree are reported.
+    #[test]
+    fn point_mass_on_four_cables() {
+        use crate::robot::{Cable, PlatformKind};
+        let anchors = [
+            [1.0, 1.0, 0.0],
+            [-1.0, 1.0, 0.2],
+            [-1.0, -1.0, 0.0],
+            [1.0, -1.0, 0.1],
+        ];
+        let cables = anchors
+            .iter()
+            .map(|b| Cable {
+                base_m: Vector3::from(*b),
+                attach_m: Vector3::zeros(),
+            })
+            .collect();
+        let robot = Robot::new(
+            PlatformKind::PointMass,
+            1.0,
+            nalgebra::Matrix3::zeros(),
+            cables,
+            Vector3::new(0.0, 0.0, -9.81),
+            100.0,
+        )
+        .unwrap();
+        let truth = Pose::at(Vector3::new(0.2, -0.3, -1.1));
+        let guess = Pose::at(Vector3::new(0.0, 0.0, -1.0));
+        let exact = lengths(&robot, &truth);
+        let got = forward_kinematics(&robot, &exact, &guess).unwrap();
+        assert!((got.position_m - truth.position_m).norm() < 1e-9);
+        let rounded: Vec<f64> = exact.iter().map(|l| (l * 1e6).round() / 1e6).collect();
+        let got = forward_kinematics(&robot, &rounded, &guess).unwrap();
+        assert!((got.position_m - truth.position_m).norm() < 2e-6);
+        let mut off = exact.clone();
+        off[3] += 0.05;
+        let e = forward_kinematics(&robot, &off, &guess);
+        assert!(matches!(e, Err(FkError::Inconsistent { .. })), "{e:?}");
     }
 
     #[test]
