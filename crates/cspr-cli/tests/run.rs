@@ -4,6 +4,7 @@
 //! - serial: every setpoint arrives exactly once, in order, equal to the
 //!   plan's cable lengths within quantisation; exit 0 "completed";
 //! - slcan + CiA 402: every tick's targets arrive once, in order; exit 0;
+//! - eight winches (the largest frames) over both protocols;
 //! - faults: link drop (exit 5, alarm, `link_lost` in the log), drive fault
 //!   (stop trajectory, exit 5), SIGINT mid-trajectory (stop, exit 4),
 //!   delayed replies (acknowledgement timeout, stop, exit 5), a corrupted
@@ -157,8 +158,12 @@ fn session(kind: &str, sim_args: &[&str]) -> Session {
 }
 
 fn session_with(kind: &str, sim_args: &[&str], run_args: &[&str]) -> Session {
+    session_for(&example(), kind, sim_args, run_args)
+}
+
+fn session_for(spec: &Path, kind: &str, sim_args: &[&str], run_args: &[&str]) -> Session {
     let dir = tempfile::tempdir().unwrap();
-    let plan = plan(&example(), dir.path());
+    let plan = plan(spec, dir.path());
     let mut args = vec!["--protocol", kind];
     args.extend_from_slice(sim_args);
     let sim = winch_sim(dir.path(), &plan, &args);
@@ -276,6 +281,49 @@ fn slcan_cia402_end_to_end_every_tick_once_in_order() {
     // Feedback came back through TPDO1: the last reported positions are the commanded rest.
     let fb = topic(&l, "/cspr/feedback");
     assert!(fb.last().unwrap()["ack_seq"].as_u64().unwrap() > commands.len() as u64 - 10);
+}
+
+/// Eight winches (`MAX_CABLES`, the largest frames: 82-byte setpoints,
+/// CANopen nodes 1…8): an 8-cable point mass on a small circle runs to its
+/// end over both protocols, every setpoint carrying all eight counts.
+#[test]
+fn eight_winches_end_to_end_over_serial_and_slcan() {
+    let winch = serde_json::json!({"drum_radius_m": 0.05, "counts_per_rev": 4096, "gear_ratio": 10,
+        "direction": 1, "home_length_m": 2.0, "max_speed_mps": 3.0, "max_accel_mps2": 30.0});
+    let cables: Vec<Value> = (0..8)
+        .map(|j| {
+            let a = std::f64::consts::FRAC_PI_4 * j as f64;
+            serde_json::json!({"base": [a.cos(), a.sin(), 0.0]})
+        })
+        .collect();
+    let spec = serde_json::json!({
+        "robot": {"platform": {"type": "point_mass", "mass_kg": 1.0}, "cables": cables,
+                  "winches": vec![winch; 8]},
+        "trajectory": {"type": "periodic", "center": [0.0, 0.0, -1.2],
+                       "circle": {"radius_m": 0.3}, "cycles": 1},
+        "min_tension_n": 0.1});
+    let dir = tempfile::tempdir().unwrap();
+    let file = dir.path().join("eight.json");
+    std::fs::write(&file, spec.to_string()).unwrap();
+    for (kind, sync) in [("serial", 0), ("slcan", 1)] {
+        let Session {
+            out, rows, log: l, ..
+        } = session_for(&file, kind, &[], &["--ack-timeout-ms", "5000"]);
+        assert_eq!(out.status.code(), Some(0), "{kind}: {}", text(&out));
+        assert!(text(&out).contains("8 cables"), "{}", text(&out));
+        let commands = topic(&l, "/cspr/command");
+        assert_eq!(rows.len(), commands.len() + sync, "{kind}");
+        for (r, c) in rows[sync..].iter().zip(&commands) {
+            let counts: Vec<i64> = c["counts"]
+                .as_array()
+                .unwrap()
+                .iter()
+                .map(|x| x.as_i64().unwrap())
+                .collect();
+            assert_eq!(counts.len(), 8);
+            assert_eq!(&r[3..], &counts[..], "{kind}");
+        }
+    }
 }
 
 #[test]

@@ -170,11 +170,32 @@ impl Tableau {
         }
     }
 
-    /// Harris' two-pass ratio test for entering column `c`: the largest
-    /// step keeping every basic variable ≥ −δ, then among the rows that
-    /// block within it the largest pivot (`bland`: the smallest basis
-    /// index). `None` if nothing blocks (unbounded along `c`).
+    /// The leaving row for entering column `c`; `None` if nothing blocks
+    /// (unbounded along `c`). Normally Harris' two-pass ratio test: the
+    /// largest step keeping every basic variable ≥ −δ, then among the rows
+    /// that block within it the largest pivot. With `bland`, the exact
+    /// minimum ratio, ties to the smallest basis index (Bland's rule).
     fn leaving_row(&self, c: usize, bland: bool) -> Option<usize> {
+        if bland {
+            let mut leave: Option<(usize, f64)> = None;
+            for i in 0..self.rows {
+                let a = self.a[i][c];
+                if a > PIVOT_EPS {
+                    let ratio = self.b[i].max(0.0) / a;
+                    let tie = 1e-14 * (1.0 + ratio);
+                    leave = match leave {
+                        Some((r, best))
+                            if !(ratio < best - tie
+                                || (ratio <= best + tie && self.basis[i] < self.basis[r])) =>
+                        {
+                            Some((r, best))
+                        }
+                        _ => Some((i, ratio)),
+                    };
+                }
+            }
+            return leave.map(|l| l.0);
+        }
         let delta = |i: usize| FEASIBLE_EPS * (1.0 + self.b[i].abs());
         let mut theta = f64::INFINITY;
         for i in 0..self.rows {
@@ -186,13 +207,11 @@ impl Tableau {
         let mut leave: Option<usize> = None;
         for i in 0..self.rows {
             let a = self.a[i][c];
-            if a > PIVOT_EPS && self.b[i].max(0.0) / a <= theta {
-                leave = match leave {
-                    None => Some(i),
-                    Some(r) if bland && self.basis[i] < self.basis[r] => Some(i),
-                    Some(r) if !bland && a > self.a[r][c] => Some(i),
-                    keep => keep,
-                };
+            if a > PIVOT_EPS
+                && self.b[i].max(0.0) / a <= theta
+                && leave.is_none_or(|r| a > self.a[r][c])
+            {
+                leave = Some(i);
             }
         }
         leave
