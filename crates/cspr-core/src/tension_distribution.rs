@@ -372,18 +372,21 @@ fn solve_lp(sys: &WrenchSystem, upper: f64) -> Option<Result<[f64; MAX_CABLES], 
 /// the upper limit `max_tension_n` (`∞` for none). `None` only if `W f = w`
 /// has no solution (a singular `W`; check [`pivot_ratio`] first).
 pub fn max_margin(sys: &WrenchSystem, max_tension_n: f64) -> Option<[f64; MAX_CABLES]> {
-    let unbounded = |sys: &WrenchSystem| match solve_lp(sys, f64::INFINITY)? {
-        Ok(f) => Some(f),
-        Err(()) => solve_lp(sys, UNBOUNDED_CAP_N)?.ok(),
+    // Without the upper rows first (a tableau of m rows, not m + n): when its
+    // optimum respects the limit it is also optimal with it.
+    let free = match solve_lp(sys, f64::INFINITY)? {
+        Ok(f) => f,
+        Err(()) if max_tension_n.is_finite() => [f64::INFINITY; MAX_CABLES],
+        Err(()) => return solve_lp(sys, UNBOUNDED_CAP_N)?.ok(),
     };
-    if max_tension_n.is_finite() {
-        match solve_lp(sys, max_tension_n) {
-            Some(Ok(f)) => Some(f),
-            // Bounded rows cannot be unbounded; infeasible: no f respects the limit.
-            _ => unbounded(sys),
-        }
-    } else {
-        unbounded(sys)
+    if free[..sys.n].iter().all(|&f| f <= max_tension_n) {
+        return Some(free);
+    }
+    match solve_lp(sys, max_tension_n) {
+        Some(Ok(f)) => Some(f),
+        // Infeasible: no f respects the limit; keep the unlimited optimum.
+        _ if free[0].is_finite() => Some(free),
+        _ => solve_lp(sys, UNBOUNDED_CAP_N)?.ok(),
     }
 }
 
