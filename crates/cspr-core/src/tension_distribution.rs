@@ -170,11 +170,32 @@ impl Tableau {
         }
     }
 
-    /// Harris' two-pass ratio test for entering column `c`: the largest
-    /// step keeping every basic variable ≥ −δ, then among the rows that
-    /// block within it the largest pivot (`bland`: the smallest basis
-    /// index). `None` if nothing blocks (unbounded along `c`).
+    /// The leaving row for entering column `c`; `None` if nothing blocks
+    /// (unbounded along `c`). Normally Harris' two-pass ratio test: the
+    /// largest step keeping every basic variable ≥ −δ, then among the rows
+    /// that block within it the largest pivot. With `bland`, the exact
+    /// minimum ratio, ties to the smallest basis index (Bland's rule).
     fn leaving_row(&self, c: usize, bland: bool) -> Option<usize> {
+        if bland {
+            let mut leave: Option<(usize, f64)> = None;
+            for i in 0..self.rows {
+                let a = self.a[i][c];
+                if a > PIVOT_EPS {
+                    let ratio = self.b[i].max(0.0) / a;
+                    let tie = 1e-14 * (1.0 + ratio);
+                    leave = match leave {
+                        Some((r, best))
+                            if !(ratio < best - tie
+                                || (ratio <= best + tie && self.basis[i] < self.basis[r])) =>
+                        {
+                            Some((r, best))
+                        }
+                        _ => Some((i, ratio)),
+                    };
+                }
+            }
+            return leave.map(|l| l.0);
+        }
         let delta = |i: usize| FEASIBLE_EPS * (1.0 + self.b[i].abs());
         let mut theta = f64::INFINITY;
         for i in 0..self.rows {
@@ -186,13 +207,11 @@ impl Tableau {
         let mut leave: Option<usize> = None;
         for i in 0..self.rows {
             let a = self.a[i][c];
-            if a > PIVOT_EPS && self.b[i].max(0.0) / a <= theta {
-                leave = match leave {
-                    None => Some(i),
-                    Some(r) if bland && self.basis[i] < self.basis[r] => Some(i),
-                    Some(r) if !bland && a > self.a[r][c] => Some(i),
-                    keep => keep,
-                };
+            if a > PIVOT_EPS
+                && self.b[i].max(0.0) / a <= theta
+                && leave.is_none_or(|r| a > self.a[r][c])
+            {
+                leave = Some(i);
             }
         }
         leave
@@ -353,18 +372,21 @@ fn solve_lp(sys: &WrenchSystem, upper: f64) -> Option<Result<[f64; MAX_CABLES], 
 /// the upper limit `max_tension_n` (`∞` for none). `None` only if `W f = w`
 /// has no solution (a singular `W`; check [`pivot_ratio`] first).
 pub fn max_margin(sys: &WrenchSystem, max_tension_n: f64) -> Option<[f64; MAX_CABLES]> {
-    let unbounded = |sys: &WrenchSystem| match solve_lp(sys, f64::INFINITY)? {
-        Ok(f) => Some(f),
-        Err(()) => solve_lp(sys, UNBOUNDED_CAP_N)?.ok(),
+    // Without the upper rows first (a tableau of m rows, not m + n): when its
+    // optimum respects the limit it is also optimal with it.
+    let free = match solve_lp(sys, f64::INFINITY)? {
+        Ok(f) => f,
+        Err(()) if max_tension_n.is_finite() => [f64::INFINITY; MAX_CABLES],
+        Err(()) => return solve_lp(sys, UNBOUNDED_CAP_N)?.ok(),
     };
-    if max_tension_n.is_finite() {
-        match solve_lp(sys, max_tension_n) {
-            Some(Ok(f)) => Some(f),
-            // Bounded rows cannot be unbounded; infeasible: no f respects the limit.
-            _ => unbounded(sys),
-        }
-    } else {
-        unbounded(sys)
+    if free[..sys.n].iter().all(|&f| f <= max_tension_n) {
+        return Some(free);
+    }
+    match solve_lp(sys, max_tension_n) {
+        Some(Ok(f)) => Some(f),
+        // Infeasible: no f respects the limit; keep the unlimited optimum.
+        _ if free[0].is_finite() => Some(free),
+        _ => solve_lp(sys, UNBOUNDED_CAP_N)?.ok(),
     }
 }
 
