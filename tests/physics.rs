@@ -14,31 +14,9 @@ use cspr_core::robot::MAX_CABLES;
 use cspr_core::sim::{BodyState, rk4_step};
 use cspr_core::trajectory::{Periodic, Trajectory, periodic};
 use cspr_core::{Pose, Robot, quat};
-use cspr_suite::{TumblingMotion, point_under_3dof, unit_quaternion};
+use cspr_suite::{TumblingMotion, point_under_3dof, track, unit_quaternion};
 use nalgebra::{UnitQuaternion, Vector3};
 use proptest::prelude::*;
-
-/// Simulate `robot` under the tensions planned for `traj` and return the
-/// largest position and orientation errors over `[0, t_end]`.
-fn track(robot: &Robot, traj: &dyn Trajectory, t_end: f64, h: f64) -> (f64, f64) {
-    let tension_at = |t: f64| -> [f64; MAX_CABLES] {
-        inverse_dynamics(robot, &traj.motion(t))
-            .expect("plan is regular")
-            .1
-            .tension_n
-    };
-    let mut s = BodyState::from_motion(&traj.motion(0.0));
-    let (mut e_pos, mut e_rot) = (0.0f64, 0.0f64);
-    let steps = (t_end / h).round() as usize;
-    for i in 0..steps {
-        let t = i as f64 * h;
-        s = rk4_step(robot, &s, t, h, &tension_at);
-        let want = traj.motion(t + h).pose;
-        e_pos = e_pos.max((s.position_m - want.position_m).norm());
-        e_rot = e_rot.max(s.orientation.angle_to(&want.orientation));
-    }
-    (e_pos, e_rot)
-}
 
 #[test]
 fn point_mass_follows_elevated_ellipse() {

@@ -15,10 +15,9 @@ use cspr_core::dynamics::{cable_wrench, inverse_dynamics, is_statically_feasible
 use cspr_core::equivalent_spring::at_equilibrium;
 use cspr_core::feasibility::{VerifyOptions, verify};
 use cspr_core::robot::{Cable, MAX_CABLES, PlatformKind};
-use cspr_core::sim::{BodyState, rk4_step};
 use cspr_core::trajectory::{Periodic, Trajectory, periodic};
 use cspr_core::{Motion, Pose, Robot, quat};
-use cspr_suite::{TumblingMotion, rigid8, skycam, unit_quaternion};
+use cspr_suite::{TumblingMotion, rigid8, skycam, track, unit_quaternion};
 use nalgebra::{Matrix3, UnitQuaternion, Vector3};
 use proptest::prelude::*;
 
@@ -42,27 +41,6 @@ fn planar4() -> Robot {
         f64::INFINITY,
     )
     .unwrap()
-}
-
-/// Largest position and orientation errors of `robot` simulated under the
-/// planned tensions of `traj`.
-fn track(robot: &Robot, traj: &dyn Trajectory, t_end: f64, h: f64) -> (f64, f64) {
-    let tension_at = |t: f64| -> [f64; MAX_CABLES] {
-        inverse_dynamics(robot, &traj.motion(t))
-            .expect("plan is regular")
-            .1
-            .tension_n
-    };
-    let mut s = BodyState::from_motion(&traj.motion(0.0));
-    let (mut e_pos, mut e_rot) = (0.0f64, 0.0f64);
-    for i in 0..(t_end / h).round() as usize {
-        let t = i as f64 * h;
-        s = rk4_step(robot, &s, t, h, &tension_at);
-        let want = traj.motion(t + h).pose;
-        e_pos = e_pos.max((s.position_m - want.position_m).norm());
-        e_rot = e_rot.max(s.orientation.angle_to(&want.orientation));
-    }
-    (e_pos, e_rot)
 }
 
 /// The natural circle of the example: ω from the equivalent springs of the

@@ -133,3 +133,24 @@ pub fn rigid8() -> Robot {
     )
     .unwrap()
 }
+
+/// Simulate `robot` (RK4, step `h`) under the tensions planned for `traj`
+/// and return the largest position and orientation errors over `[0, t_end]`.
+pub fn track(robot: &Robot, traj: &dyn Trajectory, t_end: f64, h: f64) -> (f64, f64) {
+    let tension_at = |t: f64| -> [f64; cspr_core::robot::MAX_CABLES] {
+        cspr_core::dynamics::inverse_dynamics(robot, &traj.motion(t))
+            .expect("plan is regular")
+            .1
+            .tension_n
+    };
+    let mut s = cspr_core::sim::BodyState::from_motion(&traj.motion(0.0));
+    let (mut e_pos, mut e_rot) = (0.0f64, 0.0f64);
+    for i in 0..(t_end / h).round() as usize {
+        let t = i as f64 * h;
+        s = cspr_core::sim::rk4_step(robot, &s, t, h, &tension_at);
+        let want = traj.motion(t + h).pose;
+        e_pos = e_pos.max((s.position_m - want.position_m).norm());
+        e_rot = e_rot.max(s.orientation.angle_to(&want.orientation));
+    }
+    (e_pos, e_rot)
+}

@@ -429,23 +429,26 @@ fn sigint_mid_trajectory_stops_safely() {
 fn start_pose_mismatch_is_refused_before_moving() {
     let dir = tempfile::tempdir().unwrap();
     let plan = plan(&example(), dir.path());
-    let mut sim = winch_sim(dir.path(), &plan, &["--initial-counts", "0,0,0"]);
+    let t = refused_against_winch_sim(dir.path(), &plan, &["--initial-counts", "0,0,0"]);
+    assert!(t.contains("start pose mismatch: winch 1"), "{t}");
+}
+
+/// `cspr run` over serial against a `winch-sim` started with `sim_args`:
+/// it must be refused before moving (exit 3); returns its output.
+fn refused_against_winch_sim(dir: &Path, plan: &Path, sim_args: &[&str]) -> String {
+    let mut sim = winch_sim(dir, plan, sim_args);
     let out = run_cmd(
-        &plan,
+        plan,
         &format!("serial:{}", sim.path),
-        &dir.path().join("x.mcap"),
+        &dir.join("x.mcap"),
         &[],
     )
     .output()
     .unwrap();
-    assert_eq!(out.status.code(), Some(3), "{}", text(&out));
-    assert!(
-        text(&out).contains("start pose mismatch: winch 1"),
-        "{}",
-        text(&out)
-    );
     let _ = sim.child.kill();
     let _ = sim.child.wait();
+    assert_eq!(out.status.code(), Some(3), "{}", text(&out));
+    text(&out)
 }
 
 #[test]
@@ -507,23 +510,11 @@ fn off_the_start_pose_move_to_start_moves_there_first_and_completes() {
     let plan = plan(&example(), dir.path());
     let offset = ["--start-offset-mm", "30,-20,25"];
     // Without the flag: refused, naming it.
-    let mut sim = winch_sim(dir.path(), &plan, &offset);
-    let out = run_cmd(
-        &plan,
-        &format!("serial:{}", sim.path),
-        &dir.path().join("x.mcap"),
-        &[],
-    )
-    .output()
-    .unwrap();
-    assert_eq!(out.status.code(), Some(3), "{}", text(&out));
-    let t = text(&out);
+    let t = refused_against_winch_sim(dir.path(), &plan, &offset);
     assert!(
         t.contains("start pose mismatch") && t.contains("--move-to-start"),
         "{t}"
     );
-    let _ = sim.child.kill();
-    let _ = sim.child.wait();
 
     // With it: the move, then the plan, to the end.
     let sim = winch_sim(dir.path(), &plan, &offset);

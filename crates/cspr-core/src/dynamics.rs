@@ -21,7 +21,7 @@
 use crate::kinematics::{CableKinematics, cable_kinematics};
 use crate::motion::{Motion, Pose};
 use crate::robot::{MAX_CABLES, PlatformKind, Robot};
-use crate::tension_distribution::{self, MAX_ROWS, WrenchSystem};
+use crate::tension_distribution::{self, WrenchSystem};
 use nalgebra::Vector3;
 use thiserror::Error;
 
@@ -203,12 +203,7 @@ pub fn balanced_rows(kind: PlatformKind) -> &'static [usize] {
 #[inline(never)]
 fn redundant(robot: &Robot, kin: &CableKinematics, wrench: &[f64; 6]) -> ([f64; MAX_CABLES], f64) {
     let rows = balanced_rows(robot.kind);
-    let mut sys = WrenchSystem {
-        m: rows.len(),
-        n: kin.n,
-        w: [[0.0; MAX_CABLES]; MAX_ROWS],
-        wrench: [0.0; MAX_ROWS],
-    };
+    let mut sys = WrenchSystem::zeros(rows.len(), kin.n);
     for j in 0..kin.n {
         let e = kin.unit[j];
         let m = e.cross(&kin.attach_world_m[j]);

@@ -71,6 +71,18 @@ pub struct WrenchSystem {
     pub wrench: [f64; MAX_ROWS],
 }
 
+impl WrenchSystem {
+    /// An `m × n` system with every entry zero, to be filled in.
+    pub fn zeros(m: usize, n: usize) -> WrenchSystem {
+        WrenchSystem {
+            m,
+            n,
+            w: [[0.0; MAX_CABLES]; MAX_ROWS],
+            wrench: [0.0; MAX_ROWS],
+        }
+    }
+}
+
 /// Smallest over largest pivot of Gaussian elimination with complete
 /// pivoting on `W` (`m × n`): 0 when `W` has rank below `m`, 1 for
 /// orthonormal rows. The redundant counterpart of the square solver's
@@ -406,12 +418,7 @@ mod tests {
     }
 
     fn random_system(rng: &mut Rng, m: usize, n: usize) -> WrenchSystem {
-        let mut s = WrenchSystem {
-            m,
-            n,
-            w: [[0.0; MAX_CABLES]; MAX_ROWS],
-            wrench: [0.0; MAX_ROWS],
-        };
+        let mut s = WrenchSystem::zeros(m, n);
         for i in 0..m {
             for j in 0..n {
                 s.w[i][j] = rng.next();
@@ -632,12 +639,7 @@ mod tests {
     /// With an upper limit no distribution can meet, the limit is dropped.
     #[test]
     fn impossible_upper_limit_falls_back_to_max_margin() {
-        let mut s = WrenchSystem {
-            m: 1,
-            n: 2,
-            w: [[0.0; MAX_CABLES]; MAX_ROWS],
-            wrench: [0.0; MAX_ROWS],
-        };
+        let mut s = WrenchSystem::zeros(1, 2);
         // f₁ + f₂ = 10: the max-margin distribution is (5, 5).
         s.w[0][0] = 1.0;
         s.w[0][1] = 1.0;
@@ -655,12 +657,7 @@ mod tests {
     /// A positive null-space direction makes the problem unbounded: capped.
     #[test]
     fn unbounded_margin_is_capped() {
-        let mut s = WrenchSystem {
-            m: 1,
-            n: 2,
-            w: [[0.0; MAX_CABLES]; MAX_ROWS],
-            wrench: [0.0; MAX_ROWS],
-        };
+        let mut s = WrenchSystem::zeros(1, 2);
         s.w[0][0] = 1.0;
         s.w[0][1] = -1.0;
         s.wrench[0] = 2.0;
@@ -671,12 +668,7 @@ mod tests {
 
     #[test]
     fn rank_deficient_matrix_has_zero_pivot_ratio() {
-        let mut s = WrenchSystem {
-            m: 2,
-            n: 3,
-            w: [[0.0; MAX_CABLES]; MAX_ROWS],
-            wrench: [0.0; MAX_ROWS],
-        };
+        let mut s = WrenchSystem::zeros(2, 3);
         s.w[0][..3].copy_from_slice(&[1.0, 2.0, 3.0]);
         s.w[1][..3].copy_from_slice(&[2.0, 4.0, 6.0]);
         assert!(pivot_ratio(&s) < 1e-12);
