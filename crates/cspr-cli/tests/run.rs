@@ -616,4 +616,18 @@ fn a_stop_wait_limit_too_small_for_the_sequence_is_refused() {
         "{}",
         text(&out)
     );
+    let out = run_cmd(
+        &plan,
+        "sim",
+        &dir.path().join("z.mcap"),
+        &["--max-stop-wait-s", "nan"],
+    )
+    .output()
+    .unwrap();
+    assert_eq!(out.status.code(), Some(1), "{}", text(&out));
+    assert!(
+        text(&out).contains("give finite durations"),
+        "{}",
+        text(&out)
+    );
 }

@@ -347,6 +347,12 @@ pub fn run(args: &RunArgs) -> Result<RunReport, SessionError> {
             st.max_duration_s
         )));
     }
+    if !(st.max_wait_s.is_finite() && st.max_duration_s.is_finite()) {
+        return Err(SessionError::Input(format!(
+            "--max-stop-wait-s {} / --max-stop-s {}: give finite durations",
+            st.max_wait_s, st.max_duration_s
+        )));
+    }
     if !(st.max_wait_s >= st.grid_s) {
         return Err(SessionError::Input(format!(
             "--max-stop-wait-s {} is shorter than the stop grid (--stop-grid-ms {}): a request may wait \
