@@ -335,9 +335,9 @@ fn run_winch_sim(c: WinchSimCmd) -> Result<bool, Failure> {
 }
 
 fn read_spec(path: &Path) -> anyhow::Result<spec::Spec> {
-    let text = std::fs::read_to_string(path)
-        .with_context(|| format!("reading spec {}", path.display()))?;
-    let value = spec::parse_json(&text).with_context(|| format!("spec {}", path.display()))?;
+    let bytes = std::fs::read(path).with_context(|| format!("reading spec {}", path.display()))?;
+    let value =
+        spec::parse_json_bytes(&bytes).with_context(|| format!("spec {}", path.display()))?;
     spec::validate(&value).with_context(|| format!("spec {}", path.display()))
 }
 
@@ -347,7 +347,10 @@ fn run_plan(spec_path: &Path, out: &Path, quiet: bool) -> Result<bool, Failure> 
         .with_context(|| format!("spec {}", spec_path.display()))
         .map_err(Failure::Input)?;
     let mut files = vec![
-        ("plan.json".to_string(), output::json_bytes(&planned.plan)),
+        (
+            "plan.json".to_string(),
+            output::json_bytes(&planned.plan.clone().sealed()),
+        ),
         (
             "report.json".to_string(),
             output::json_bytes(&planned.report),

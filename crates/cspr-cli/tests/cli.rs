@@ -195,83 +195,71 @@ fn base() -> Value {
     json!({"robot": "laval-3dof", "trajectory": {"type": "periodic", "center": [0.0, 0.0, -1.2], "sin": [0.8, 0.0, 0.0], "cycles": 1}})
 }
 
-fn custom(mass: Value, cables: Value) -> Value {
-    json!({"robot": {"platform": {"type": "point_mass", "mass_kg": mass}, "cables": cables},
-           "trajectory": {"type": "periodic", "center": [0.0, 0.0, -1.0], "sin": [0.1, 0.0, 0.0]}})
+/// The shared corpus of bad specs (tests/corpus/bad-specs.json): what
+/// each must be rejected for, and the JSON path or text its error names.
+fn bad_corpus() -> Vec<(String, String, String)> {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../tests/corpus/bad-specs.json");
+    let doc = read_json(&path);
+    let mut out = Vec::new();
+    for c in doc["specs"].as_array().unwrap() {
+        out.push((
+            c["name"].as_str().unwrap().to_string(),
+            c["spec"].to_string(),
+            c["path"].as_str().unwrap().to_string(),
+        ));
+    }
+    for c in doc["texts"].as_array().unwrap() {
+        out.push((
+            c["name"].as_str().unwrap().to_string(),
+            c["text"].as_str().unwrap().to_string(),
+            c["path"].as_str().unwrap().to_string(),
+        ));
+    }
+    out
 }
 
 #[test]
 fn bad_inputs_exit_1_naming_file_and_path() {
-    let tri = json!([{"base": [0.7, 0.0, 0.0]}, {"base": [-0.35, 0.6, 0.0]}, {"base": [-0.35, -0.6, 0.0]}]);
-    let mut cases: Vec<(String, String)> = Vec::new();
-    let mut add = |v: Value, path: &str| cases.push((v.to_string(), path.to_string()));
-    let mut v = base();
-    v["trajectory"]["cyles"] = json!(2);
-    add(v, "trajectory.cyles");
-    let mut v = base();
-    v["extra"] = json!(1);
-    add(v, "extra");
-    let mut v = base();
-    v["trajectory"]["cycles"] = json!("two");
-    add(v, "trajectory.cycles");
-    let mut v = base();
-    v["trajectory"]["center"] = json!([0.0, 0.0]);
-    add(v, "trajectory.center");
-    add(custom(json!(-1.0), tri.clone()), "robot.platform.mass_kg");
-    add(custom(json!(0.0), tri.clone()), "robot.platform.mass_kg");
-    add(
-        custom(
-            json!(1.0),
-            json!([{"base": [0.7, 0.0, 0.0]}, {"base": [-0.35, 0.6, 0.0]}]),
-        ),
-        "robot.cables",
-    );
-    add(
-        custom(
-            json!(1.0),
-            json!([{"base": [0.7, 0.0, 0.0]}, {"base": [-0.35, 0.6, 0.0]}, {"base": [0.7, 0.0, 0.0]}]),
-        ),
-        "robot.cables[2].base",
-    );
-    let nine: Vec<Value> = (0..9)
-        .map(|j| json!({"base": [(j as f64).cos(), (j as f64).sin(), 0.0]}))
-        .collect();
-    add(custom(json!(1.0), json!(nine)), "robot.cables");
-    let mut v = base();
-    v["trajectory"]["sin"] = json!([0.0, 0.0, 1.5]);
-    add(v, "trajectory");
-    let mut v = base();
-    v["trajectory"]["center"] = json!([-0.6, 0.0, -1.0]);
-    add(v, "trajectory.center");
-    let mut v = base();
-    v["robot"] = json!("laval-9dof");
-    add(v, "robot");
-    let mut v = base();
-    v["sample_rate_hz"] = json!(0);
-    add(v, "sample_rate_hz");
-    let mut v = base();
-    v["trajectory"]["type"] = json!("spiral");
-    add(v, "trajectory.type");
-    let mut v = base();
-    v["trajectory"]["omega_rad_s"] = json!(-2.0);
-    add(v, "trajectory.omega_rad_s");
-    // Infinity cannot be written in JSON; an overflowing literal is caught by the parser.
-    cases.push((
-        base().to_string().replace("-1.2", "-1e999"),
-        "line 1".into(),
-    ));
-    cases.push(("{\"robot\": ".into(), "line 1".into()));
-    for (text, path) in cases {
+    let cases = bad_corpus();
+    assert!(cases.len() >= 30, "corpus read: {}", cases.len());
+    for (name, text, path) in cases {
         let (code, stderr, dir) = plan_text(&text);
-        assert_eq!(code, 1, "{text}\n{stderr}");
-        assert!(stderr.contains("bad-spec.json"), "no file name: {stderr}");
-        assert!(stderr.contains(&path), "expected `{path}` in: {stderr}");
-        assert!(!stderr.contains("panicked"), "{stderr}");
+        assert_eq!(code, 1, "{name}: {text}\n{stderr}");
         assert!(
-            !dir.path().join("out").join("report.json").exists(),
-            "wrote output for a bad spec"
+            stderr.contains("bad-spec.json"),
+            "{name}: no file name: {stderr}"
+        );
+        assert!(
+            stderr.contains(&format!("`{path}`")) || stderr.contains(&path),
+            "{name}: expected `{path}` in: {stderr}"
+        );
+        assert!(!stderr.contains("panicked"), "{name}: {stderr}");
+        assert!(
+            !dir.path().join("out").exists(),
+            "{name}: wrote output for a bad spec"
         );
     }
+}
+
+/// Invalid UTF-8 is refused with its position and the fix.
+#[test]
+fn invalid_utf8_names_the_position() {
+    let dir = tempfile::tempdir().unwrap();
+    let spec = dir.path().join("latin1.json");
+    std::fs::write(&spec, b"{\"robot\": \"laval-3dof\",\n \"x\": \"caf\xE9\"}").unwrap();
+    let o = cspr()
+        .arg("plan")
+        .arg(&spec)
+        .arg("-o")
+        .arg(dir.path().join("out"))
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(1));
+    let e = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        e.contains("not UTF-8") && e.contains("line 2") && e.contains("save the file as UTF-8"),
+        "{e}"
+    );
 }
 
 #[test]

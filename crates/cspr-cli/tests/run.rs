@@ -9,7 +9,8 @@
 //!   (stop trajectory, exit 5), SIGINT mid-trajectory (stop, exit 4),
 //!   delayed replies (acknowledgement timeout, stop, exit 5), a corrupted
 //!   reply (rejected, run completes);
-//! - refusals (exit 3): start pose mismatch, unverified plan, winch limit.
+//! - refusals (exit 3): start pose mismatch, unverified plan, winch limit;
+//!   a plan edited after planning (digest mismatch, exit 1).
 //!
 //! The machines are noisy: the tests relax the deadline-miss policy and the
 //! acknowledgement timeout (except where a test needs them) and assert no timing.
@@ -455,15 +456,67 @@ fn refused_against_winch_sim(dir: &Path, plan: &Path, sim_args: &[&str]) -> Stri
 fn unverified_plan_and_winch_limits_are_refused() {
     let dir = tempfile::tempdir().unwrap();
     let plan = plan(&example(), dir.path());
-    let mut doc: Value = serde_json::from_str(&std::fs::read_to_string(&plan).unwrap()).unwrap();
-    doc["verification"]["verified"] = Value::Bool(false);
-    let bad = dir.path().join("unverified.json");
-    std::fs::write(&bad, doc.to_string()).unwrap();
-    let out = run_cmd(&bad, "sim", &dir.path().join("x.mcap"), &[])
+    // A plan `cspr plan` found infeasible (exit 3 there) is refused.
+    let mut spec: Value =
+        serde_json::from_str(&std::fs::read_to_string(example()).unwrap()).unwrap();
+    spec["trajectory"]["circle"]["radius_m"] = serde_json::json!(0.8);
+    spec["trajectory"]["omega_rad_s"] = serde_json::json!(4.5);
+    let wide = dir.path().join("wide.json");
+    std::fs::write(&wide, spec.to_string()).unwrap();
+    let wide_dir = dir.path().join("wide");
+    let out = Command::new(cargo_bin("cspr"))
+        .args(["plan", "-q"])
+        .arg(&wide)
+        .arg("-o")
+        .arg(&wide_dir)
         .output()
         .unwrap();
     assert_eq!(out.status.code(), Some(3), "{}", text(&out));
+    let out = run_cmd(
+        &wide_dir.join("plan.json"),
+        "sim",
+        &dir.path().join("x.mcap"),
+        &[],
+    )
+    .output()
+    .unwrap();
+    assert_eq!(out.status.code(), Some(3), "{}", text(&out));
     assert!(text(&out).contains("not verified"), "{}", text(&out));
+
+    // Edited after planning: the digest no longer matches (exit 1, bad input),
+    // whether the edit claims verification or stretches a duration.
+    let doc: Value = serde_json::from_str(&std::fs::read_to_string(&plan).unwrap()).unwrap();
+    for (field, value) in [
+        ("verified", Value::Bool(false)),
+        ("max_tension_n", serde_json::json!(1.0)),
+    ] {
+        let mut d = doc.clone();
+        d["verification"][field] = value;
+        let bad = dir.path().join(format!("edited-{field}.json"));
+        std::fs::write(&bad, d.to_string()).unwrap();
+        let out = run_cmd(&bad, "sim", &dir.path().join("x.mcap"), &[])
+            .output()
+            .unwrap();
+        assert_eq!(out.status.code(), Some(1), "{}", text(&out));
+        assert!(
+            text(&out).contains("changed after `cspr plan` wrote it"),
+            "{}",
+            text(&out)
+        );
+    }
+    let mut d = doc.clone();
+    d.as_object_mut().unwrap().remove("digest");
+    let bare = dir.path().join("no-digest.json");
+    std::fs::write(&bare, d.to_string()).unwrap();
+    let out = run_cmd(&bare, "sim", &dir.path().join("x.mcap"), &[])
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(1), "{}", text(&out));
+    assert!(
+        text(&out).contains("at `digest`: missing"),
+        "{}",
+        text(&out)
+    );
 
     // A winch slower than the plan's cables.
     let mut spec: Value =

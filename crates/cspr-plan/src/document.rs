@@ -726,4 +726,60 @@ pub struct PlanDoc {
     pub duration_s: f64,
     pub trajectory: TrajectoryDoc,
     pub verification: VerificationDoc,
+    /// `sha256:` and the hex SHA-256 of this document without `digest`, as
+    /// `cspr plan` wrote it ([`PlanDoc::sealed`]); `cspr run` refuses a
+    /// plan whose digest is missing or differs ([`PlanDoc::check_digest`]).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub digest: Option<String>,
+}
+
+/// Why a plan document's digest does not vouch for it.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum DigestError {
+    #[error(
+        "at `digest`: missing; plan.json is written by `cspr plan`, which seals it with a digest: re-plan it"
+    )]
+    Missing,
+    #[error(
+        "at `digest`: the document does not match its digest (stored {stored}, computed {computed}): \
+         it was changed after `cspr plan` wrote it; re-plan it instead of editing it"
+    )]
+    Mismatch { stored: String, computed: String },
+}
+
+impl PlanDoc {
+    /// The digest of this document's content (everything but `digest`):
+    /// SHA-256 of its compact JSON. Floats round-trip exactly
+    /// (`float_roundtrip`), so a document read back gives the same digest.
+    pub fn content_digest(&self) -> String {
+        use sha2::{Digest, Sha256};
+        let mut bare = self.clone();
+        bare.digest = None;
+        let bytes = serde_json::to_vec(&bare).expect("a plan document serializes");
+        let hash = Sha256::digest(&bytes);
+        let hex: String = hash.iter().map(|b| format!("{b:02x}")).collect();
+        format!("sha256:{hex}")
+    }
+
+    /// This document with its digest set (what `cspr plan` writes).
+    pub fn sealed(mut self) -> PlanDoc {
+        self.digest = Some(self.content_digest());
+        self
+    }
+
+    /// Ok when the stored digest matches the content.
+    pub fn check_digest(&self) -> Result<(), DigestError> {
+        let Some(stored) = &self.digest else {
+            return Err(DigestError::Missing);
+        };
+        let computed = self.content_digest();
+        if *stored == computed {
+            Ok(())
+        } else {
+            Err(DigestError::Mismatch {
+                stored: stored.clone(),
+                computed,
+            })
+        }
+    }
 }

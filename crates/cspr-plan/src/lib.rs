@@ -1,6 +1,8 @@
 //! cspr-plan: the file formats of cspr and the step from a spec to a
 //! verified plan.
 //!
+//! - [`json`]: strict JSON reading (no BOM, UTF-8 checked, duplicate keys refused);
+//! - [`limits`]: the range of every spec number and the limits on a plan's work;
 //! - [`spec`]: the JSON spec, parsed (unknown fields are errors) and
 //!   validated into cspr-core values, errors naming the JSON path;
 //! - [`resolve`]: spec → trajectory (natural frequency, equilibrium
@@ -22,6 +24,8 @@
 
 pub mod document;
 pub mod foxglove;
+pub mod json;
+pub mod limits;
 pub mod plots;
 pub mod point_to_point;
 pub mod progress;
@@ -38,4 +42,4 @@ pub mod view;
 
 pub use document::PlanDoc;
 pub use resolve::{Planned, plan};
-pub use spec::{Spec, SpecError, parse_json, validate};
+pub use spec::{Spec, SpecError, parse_json, parse_json_bytes, validate};

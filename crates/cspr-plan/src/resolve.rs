@@ -182,6 +182,7 @@ pub fn plan_doc(
         duration_s,
         trajectory,
         verification,
+        digest: None,
     }
 }
 
@@ -195,6 +196,12 @@ pub fn verify_and_record(
     markers: Vec<Marker>,
     name: &str,
 ) -> Result<Verified, SpecError> {
+    if let Some(m) = crate::limits::samples_error(traj.duration_s(), spec.sample_rate_hz) {
+        return Err(SpecError {
+            path: "trajectory".into(),
+            message: m,
+        });
+    }
     let opts = VerifyOptions {
         sample_rate_hz: spec.sample_rate_hz,
         min_tension_n: spec.min_tension_n,

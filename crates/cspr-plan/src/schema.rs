@@ -48,7 +48,8 @@ pub(crate) fn trajectory(g: &mut SchemaGenerator) -> Schema {
         "description": "The motion to plan; `type` selects the family.",
         "type": "object",
         "required": ["type"],
-        "properties": {"type": {"enum": names}},
+        "properties": {"type": {"enum": names, "description":
+            "the trajectory family: `periodic` (Ch. 2–4), `sequence` (Ch. 7: from rest through periodic items back to rest) or `point_to_point` (Ch. 5–6)"}},
         "allOf": branches,
     })
 }
@@ -59,7 +60,8 @@ pub(crate) fn robot(g: &mut SchemaGenerator) -> Schema {
     let custom = RawRobot::json_schema(g).to_value();
     json_schema!({
         "if": {"type": "string"},
-        "then": {"enum": PRESET_NAMES, "description": "a robot preset (Tables 2.1, 4.1, Fig. 3.4)"},
+        "then": {"enum": PRESET_NAMES, "description":
+            "a robot preset: `laval-3dof` (point mass on 3 cables, Table 2.1), `laval-planar` (planar platform, Fig. 3.4, L = 1 m) or `laval-6dof` (6 cables, Table 4.1, d = 0.035 m)"},
         "else": {
             "if": {"type": "object", "required": ["preset"]},
             "then": preset,
@@ -77,7 +79,8 @@ pub(crate) fn intermediate_points(_: &mut SchemaGenerator) -> Schema {
 }
 
 pub(crate) fn preset_name(_: &mut SchemaGenerator) -> Schema {
-    json_schema!({"type": "string", "enum": PRESET_NAMES})
+    json_schema!({"type": "string", "enum": PRESET_NAMES, "description":
+        "`laval-3dof` (Table 2.1), `laval-planar` (Fig. 3.4; `l_m`) or `laval-6dof` (Table 4.1; `d_m`)"})
 }
 
 pub(crate) fn platform_type(_: &mut SchemaGenerator) -> Schema {

@@ -2,6 +2,7 @@
 //! fields are errors), then `validate` into checked cspr-core values, with
 //! every error naming its JSON path and the fix.
 
+use crate::limits::{self, Range};
 use cspr_core::blend::Blend;
 use cspr_core::robot::{Cable, MAX_CABLES, PlatformKind, Robot, RobotError};
 use cspr_core::trajectory::pendulum::PendulumStart;
@@ -56,21 +57,53 @@ pub fn from_value<T: DeserializeOwned>(value: &Value, prefix: &str) -> Result<T,
         let inner = e.path().to_string();
         SpecError {
             path: join(prefix, &inner),
-            message: e.into_inner().to_string(),
+            message: plain_serde_message(&e.into_inner().to_string()),
         }
     })
 }
 
-/// Parse the text of a spec file into JSON, with line and column on syntax errors.
+/// serde's messages name Rust types ("expected f64", "expected struct
+/// RawCircle"); a spec's reader thinks in JSON.
+fn plain_serde_message(message: &str) -> String {
+    let mut m = message.to_string();
+    for (rust, json) in [
+        ("expected f64", "expected a number"),
+        ("expected f32", "expected a number"),
+        ("expected u64", "expected a whole number ≥ 0"),
+        ("expected u32", "expected a whole number ≥ 0"),
+        ("expected usize", "expected a whole number ≥ 0"),
+        ("expected i64", "expected a whole number"),
+        ("expected i32", "expected a whole number"),
+        ("expected a sequence", "expected an array"),
+        ("expected a boolean", "expected true or false"),
+        ("expected a string", "expected a string (in quotes)"),
+        ("floating point", "number"),
+    ] {
+        m = m.replace(rust, json);
+    }
+    if let Some(i) = m.find("expected struct ") {
+        m.replace_range(i.., "expected an object");
+    }
+    m
+}
+
+/// Parse the text of a spec file into JSON, with line and column on syntax
+/// errors and duplicate keys refused (see [`crate::json`]).
 pub fn parse_json(text: &str) -> Result<Value, SpecError> {
-    serde_json::from_str(text).map_err(|e| SpecError {
+    crate::json::parse_str(text).map_err(json_error)
+}
+
+/// Parse the bytes of a spec or plan file: as [`parse_json`], and a
+/// byte-order mark or invalid UTF-8 is an error with its position and the fix.
+pub fn parse_json_bytes(bytes: &[u8]) -> Result<Value, SpecError> {
+    crate::json::parse_bytes(bytes).map_err(json_error)
+}
+
+fn json_error(e: crate::json::JsonError) -> SpecError {
+    SpecError {
         path: String::new(),
-        message: format!(
-            "invalid JSON at line {}, column {}: {e}",
-            e.line(),
-            e.column()
-        ),
-    })
+        message: e.to_string(),
+    }
 }
 
 // ---------------------------------------------------------------- raw types
@@ -91,11 +124,11 @@ pub(crate) struct RawSpec {
     trajectory: Value,
     /// Verification sample rate [Hz] (default 1000).
     #[serde(default)]
-    #[schemars(range(min = 1, max = 100000))]
+    #[schemars(range(min = limits::SAMPLE_RATE.min, max = limits::SAMPLE_RATE.max))]
     sample_rate_hz: Option<f64>,
     /// Smallest admissible cable tension [N] (default 0).
     #[serde(default)]
-    #[schemars(range(min = 0))]
+    #[schemars(range(min = 0, max = limits::TENSION.max))]
     min_tension_n: Option<f64>,
 }
 
@@ -106,14 +139,17 @@ pub(crate) struct RawSpec {
 pub(crate) struct RawPreset {
     #[schemars(schema_with = "crate::schema::preset_name")]
     preset: String,
-    /// laval-6dof: distance of the centre of mass below the attachment plane [m].
+    /// laval-6dof: distance of the centre of mass below the attachment plane [m] (default 0.035).
     #[serde(default)]
+    #[schemars(range(min = limits::PRESET_D_M.min, max = limits::PRESET_D_M.max))]
     d_m: Option<f64>,
-    /// laval-planar: platform half-span L [m].
+    /// laval-planar: platform half-span L [m] (default 1).
     #[serde(default)]
+    #[schemars(range(min = limits::PRESET_L_M.min, max = limits::PRESET_L_M.max))]
     l_m: Option<f64>,
     /// Largest admissible cable tension [N].
     #[serde(default)]
+    #[schemars(range(min = limits::TENSION.min, max = limits::TENSION.max))]
     max_tension_n: Option<f64>,
     /// One winch per cable (`cspr run` converts lengths into winch counts
     /// and checks the winch limits).
@@ -136,9 +172,11 @@ pub(crate) struct RawRobot {
     cables: Vec<RawCable>,
     /// Largest admissible cable tension [N] (default unlimited).
     #[serde(default)]
+    #[schemars(range(min = limits::TENSION.min, max = limits::TENSION.max))]
     max_tension_n: Option<f64>,
     /// Magnitude of gravity [m/s²] (default 9.81; −z, or +x for planar robots).
     #[serde(default)]
+    #[schemars(range(min = limits::GRAVITY.min, max = limits::GRAVITY.max))]
     gravity_mps2: Option<f64>,
     /// One winch per cable (`cspr run` converts lengths into winch counts
     /// and checks the winch limits).
@@ -154,30 +192,38 @@ pub(crate) struct RawRobot {
 struct RawWinch {
     /// Cable paid out per encoder count [m] (instead of the drum fields).
     #[serde(default)]
+    #[schemars(range(min = limits::METRES_PER_COUNT.min, max = limits::METRES_PER_COUNT.max))]
     metres_per_count: Option<f64>,
     /// Drum radius [m].
     #[serde(default)]
+    #[schemars(range(min = limits::LENGTH.min, max = limits::LENGTH.max))]
     drum_radius_m: Option<f64>,
     /// Encoder counts per motor revolution.
     #[serde(default)]
+    #[schemars(range(min = limits::COUNTS_PER_REV.min, max = limits::COUNTS_PER_REV.max))]
     counts_per_rev: Option<f64>,
     /// Motor turns per drum turn (default 1).
     #[serde(default)]
+    #[schemars(range(min = limits::GEAR_RATIO.min, max = limits::GEAR_RATIO.max))]
     gear_ratio: Option<f64>,
     /// 1: counts grow as the cable pays out; -1: they shrink (default 1).
     #[serde(default)]
     #[schemars(range(min = -1, max = 1))]
     direction: Option<i64>,
     /// Cable length at count 0, the home position [m].
+    #[schemars(range(min = -limits::COORDINATE_M, max = limits::COORDINATE_M))]
     home_length_m: f64,
     /// Largest cable speed [m/s] (default unlimited).
     #[serde(default)]
+    #[schemars(range(min = limits::SPEED.min, max = limits::SPEED.max))]
     max_speed_mps: Option<f64>,
     /// Largest cable acceleration [m/s²] (default unlimited).
     #[serde(default)]
+    #[schemars(range(min = limits::ACCEL.min, max = limits::ACCEL.max))]
     max_accel_mps2: Option<f64>,
     /// Largest tension the winch holds [N] (default unlimited).
     #[serde(default)]
+    #[schemars(range(min = limits::TENSION.min, max = limits::TENSION.max))]
     max_tension_n: Option<f64>,
 }
 
@@ -190,6 +236,7 @@ struct RawPlatform {
     #[schemars(schema_with = "crate::schema::platform_type")]
     kind: String,
     /// Mass [kg].
+    #[schemars(range(min = limits::MASS.min, max = limits::MASS.max))]
     mass_kg: f64,
     /// Inertia about the centre of mass, moving frame [kg·m²]: `I_zz`
     /// (planar), `[I_xx, I_yy, I_zz]` or a 3×3 matrix (rigid).
@@ -204,11 +251,11 @@ struct RawPlatform {
 #[schemars(rename = "Cable")]
 struct RawCable {
     /// Base anchor `b_j`, fixed frame [m]: `[x, y, z]`, planar `[x, y]` (x down).
-    #[schemars(length(min = 2, max = 3))]
+    #[schemars(length(min = 2, max = 3), inner(range(min = -limits::COORDINATE_M, max = limits::COORDINATE_M)))]
     base: Vec<f64>,
     /// Platform attachment `a_j`, moving frame [m] (not for point masses).
     #[serde(default)]
-    #[schemars(length(min = 2, max = 3))]
+    #[schemars(length(min = 2, max = 3), inner(range(min = -limits::COORDINATE_M, max = limits::COORDINATE_M)))]
     attach: Option<Vec<f64>>,
 }
 
@@ -216,34 +263,46 @@ struct RawCable {
 #[derive(Debug, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
 #[schemars(rename = "Periodic")]
+#[schemars(extend("oneOf" = [
+    {"required": ["line"]}, {"required": ["circle"]}, {"required": ["ellipse"]},
+    {"anyOf": [{"required": ["cos"]}, {"required": ["sin"]}]}
+]))]
+#[schemars(extend("not" = {"required": ["omega_rad_s", "period_s"]}))]
 pub(crate) struct RawPeriodic {
     #[serde(rename = "type")]
     _kind: String,
     /// Centre `p_s` [m] (the equilibrium of the natural motion).
-    #[schemars(length(min = 2, max = 3))]
+    #[schemars(length(min = 2, max = 3), inner(range(min = -limits::COORDINATE_M, max = limits::COORDINATE_M)))]
     center: Vec<f64>,
     /// Cosine amplitude vector `c` [m].
     #[serde(default)]
-    #[schemars(length(min = 2, max = 3))]
+    #[schemars(length(min = 2, max = 3), inner(range(min = -limits::COORDINATE_M, max = limits::COORDINATE_M)))]
     cos: Option<Vec<f64>>,
     /// Sine amplitude vector `s` [m].
     #[serde(default)]
-    #[schemars(length(min = 2, max = 3))]
+    #[schemars(length(min = 2, max = 3), inner(range(min = -limits::COORDINATE_M, max = limits::COORDINATE_M)))]
     sin: Option<Vec<f64>>,
+    /// A straight line through the centre (instead of `cos`/`sin`).
     #[serde(default)]
     line: Option<RawLine>,
+    /// A circle about the centre (instead of `cos`/`sin`).
     #[serde(default)]
     circle: Option<RawCircle>,
+    /// The ellipse of Eq. 4.45 (instead of `cos`/`sin`; spatial robots).
     #[serde(default)]
     ellipse: Option<RawEllipse>,
-    /// Number of periods (default 1).
+    /// Number of periods (default 1; fractions allowed). The plan lasts
+    /// `cycles` periods of the translation 2π/ω.
     #[serde(default)]
+    #[schemars(range(min = limits::CYCLES.min, max = limits::CYCLES.max))]
     cycles: Option<f64>,
     /// Frequency override [rad/s] (default: the natural frequency ω_n; turns the guarantee off).
     #[serde(default)]
+    #[schemars(range(min = limits::FREQUENCY.min, max = limits::FREQUENCY.max))]
     omega_rad_s: Option<f64>,
     /// Period override [s] (instead of `omega_rad_s`).
     #[serde(default)]
+    #[schemars(range(min = limits::DURATION.min, max = limits::DURATION.max))]
     period_s: Option<f64>,
     /// Constant orientation (rigid or planar platforms).
     #[serde(default)]
@@ -265,15 +324,18 @@ pub(crate) struct RawPeriodic {
 struct RawRotation {
     /// Pendulum amplitude θ₀ [rad], 0 < θ₀ ≤ π/2 (planar).
     #[serde(default)]
+    #[schemars(range(min = 0, max = std::f64::consts::FRAC_PI_2))]
     amplitude_rad: Option<f64>,
     /// J = ω_r²/ω_n² (Eq. 3.37), instead of `amplitude_rad` (planar).
     #[serde(default)]
+    #[schemars(range(min = limits::FREQUENCY_RATIO.min, max = limits::FREQUENCY_RATIO.max))]
     frequency_ratio: Option<f64>,
     /// `zero` (Θ(0) = 0, Eq. 3.25, default) or `amplitude` (Θ(0) = θ₀, Eq. 3.26) (planar).
     #[serde(default)]
     start: Option<String>,
     /// Constant tilt θ₀ [rad], |θ₀| < π/2 (rigid).
     #[serde(default)]
+    #[schemars(range(min = -std::f64::consts::FRAC_PI_2, max = std::f64::consts::FRAC_PI_2))]
     tilt_rad: Option<f64>,
 }
 
@@ -282,7 +344,12 @@ struct RawRotation {
 #[serde(deny_unknown_fields)]
 #[schemars(rename = "Line")]
 struct RawLine {
+    /// Direction of the line (any length, not zero): `[x, y, z]`, planar `[x, y]`.
+    #[schemars(length(min = 2, max = 3), inner(range(min = -limits::COORDINATE_M, max = limits::COORDINATE_M)))]
     direction: Vec<f64>,
+    /// Half-range [m]: the platform moves ±`amplitude_m` about the centre
+    /// along `direction` (sine phase: it starts at the centre).
+    #[schemars(range(min = -limits::COORDINATE_M, max = limits::COORDINATE_M))]
     amplitude_m: f64,
 }
 
@@ -291,8 +358,12 @@ struct RawLine {
 #[serde(deny_unknown_fields)]
 #[schemars(rename = "Circle")]
 struct RawCircle {
+    /// Radius [m].
+    #[schemars(range(min = limits::LENGTH.min, max = limits::LENGTH.max))]
     radius_m: f64,
+    /// Normal of the circle's plane (default `[0, 0, 1]`: horizontal; not for planar robots).
     #[serde(default)]
+    #[schemars(length(min = 3, max = 3), inner(range(min = -limits::COORDINATE_M, max = limits::COORDINATE_M)))]
     normal: Option<Vec<f64>>,
 }
 
@@ -301,11 +372,19 @@ struct RawCircle {
 #[serde(deny_unknown_fields)]
 #[schemars(rename = "Ellipse")]
 struct RawEllipse {
+    /// Major *semi*-axis μ₁ [m] (half the ellipse's length).
+    #[schemars(range(min = limits::LENGTH.min, max = limits::LENGTH.max))]
     major_m: f64,
+    /// Minor *semi*-axis μ₂ [m].
+    #[schemars(range(min = limits::LENGTH.min, max = limits::LENGTH.max))]
     minor_m: f64,
+    /// Angle α of the major axis from x [rad] (default 0).
     #[serde(default)]
+    #[schemars(range(min = -1000, max = 1000))]
     angle_rad: f64,
+    /// Vertical amplitude μ_zc [m], in cosine phase with the major axis (default 0).
     #[serde(default)]
+    #[schemars(range(min = -limits::COORDINATE_M, max = limits::COORDINATE_M))]
     vertical_m: f64,
 }
 
@@ -313,12 +392,21 @@ struct RawEllipse {
 #[derive(Debug, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
 #[schemars(rename = "Orientation")]
+#[schemars(extend("oneOf" = [
+    {"required": ["quaternion"]}, {"required": ["tilt_torsion_rad"]}, {"required": ["theta_rad"]}
+]))]
 struct RawOrientation {
+    /// Unit quaternion [w, x, y, z] (rigid platforms; norm 1 within 1e-6).
     #[serde(default)]
+    #[schemars(length(min = 4, max = 4), inner(range(min = -1.000001, max = 1.000001)))]
     quaternion: Option<Vec<f64>>,
+    /// Tilt-and-torsion angles [φ, θ, σ] [rad] (Eq. 6.45; rigid platforms).
     #[serde(default)]
+    #[schemars(length(min = 3, max = 3), inner(range(min = -1000, max = 1000)))]
     tilt_torsion_rad: Option<Vec<f64>>,
+    /// Platform angle θ [rad], |θ| ≤ π/2 (planar platforms, Eq. 3.3).
     #[serde(default)]
+    #[schemars(range(min = -std::f64::consts::FRAC_PI_2, max = std::f64::consts::FRAC_PI_2))]
     theta_rad: Option<f64>,
 }
 
@@ -329,11 +417,11 @@ struct RawOrientation {
 pub(crate) struct RawSequence {
     #[serde(rename = "type")]
     _kind: String,
-    /// Rest pose at the start (default: the first item's centre).
+    /// Rest pose at the start (default: the first item's centre, at the item's orientation).
     #[serde(default)]
     start: Option<RawRest>,
-    /// The periodic motions, in order (at least one).
-    #[schemars(with = "Vec<RawPeriodic>", length(min = 1))]
+    /// The periodic motions, in order (at least one, at most 100).
+    #[schemars(with = "Vec<RawPeriodic>", length(min = 1, max = limits::MAX_ITEMS))]
     items: Vec<Value>,
     /// Rest pose at the end (default: the last item's centre).
     #[serde(default)]
@@ -354,8 +442,8 @@ pub(crate) struct RawSequence {
 pub(crate) struct RawPointToPoint {
     #[serde(rename = "type")]
     _kind: String,
-    /// The targets, in order (at least 2); the first is the start, at rest.
-    #[schemars(with = "Vec<RawTarget>", length(min = 2))]
+    /// The targets, in order (at least 2, at most 500); the first is the start, at rest.
+    #[schemars(with = "Vec<RawTarget>", length(min = 2, max = limits::MAX_TARGETS))]
     points: Vec<Value>,
     /// Insert a point before the last target so the motion ends at rest (Eq. 5.27).
     #[serde(default)]
@@ -375,8 +463,9 @@ pub(crate) struct RawPointToPoint {
 #[schemars(rename = "Rest")]
 struct RawRest {
     /// Position [m]: `[x, y, z]`, planar `[x, y]`.
-    #[schemars(length(min = 2, max = 3))]
+    #[schemars(length(min = 2, max = 3), inner(range(min = -limits::COORDINATE_M, max = limits::COORDINATE_M)))]
     position: Vec<f64>,
+    /// Orientation at rest (rigid and planar platforms; default: identity).
     #[serde(default)]
     #[schemars(with = "Option<RawOrientation>")]
     orientation: Option<Value>,
@@ -397,9 +486,11 @@ struct RawSearch {
     arrival_phases: Option<usize>,
     /// Shortest transition duration searched [s] (default 0.05 periods).
     #[serde(default)]
+    #[schemars(range(min = limits::DURATION.min, max = limits::DURATION.max))]
     min_duration_s: Option<f64>,
     /// Longest transition duration searched [s] (default 4 periods).
     #[serde(default)]
+    #[schemars(range(min = limits::DURATION.min, max = limits::DURATION.max))]
     max_duration_s: Option<f64>,
 }
 
@@ -407,13 +498,17 @@ struct RawSearch {
 #[derive(Debug, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
 #[schemars(rename = "Target")]
+#[schemars(extend("allOf" = [
+    {"not": {"required": ["quaternion", "tilt_torsion_rad"]}},
+    {"not": {"required": ["omega_rad_s", "duration_s"]}}
+]))]
 struct RawTarget {
     /// Position [m].
-    #[schemars(length(min = 3, max = 3))]
+    #[schemars(length(min = 3, max = 3), inner(range(min = -limits::COORDINATE_M, max = limits::COORDINATE_M)))]
     position: Vec<f64>,
     /// Orientation as a unit quaternion [w, x, y, z] (rigid platforms).
     #[serde(default)]
-    #[schemars(length(min = 4, max = 4))]
+    #[schemars(length(min = 4, max = 4), inner(range(min = -1.000001, max = 1.000001)))]
     quaternion: Option<Vec<f64>>,
     /// Orientation as tilt-and-torsion angles [φ, θ, σ] (Eq. 6.45, rigid platforms).
     #[serde(default)]
@@ -421,9 +516,11 @@ struct RawTarget {
     tilt_torsion_rad: Option<Vec<f64>>,
     /// Frequency of the leg into this point [rad/s] (default: natural, Eq. 5.30).
     #[serde(default)]
+    #[schemars(range(min = limits::FREQUENCY.min, max = limits::FREQUENCY.max))]
     omega_rad_s: Option<f64>,
     /// Duration of the leg into this point [s] (instead of `omega_rad_s`).
     #[serde(default)]
+    #[schemars(range(min = limits::DURATION.min, max = limits::DURATION.max))]
     duration_s: Option<f64>,
     /// Minimum tension along the leg into this point [N] (at least the spec's).
     #[serde(default)]
@@ -435,18 +532,21 @@ struct RawTarget {
 #[serde(deny_unknown_fields)]
 #[schemars(rename = "Search")]
 struct RawPointSearch {
-    /// Candidates [n_x, n_y, n_tilt] (default [25, 25, 7]).
+    /// Candidates [n_x, n_y, n_tilt] (default [25, 25, 7]), each 1 to 400.
     #[serde(default)]
-    #[schemars(length(min = 3, max = 3))]
+    #[schemars(length(min = 3, max = 3), inner(range(min = 1, max = 400)))]
     grid: Option<Vec<usize>>,
-    /// Largest tilt searched [rad] (default 0.6).
+    /// Largest tilt searched [rad] (default 0.6), 0 to π.
     #[serde(default)]
+    #[schemars(range(min = 0, max = std::f64::consts::PI))]
     tilt_max_rad: Option<f64>,
     /// Heights tried for inserted points [m] (default: around the neighbours' mid-height).
     #[serde(default)]
+    #[schemars(length(min = 1), inner(range(min = -limits::COORDINATE_M, max = limits::COORDINATE_M)))]
     heights_m: Option<Vec<f64>>,
     /// Screening sample rate [Hz] (default 200; the plan is verified at `sample_rate_hz`).
     #[serde(default)]
+    #[schemars(range(min = limits::SCREENING_RATE.min, max = limits::SCREENING_RATE.max))]
     sample_rate_hz: Option<f64>,
 }
 
@@ -608,13 +708,47 @@ fn finite(path: &str, v: f64) -> Result<f64, SpecError> {
     }
 }
 
-fn positive(path: &str, v: f64, unit: &str) -> Result<f64, SpecError> {
-    if v.is_finite() && v > 0.0 {
+/// A number as a reader wants it in a message: plain when moderate,
+/// scientific when tiny or huge (`1e-300`, not 300 zeros).
+fn num(v: f64) -> String {
+    if v == 0.0 || !v.is_finite() || (1e-4..1e7).contains(&v.abs()) {
+        format!("{v}")
+    } else {
+        format!("{v:e}")
+    }
+}
+
+/// `v` inside the physical range `r` (see [`crate::limits`]).
+fn quantity(path: &str, v: f64, r: &Range) -> Result<f64, SpecError> {
+    if r.contains(v) {
         Ok(v)
     } else {
         err(
             path,
-            format!("must be a positive number of {unit}, got {v}"),
+            format!(
+                "must be between {} and {} {}, got {}",
+                num(r.min),
+                num(r.max),
+                r.unit,
+                num(v)
+            ),
+        )
+    }
+}
+
+/// A finite number of magnitude at most `max`.
+fn bounded(path: &str, v: f64, max: f64, unit: &str) -> Result<f64, SpecError> {
+    if v.is_finite() && v.abs() <= max {
+        Ok(v)
+    } else {
+        err(
+            path,
+            format!(
+                "must be a number between −{} and {} {unit}, got {}",
+                num(max),
+                num(max),
+                num(v)
+            ),
         )
     }
 }
@@ -635,9 +769,39 @@ fn vector(path: &str, v: &[f64], kind: PlatformKind) -> Result<Vector3<f64>, Spe
         );
     }
     for (i, x) in v.iter().enumerate() {
-        finite(&format!("{path}[{i}]"), *x)?;
+        bounded(&format!("{path}[{i}]"), *x, limits::COORDINATE_M, "m")?;
     }
     Ok(Vector3::new(v[0], v[1], if want == 3 { v[2] } else { 0.0 }))
+}
+
+/// Refuse a trajectory point `p` (with `extent_m` of motion about it) that
+/// is more than [`limits::REACH_ROBOT_SIZES`] robot sizes from the anchors:
+/// no cable robot reaches there, and far-off numbers size unbounded work
+/// (periods, plots).
+fn reach(path: &str, p: &Vector3<f64>, extent_m: f64, robot: &Robot) -> Result<(), SpecError> {
+    let n = robot.cables.len() as f64;
+    let centre = robot
+        .cables
+        .iter()
+        .fold(Vector3::zeros(), |acc, c| acc + c.base_m)
+        / n;
+    let size = robot
+        .cables
+        .iter()
+        .map(|c| (c.base_m - centre).norm())
+        .fold(limits::MIN_ROBOT_SIZE_M, f64::max);
+    let limit = limits::REACH_ROBOT_SIZES * size;
+    let far = (p - centre).norm() + extent_m;
+    if far > limit {
+        return err(
+            path,
+            format!(
+                "the motion reaches {far:.3} m from the anchors' centre, more than {} robot sizes ({limit:.3} m); keep positions and amplitudes within the robot",
+                limits::REACH_ROBOT_SIZES
+            ),
+        );
+    }
+    Ok(())
 }
 
 const PRESETS: &str = "`laval-3dof`, `laval-planar` or `laval-6dof`";
@@ -652,7 +816,7 @@ fn preset(name: &str, raw: &RawPreset, path: &str) -> Result<Robot, SpecError> {
         "laval-6dof" => {
             let d = raw
                 .d_m
-                .map(|d| finite(&join(path, "d_m"), d))
+                .map(|d| quantity(&join(path, "d_m"), d, &limits::PRESET_D_M))
                 .transpose()?
                 .unwrap_or(0.035);
             Robot::laval_6dof(d)
@@ -660,7 +824,7 @@ fn preset(name: &str, raw: &RawPreset, path: &str) -> Result<Robot, SpecError> {
         "laval-planar" => {
             let l = raw
                 .l_m
-                .map(|l| positive(&join(path, "l_m"), l, "metres"))
+                .map(|l| quantity(&join(path, "l_m"), l, &limits::PRESET_L_M))
                 .transpose()?
                 .unwrap_or(1.0);
             Robot::laval_planar(l)
@@ -685,7 +849,7 @@ fn preset(name: &str, raw: &RawPreset, path: &str) -> Result<Robot, SpecError> {
         );
     }
     if let Some(t) = raw.max_tension_n {
-        robot.max_tension_n = positive(&join(path, "max_tension_n"), t, "newtons")?;
+        robot.max_tension_n = quantity(&join(path, "max_tension_n"), t, &limits::TENSION)?;
     }
     Ok(robot)
 }
@@ -717,7 +881,11 @@ fn inertia(
                 format!("a single number is only for planar platforms; {fix}"),
             );
         }
-        Matrix3::from_diagonal(&Vector3::new(0.0, 0.0, positive(path, x, "kg·m²")?))
+        Matrix3::from_diagonal(&Vector3::new(
+            0.0,
+            0.0,
+            quantity(path, x, &limits::INERTIA)?,
+        ))
     } else if let Ok(d) = serde_json::from_value::<Vec<f64>>(v.clone()) {
         if d.len() != 3 {
             return err(
@@ -726,7 +894,7 @@ fn inertia(
             );
         }
         for (i, x) in d.iter().enumerate() {
-            positive(&format!("{path}[{i}]"), *x, "kg·m²")?;
+            quantity(&format!("{path}[{i}]"), *x, &limits::INERTIA)?;
         }
         Matrix3::from_diagonal(&Vector3::new(d[0], d[1], d[2]))
     } else if let Ok(rows) = serde_json::from_value::<Vec<Vec<f64>>>(v.clone()) {
@@ -735,7 +903,12 @@ fn inertia(
         }
         for (i, r) in rows.iter().enumerate() {
             for (j, x) in r.iter().enumerate() {
-                finite(&format!("{path}[{i}][{j}]"), *x)?;
+                bounded(
+                    &format!("{path}[{i}][{j}]"),
+                    *x,
+                    limits::INERTIA.max,
+                    "kg·m²",
+                )?;
             }
         }
         Matrix3::from_fn(|i, j| rows[i][j])
@@ -758,7 +931,11 @@ fn custom_robot(raw: RawRobot, path: &str) -> Result<Robot, SpecError> {
             );
         }
     };
-    let mass = positive(&join(&ppath, "mass_kg"), raw.platform.mass_kg, "kilograms")?;
+    let mass = quantity(
+        &join(&ppath, "mass_kg"),
+        raw.platform.mass_kg,
+        &limits::MASS,
+    )?;
     let inertia = inertia(
         &join(&ppath, "inertia_kgm2"),
         raw.platform.inertia_kgm2.as_ref(),
@@ -804,7 +981,7 @@ fn custom_robot(raw: RawRobot, path: &str) -> Result<Robot, SpecError> {
     }
     let g = raw
         .gravity_mps2
-        .map(|g| positive(&join(path, "gravity_mps2"), g, "m/s²"))
+        .map(|g| quantity(&join(path, "gravity_mps2"), g, &limits::GRAVITY))
         .transpose()?;
     let mut gravity = Robot::default_gravity(kind);
     if let Some(g) = g {
@@ -812,7 +989,7 @@ fn custom_robot(raw: RawRobot, path: &str) -> Result<Robot, SpecError> {
     }
     let max_t = raw
         .max_tension_n
-        .map(|t| positive(&join(path, "max_tension_n"), t, "newtons"))
+        .map(|t| quantity(&join(path, "max_tension_n"), t, &limits::TENSION))
         .transpose()?;
     Robot::new(
         kind,
@@ -844,7 +1021,11 @@ fn winch(raw: &RawWinch, path: &str) -> Result<WinchModel, SpecError> {
     let drum =
         raw.drum_radius_m.is_some() || raw.counts_per_rev.is_some() || raw.gear_ratio.is_some();
     let metres_per_count = match (raw.metres_per_count, drum) {
-        (Some(m), false) => positive(&join(path, "metres_per_count"), m, "metres")?,
+        (Some(m), false) => quantity(
+            &join(path, "metres_per_count"),
+            m,
+            &limits::METRES_PER_COUNT,
+        )?,
         (None, true) => {
             let (Some(r), Some(n)) = (raw.drum_radius_m, raw.counts_per_rev) else {
                 return err(
@@ -853,12 +1034,12 @@ fn winch(raw: &RawWinch, path: &str) -> Result<WinchModel, SpecError> {
                 );
             };
             WinchModel::drum_metres_per_count(
-                positive(&join(path, "drum_radius_m"), r, "metres")?,
-                positive(&join(path, "counts_per_rev"), n, "counts")?,
-                positive(
+                quantity(&join(path, "drum_radius_m"), r, &limits::LENGTH)?,
+                quantity(&join(path, "counts_per_rev"), n, &limits::COUNTS_PER_REV)?,
+                quantity(
                     &join(path, "gear_ratio"),
                     raw.gear_ratio.unwrap_or(1.0),
-                    "motor turns per drum turn",
+                    &limits::GEAR_RATIO,
                 )?,
             )
         }
@@ -879,18 +1060,23 @@ fn winch(raw: &RawWinch, path: &str) -> Result<WinchModel, SpecError> {
             );
         }
     };
-    let limit = |field: &str, v: Option<f64>, unit: &str| {
-        v.map(|x| positive(&join(path, field), x, unit))
+    let limit = |field: &str, v: Option<f64>, range: &Range| {
+        v.map(|x| quantity(&join(path, field), x, range))
             .transpose()
             .map(|x| x.unwrap_or(f64::INFINITY))
     };
     Ok(WinchModel {
         metres_per_count,
         direction,
-        home_length_m: finite(&join(path, "home_length_m"), raw.home_length_m)?,
-        max_speed_mps: limit("max_speed_mps", raw.max_speed_mps, "m/s")?,
-        max_accel_mps2: limit("max_accel_mps2", raw.max_accel_mps2, "m/s²")?,
-        max_tension_n: limit("max_tension_n", raw.max_tension_n, "newtons")?,
+        home_length_m: bounded(
+            &join(path, "home_length_m"),
+            raw.home_length_m,
+            limits::COORDINATE_M,
+            "m",
+        )?,
+        max_speed_mps: limit("max_speed_mps", raw.max_speed_mps, &limits::SPEED)?,
+        max_accel_mps2: limit("max_accel_mps2", raw.max_accel_mps2, &limits::ACCEL)?,
+        max_tension_n: limit("max_tension_n", raw.max_tension_n, &limits::TENSION)?,
     })
 }
 
@@ -1030,7 +1216,8 @@ fn orientation(
     Ok(quat::from_tilt_torsion(tt[0], tt[1], tt[2]))
 }
 
-fn periodic(v: &Value, kind: PlatformKind, p: &str) -> Result<PeriodicSpec, SpecError> {
+fn periodic(v: &Value, robot: &Robot, p: &str) -> Result<PeriodicSpec, SpecError> {
+    let kind = robot.kind;
     let raw: RawPeriodic = from_value(v, p)?;
     let center_m = vector(&join(p, "center"), &raw.center, kind)?;
     let shapes = raw.line.is_some() as u8
@@ -1050,10 +1237,15 @@ fn periodic(v: &Value, kind: PlatformKind, p: &str) -> Result<PeriodicSpec, Spec
         if d.norm() == 0.0 {
             return err(dpath, "direction must be a non-zero vector");
         }
-        let a = finite(&join(p, "line.amplitude_m"), l.amplitude_m)?;
+        let a = bounded(
+            &join(p, "line.amplitude_m"),
+            l.amplitude_m,
+            limits::COORDINATE_M,
+            "m",
+        )?;
         ("line", cspr_core::trajectory::periodic::line(&d, a))
     } else if let Some(c) = &raw.circle {
-        let r = positive(&join(p, "circle.radius_m"), c.radius_m, "metres")?;
+        let r = quantity(&join(p, "circle.radius_m"), c.radius_m, &limits::LENGTH)?;
         let normal = match (&c.normal, planar) {
             (Some(_), true) => {
                 return err(
@@ -1081,10 +1273,15 @@ fn periodic(v: &Value, kind: PlatformKind, p: &str) -> Result<PeriodicSpec, Spec
                 "`ellipse` (Eq. 4.45) is spatial; for a planar robot give `cos` and `sin`",
             );
         }
-        let a = positive(&join(p, "ellipse.major_m"), e.major_m, "metres")?;
-        let b = positive(&join(p, "ellipse.minor_m"), e.minor_m, "metres")?;
-        let ang = finite(&join(p, "ellipse.angle_rad"), e.angle_rad)?;
-        let vz = finite(&join(p, "ellipse.vertical_m"), e.vertical_m)?;
+        let a = quantity(&join(p, "ellipse.major_m"), e.major_m, &limits::LENGTH)?;
+        let b = quantity(&join(p, "ellipse.minor_m"), e.minor_m, &limits::LENGTH)?;
+        let ang = bounded(&join(p, "ellipse.angle_rad"), e.angle_rad, 1e3, "rad")?;
+        let vz = bounded(
+            &join(p, "ellipse.vertical_m"),
+            e.vertical_m,
+            limits::COORDINATE_M,
+            "m",
+        )?;
         (
             "ellipse",
             cspr_core::trajectory::periodic::ellipse(a, b, ang, vz),
@@ -1095,19 +1292,17 @@ fn periodic(v: &Value, kind: PlatformKind, p: &str) -> Result<PeriodicSpec, Spec
         let s = vector(&join(p, "sin"), raw.sin.as_ref().unwrap_or(&zero), kind)?;
         ("cos_sin", (c, s))
     };
+    reach(p, &center_m, cos_m.norm() + sin_m.norm(), robot)?;
     let cycles = raw
         .cycles
-        .map(|c| positive(&join(p, "cycles"), c, "periods"))
+        .map(|c| quantity(&join(p, "cycles"), c, &limits::CYCLES))
         .transpose()?
         .unwrap_or(1.0);
-    if cycles > 1e5 {
-        return err(join(p, "cycles"), "at most 100000 cycles");
-    }
     let omega = match (raw.omega_rad_s, raw.period_s) {
         (Some(_), Some(_)) => return err(p, "give `omega_rad_s` or `period_s`, not both"),
-        (Some(w), None) => Some(positive(&join(p, "omega_rad_s"), w, "rad/s")?),
+        (Some(w), None) => Some(quantity(&join(p, "omega_rad_s"), w, &limits::FREQUENCY)?),
         (None, Some(t)) => {
-            Some(std::f64::consts::TAU / positive(&join(p, "period_s"), t, "seconds")?)
+            Some(std::f64::consts::TAU / quantity(&join(p, "period_s"), t, &limits::DURATION)?)
         }
         (None, None) => None,
     };
@@ -1159,10 +1354,10 @@ fn rotation(
                     }
                     PendulumAmplitude::Angle(a)
                 }
-                (None, Some(j)) => PendulumAmplitude::Ratio(positive(
+                (None, Some(j)) => PendulumAmplitude::Ratio(quantity(
                     &join(p, "frequency_ratio"),
                     j,
-                    "(ω_r/ω_n)²",
+                    &limits::FREQUENCY_RATIO,
                 )?),
                 _ => {
                     return err(
@@ -1214,16 +1409,19 @@ fn rotation(
     }
 }
 
-fn rest_pose(raw: &RawRest, kind: PlatformKind, path: &str) -> Result<Pose, SpecError> {
+fn rest_pose(raw: &RawRest, robot: &Robot, path: &str) -> Result<Pose, SpecError> {
+    let kind = robot.kind;
+    let ppath = join(path, "position");
+    let position_m = vector(&ppath, &raw.position, kind)?;
+    reach(&ppath, &position_m, 0.0, robot)?;
     Ok(Pose {
-        position_m: vector(&join(path, "position"), &raw.position, kind)?,
+        position_m,
         orientation: orientation(raw.orientation.as_ref(), kind, &join(path, "orientation"))?,
     })
 }
 
 fn sequence(v: &Value, robot: &Robot) -> Result<SequenceSpec, SpecError> {
     let p = "trajectory";
-    let kind = robot.kind;
     let raw: RawSequence = from_value(v, p)?;
     if raw.items.is_empty() {
         return err(
@@ -1231,11 +1429,21 @@ fn sequence(v: &Value, robot: &Robot) -> Result<SequenceSpec, SpecError> {
             "a sequence needs at least one periodic item, e.g. [{\"type\": \"periodic\", ...}]",
         );
     }
+    if raw.items.len() > limits::MAX_ITEMS {
+        return err(
+            join(p, "items"),
+            format!(
+                "{} items, more than the {} a sequence may have; split it into several plans",
+                raw.items.len(),
+                limits::MAX_ITEMS
+            ),
+        );
+    }
     let mut items = Vec::with_capacity(raw.items.len());
     for (i, item) in raw.items.iter().enumerate() {
         let ip = format!("{p}.items[{i}]");
         match item.get("type").and_then(Value::as_str) {
-            Some("periodic") => items.push(periodic(item, kind, &ip)?),
+            Some("periodic") => items.push(periodic(item, robot, &ip)?),
             _ => {
                 return err(
                     join(&ip, "type"),
@@ -1245,11 +1453,11 @@ fn sequence(v: &Value, robot: &Robot) -> Result<SequenceSpec, SpecError> {
         }
     }
     let start = match &raw.start {
-        Some(r) => rest_pose(r, kind, &join(p, "start"))?,
+        Some(r) => rest_pose(r, robot, &join(p, "start"))?,
         None => items[0].center_pose(),
     };
     let end = match &raw.end {
-        Some(r) => rest_pose(r, kind, &join(p, "end"))?,
+        Some(r) => rest_pose(r, robot, &join(p, "end"))?,
         None => items[items.len() - 1].center_pose(),
     };
     let blend = match raw.blend.as_deref() {
@@ -1281,13 +1489,23 @@ fn sequence(v: &Value, robot: &Robot) -> Result<SequenceSpec, SpecError> {
         arrival_phases: count(rs.arrival_phases, "arrival_phases", 1)?,
         min_duration_s: rs
             .min_duration_s
-            .map(|t| positive(&join(&sp, "min_duration_s"), t, "seconds"))
+            .map(|t| quantity(&join(&sp, "min_duration_s"), t, &limits::DURATION))
             .transpose()?,
         max_duration_s: rs
             .max_duration_s
-            .map(|t| positive(&join(&sp, "max_duration_s"), t, "seconds"))
+            .map(|t| quantity(&join(&sp, "max_duration_s"), t, &limits::DURATION))
             .transpose()?,
     };
+    let phases = search.departure_phases * search.arrival_phases;
+    if phases > limits::MAX_PHASES {
+        return err(
+            sp,
+            format!(
+                "`departure_phases` × `arrival_phases` = {phases}, more than the {} phases a transition search sweeps; lower one of them",
+                limits::MAX_PHASES
+            ),
+        );
+    }
     if let (Some(lo), Some(hi)) = (search.min_duration_s, search.max_duration_s)
         && lo >= hi
     {
@@ -1334,16 +1552,13 @@ fn search(raw: Option<&RawPointSearch>, path: &str) -> Result<PointSearch, SpecE
             return err(p, "give at least one height, or remove `heights_m`");
         }
         for (i, z) in h.iter().enumerate() {
-            finite(&format!("{p}[{i}]"), *z)?;
+            bounded(&format!("{p}[{i}]"), *z, limits::COORDINATE_M, "m")?;
         }
         out.heights_m = Some(h.clone());
     }
     if let Some(r) = raw.sample_rate_hz {
         let p = join(path, "sample_rate_hz");
-        let r = positive(&p, r, "Hz")?;
-        if !(10.0..=100_000.0).contains(&r) {
-            return err(p, "must be between 10 and 100000 Hz");
-        }
+        let r = quantity(&p, r, &limits::SCREENING_RATE)?;
         out.sample_rate_hz = r;
     }
     Ok(out)
@@ -1359,6 +1574,7 @@ fn target(
     let raw: RawTarget = from_value(v, path)?;
     let kind = robot.kind;
     let position = vector(&join(path, "position"), &raw.position, kind)?;
+    reach(&join(path, "position"), &position, 0.0, robot)?;
     let mut given = serde_json::Map::new();
     if let Some(q) = &raw.quaternion {
         given.insert("quaternion".into(), serde_json::json!(q));
@@ -1403,11 +1619,13 @@ fn target(
     }
     let timing = match (raw.omega_rad_s, raw.duration_s) {
         (Some(_), Some(_)) => return err(path, "give `omega_rad_s` or `duration_s`, not both"),
-        (Some(w), None) => LegTiming::Omega(positive(&join(path, "omega_rad_s"), w, "rad/s")?),
-        (None, Some(t)) => LegTiming::Omega(cspr_core::basis::segment_frequency_rps(positive(
+        (Some(w), None) => {
+            LegTiming::Omega(quantity(&join(path, "omega_rad_s"), w, &limits::FREQUENCY)?)
+        }
+        (None, Some(t)) => LegTiming::Omega(cspr_core::basis::segment_frequency_rps(quantity(
             &join(path, "duration_s"),
             t,
-            "seconds",
+            &limits::DURATION,
         )?)),
         (None, None) => LegTiming::Natural,
     };
@@ -1457,6 +1675,16 @@ fn point_to_point(
             ),
         );
     }
+    if raw.points.len() > limits::MAX_TARGETS {
+        return err(
+            ppath,
+            format!(
+                "{} points, more than the {} one plan may have; split the motion into several plans",
+                raw.points.len(),
+                limits::MAX_TARGETS
+            ),
+        );
+    }
     let mut targets: Vec<TargetSpec> = Vec::new();
     for (i, v) in raw.points.iter().enumerate() {
         let path = format!("{ppath}[{i}]");
@@ -1500,12 +1728,9 @@ pub fn validate(v: &Value) -> Result<Spec, SpecError> {
     let (robot_name, robot, winches) = robot(&raw.robot)?;
     let sample_rate_hz = raw
         .sample_rate_hz
-        .map(|r| positive("sample_rate_hz", r, "Hz"))
+        .map(|r| quantity("sample_rate_hz", r, &limits::SAMPLE_RATE))
         .transpose()?
         .unwrap_or(1000.0);
-    if !(1.0..=100_000.0).contains(&sample_rate_hz) {
-        return err("sample_rate_hz", "must be between 1 and 100000 Hz");
-    }
     let min_tension_n = raw
         .min_tension_n
         .map(|t| finite("min_tension_n", t))
@@ -1520,7 +1745,7 @@ pub fn validate(v: &Value) -> Result<Spec, SpecError> {
     let ttype = raw.trajectory.get("type").and_then(Value::as_str);
     let trajectory = match ttype {
         Some("periodic") => {
-            TrajectorySpec::Periodic(periodic(&raw.trajectory, robot.kind, "trajectory")?)
+            TrajectorySpec::Periodic(periodic(&raw.trajectory, &robot, "trajectory")?)
         }
         Some("sequence") => TrajectorySpec::Sequence(sequence(&raw.trajectory, &robot)?),
         Some("point_to_point") => {
@@ -1539,14 +1764,6 @@ pub fn validate(v: &Value) -> Result<Spec, SpecError> {
             );
         }
     };
-    let sample_rate_hz = raw
-        .sample_rate_hz
-        .map(|r| positive("sample_rate_hz", r, "Hz"))
-        .transpose()?
-        .unwrap_or(1000.0);
-    if !(1.0..=100_000.0).contains(&sample_rate_hz) {
-        return err("sample_rate_hz", "must be between 1 and 100000 Hz");
-    }
     Ok(Spec {
         robot_name,
         robot,

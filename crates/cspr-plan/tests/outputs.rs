@@ -179,6 +179,40 @@ mod schema {
         }
     }
 
+    /// The bad-spec corpus (tests/corpus/bad-specs.json): `validate`
+    /// rejects every spec at the path the corpus names; the schema rejects
+    /// them too, except the listed few only cspr can catch (geometry,
+    /// statics, quantities derived from the robot), which it accepts.
+    #[test]
+    fn bad_corpus_is_rejected_by_schema_and_validate() {
+        let v = validator();
+        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("../../tests/corpus/bad-specs.json");
+        let doc: Value = serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap();
+        let specs = doc["specs"].as_array().unwrap();
+        assert!(specs.len() >= 30);
+        for c in specs {
+            let name = c["name"].as_str().unwrap();
+            let spec = &c["spec"];
+            let e = cspr_plan::validate(spec)
+                .and_then(|s| cspr_plan::plan(&s, "t.json").map(|_| ()))
+                .expect_err(name);
+            let want = c["path"].as_str().unwrap();
+            assert!(
+                e.path == want || e.message.contains(want),
+                "{name}: {e} (wanted `{want}`)"
+            );
+            let schema_ok = v.is_valid(spec);
+            match c.get("schema_accepts") {
+                None => assert!(!schema_ok, "{name}: the schema accepts it"),
+                Some(why) => assert!(
+                    schema_ok,
+                    "{name}: listed as schema-valid ({why}) but rejected"
+                ),
+            }
+        }
+    }
+
     /// Redundant robots: 4 and 8 cables pass the schema and `validate`; 9
     /// fail both, at `robot.cables`.
     #[test]

@@ -88,8 +88,8 @@ fn input<E: std::fmt::Display>(what: impl std::fmt::Display) -> impl FnOnce(E) -
 /// Read `plan.json` (and the robot override), refusing unverified plans.
 pub fn load(plan: &Path, spec_path: Option<&Path>) -> Result<Loaded, SessionError> {
     let what = format!("plan {}", plan.display());
-    let text = std::fs::read_to_string(plan).map_err(input(format!("reading {what}")))?;
-    let value = spec::parse_json(&text).map_err(input(&what))?;
+    let bytes = std::fs::read(plan).map_err(input(format!("reading {what}")))?;
+    let value = spec::parse_json_bytes(&bytes).map_err(input(&what))?;
     let doc: PlanDoc = spec::from_value(&value, "").map_err(input(&what))?;
     if doc.format != PLAN_FORMAT {
         return Err(SessionError::Input(format!(
@@ -97,11 +97,12 @@ pub fn load(plan: &Path, spec_path: Option<&Path>) -> Result<Loaded, SessionErro
             doc.format
         )));
     }
+    doc.check_digest().map_err(input(&what))?;
     let robot = match spec_path {
         Some(p) => {
             let what = format!("spec {}", p.display());
-            let text = std::fs::read_to_string(p).map_err(input(format!("reading {what}")))?;
-            let v = spec::parse_json(&text).map_err(input(&what))?;
+            let bytes = std::fs::read(p).map_err(input(format!("reading {what}")))?;
+            let v = spec::parse_json_bytes(&bytes).map_err(input(&what))?;
             let s = spec::validate(&v).map_err(input(&what))?;
             Some((s.robot, s.winches))
         }
@@ -121,6 +122,9 @@ pub fn from_doc(
 ) -> Result<Loaded, SessionError> {
     if !doc.verification.verified {
         return Err(Refusal::NotVerified.into());
+    }
+    if let Some(m) = cspr_plan::limits::samples_error(doc.duration_s, doc.sample_rate_hz) {
+        return Err(SessionError::Input(format!("at `duration_s`: {m}")));
     }
     let (robot, winches) = match robot {
         Some(r) => r,
@@ -306,53 +310,56 @@ fn realtime(rt: &Realtime) -> Result<(), SessionError> {
     Ok(())
 }
 
-/// `cspr run`: returns the run's report (its outcome gives the exit code).
-pub fn run(args: &RunArgs) -> Result<RunReport, SessionError> {
-    let say = |s: String| {
-        if !args.quiet {
-            println!("{s}");
-        }
-    };
-    let loaded = load(&args.plan, args.spec.as_deref())?;
-    if !(1.0..=20_000.0).contains(&args.config.rate_hz) {
-        return Err(SessionError::Input(format!(
-            "--rate {} Hz: give a rate between 1 and 20000 Hz",
-            args.config.rate_hz
-        )));
+/// Most stop departures precomputed for one run (plan duration over
+/// `--stop-grid-ms`): each is a verified search, so this bounds preparation.
+pub const MAX_STOP_DEPARTURES: f64 = 20_000.0;
+
+/// `v` finite and inside `lo..=hi`, or an input error naming `flag` and the range.
+fn flag_in(flag: &str, v: f64, lo: f64, hi: f64, unit: &str) -> Result<(), SessionError> {
+    if v.is_finite() && (lo..=hi).contains(&v) {
+        Ok(())
+    } else {
+        Err(SessionError::Input(format!(
+            "{flag} {v}: give a number between {lo} and {hi} {unit}"
+        )))
     }
-    if !(1..=64).contains(&args.config.max_misses) {
+}
+
+/// Every command-line number of `cspr run` in its range (finite; NaN and
+/// infinity refused), and the work they size bounded, for a plan of
+/// `duration_s`.
+pub fn check_args(args: &RunArgs, duration_s: f64) -> Result<(), SessionError> {
+    let c = &args.config;
+    // Below 50 Hz a dynamic plan is no longer followed between setpoints.
+    flag_in("--rate", c.rate_hz, 50.0, 20_000.0, "Hz")?;
+    if !(1..=64).contains(&c.max_misses) {
         return Err(SessionError::Input(format!(
             "--max-misses {}: give 1 to 64 (or widen/narrow --miss-window-s)",
-            args.config.max_misses
+            c.max_misses
         )));
     }
-    if let Some(m) = &args.move_to_start
-        && !(m.max_speed_mps.is_finite() && m.max_speed_mps > 0.0)
-    {
-        return Err(SessionError::Input(format!(
-            "--move-speed-mps {}: give a positive speed",
-            m.max_speed_mps
-        )));
+    flag_in("--miss-window-s", c.miss_window_s, 1e-3, 60.0, "s")?;
+    flag_in(
+        "--ack-timeout-ms",
+        c.ack_timeout_s * 1e3,
+        1.0,
+        10_000.0,
+        "ms",
+    )?;
+    flag_in(
+        "--start-tolerance-mm",
+        args.start_tolerance_m * 1e3,
+        1e-3,
+        100.0,
+        "mm",
+    )?;
+    if let Some(m) = &args.move_to_start {
+        flag_in("--move-speed-mps", m.max_speed_mps, 1e-4, 2.0, "m/s")?;
     }
     let st = &args.stops;
-    if !(st.grid_s.is_finite() && st.grid_s > 0.0) {
-        return Err(SessionError::Input(format!(
-            "--stop-grid-ms {}: give a positive spacing",
-            st.grid_s * 1e3
-        )));
-    }
-    if !(st.max_duration_s > 0.0) {
-        return Err(SessionError::Input(format!(
-            "--max-stop-s {}: give a positive duration",
-            st.max_duration_s
-        )));
-    }
-    if !(st.max_wait_s.is_finite() && st.max_duration_s.is_finite()) {
-        return Err(SessionError::Input(format!(
-            "--max-stop-wait-s {} / --max-stop-s {}: give finite durations",
-            st.max_wait_s, st.max_duration_s
-        )));
-    }
+    flag_in("--stop-grid-ms", st.grid_s * 1e3, 10.0, 10_000.0, "ms")?;
+    flag_in("--max-stop-s", st.max_duration_s, 0.1, 120.0, "s")?;
+    flag_in("--max-stop-wait-s", st.max_wait_s, 0.0, 60.0, "s")?;
     if !(st.max_wait_s >= st.grid_s) {
         return Err(SessionError::Input(format!(
             "--max-stop-wait-s {} is shorter than the stop grid (--stop-grid-ms {}): a request may wait \
@@ -361,6 +368,27 @@ pub fn run(args: &RunArgs) -> Result<RunReport, SessionError> {
             st.grid_s * 1e3
         )));
     }
+    let departures = duration_s / st.grid_s;
+    if !(departures <= MAX_STOP_DEPARTURES) {
+        return Err(SessionError::Input(format!(
+            "--stop-grid-ms {}: {departures:.0} stop departures over the {duration_s} s plan, more than \
+             {MAX_STOP_DEPARTURES}; give a coarser grid (at least {:.0} ms)",
+            st.grid_s * 1e3,
+            (duration_s / MAX_STOP_DEPARTURES * 1e3).ceil()
+        )));
+    }
+    Ok(())
+}
+
+/// `cspr run`: returns the run's report (its outcome gives the exit code).
+pub fn run(args: &RunArgs) -> Result<RunReport, SessionError> {
+    let say = |s: String| {
+        if !args.quiet {
+            println!("{s}");
+        }
+    };
+    let loaded = load(&args.plan, args.spec.as_deref())?;
+    check_args(args, loaded.doc.duration_s)?;
     say(format!(
         "cspr run {} ({} s planned, {} cables, {} Hz){}",
         args.plan.display(),
