@@ -679,7 +679,7 @@ fn a_stop_wait_limit_too_small_for_the_sequence_is_refused() {
     .unwrap();
     assert_eq!(out.status.code(), Some(1), "{}", text(&out));
     assert!(
-        text(&out).contains("give finite durations"),
+        text(&out).contains("--max-stop-wait-s NaN: give a number between"),
         "{}",
         text(&out)
     );

@@ -338,7 +338,7 @@ pub fn check_args(args: &RunArgs, duration_s: f64) -> Result<(), SessionError> {
             c.max_misses
         )));
     }
-    flag_in("--miss-window-s", c.miss_window_s, 1e-3, 60.0, "s")?;
+    flag_in("--miss-window-s", c.miss_window_s, 1e-6, 60.0, "s")?;
     flag_in(
         "--ack-timeout-ms",
         c.ack_timeout_s * 1e3,
