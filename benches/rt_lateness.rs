@@ -36,6 +36,8 @@ fn program(duration_s: f64) -> Program {
         stops_end_s: duration_s,
         rest,
         robot,
+        plan_start_s: 0.0,
+        plan_end_s: duration_s,
     }
 }
 

@@ -132,6 +132,10 @@ struct RunCmd {
     /// Longest stop trajectory searched [s].
     #[arg(long, default_value_t = 12.0)]
     max_stop_s: f64,
+    /// Longest lead-in from rest (before plan time 0, arriving in the plan's
+    /// initial state) and lead-out to rest (from its final state) searched [s].
+    #[arg(long, default_value_t = 60.0)]
+    max_lead_s: f64,
     /// Longest the robot may keep following the plan after a stop request
     /// before a verified stop departs [s]. Departures inside transitions may
     /// have no verified stop; a plan with a longer stretch without one is refused.
@@ -235,6 +239,7 @@ fn run_run(c: RunCmd) -> Result<bool, Failure> {
         stops: cspr_rt::supervisor::StopOptions {
             grid_s: c.stop_grid_ms * 1e-3,
             max_duration_s: c.max_stop_s,
+            max_lead_s: c.max_lead_s,
             max_wait_s: c.max_stop_wait_s,
         },
         realtime: c.realtime.then_some(session::Realtime {
@@ -343,9 +348,15 @@ fn read_spec(path: &Path) -> anyhow::Result<spec::Spec> {
 
 fn run_plan(spec_path: &Path, out: &Path, quiet: bool) -> Result<bool, Failure> {
     let spec = read_spec(spec_path).map_err(Failure::Input)?;
-    let planned = cspr_plan::plan(&spec, &spec_path.display().to_string())
+    let mut planned = cspr_plan::plan(&spec, &spec_path.display().to_string())
         .with_context(|| format!("spec {}", spec_path.display()))
         .map_err(Failure::Input)?;
+    let from_rest = runnable_from_rest(&planned.plan);
+    if let Some(r) = planned.report.as_object_mut() {
+        r.insert("runnable_from_rest".into(), from_rest.runnable.into());
+        r.insert("run_from_rest".into(), from_rest.json);
+    }
+    planned.summary.push_str(&from_rest.line);
     let mut files = vec![
         ("plan.json".to_string(), output::json_bytes(&planned.plan)),
         (
@@ -378,6 +389,47 @@ fn run_plan(spec_path: &Path, out: &Path, quiet: bool) -> Result<bool, Failure> 
         println!("wrote       {}", names.join(", "));
     }
     Ok(planned.feasible)
+}
+
+/// Whether `cspr run` can run a plan from rest to rest: its verified
+/// lead-in and lead-out, found by the very search `cspr run` uses.
+struct FromRest {
+    runnable: bool,
+    json: serde_json::Value,
+    line: String,
+}
+
+fn runnable_from_rest(plan: &cspr_plan::document::PlanDoc) -> FromRest {
+    let stops = cspr_rt::supervisor::StopOptions::default();
+    let found = cspr_rt::session::from_doc(plan.clone(), None)
+        .map_err(|e| e.to_string())
+        .and_then(|l| cspr_rt::session::rest_to_rest(&l, &stops).map_err(|e| e.to_string()));
+    match found {
+        Ok(r) => FromRest {
+            runnable: true,
+            json: serde_json::json!({
+                "reason": null,
+                "lead_in_s": r.lead_in_s(),
+                "lead_out_s": r.lead_out_s(),
+                "duration_s": r.lead_in_s() + plan.duration_s + r.lead_out_s(),
+            }),
+            line: format!(
+                "from rest   runnable: lead-in {:.3} s before t = 0, lead-out {:.3} s after the end (`cspr run`)\n",
+                r.lead_in_s(),
+                r.lead_out_s()
+            ),
+        },
+        Err(reason) => FromRest {
+            runnable: false,
+            line: format!("from rest   not runnable: {reason}\n"),
+            json: serde_json::json!({
+                "reason": reason,
+                "lead_in_s": null,
+                "lead_out_s": null,
+                "duration_s": null,
+            }),
+        },
+    }
 }
 
 fn run_region(

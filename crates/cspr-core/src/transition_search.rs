@@ -55,6 +55,11 @@ pub struct SearchOptions {
     /// Arrival phases swept across one goal period; 1 keeps the thesis'
     /// `γ = 0` (no arrival-phase optimisation).
     pub arrival_phases: usize,
+    /// Check the grid points above the first feasible `T` for
+    /// non-monotone feasibility ([`DurationSearch::monotone`]); a caller
+    /// that fully verifies its result anyway may skip it (it screens
+    /// transitions up to [`MONOTONE_WINDOW`] times longer).
+    pub check_monotone: bool,
 }
 
 impl SearchOptions {
@@ -72,6 +77,7 @@ impl SearchOptions {
             sweep_tolerance: 1e-3,
             departure_phases: 360,
             arrival_phases: 1,
+            check_monotone: true,
         }
     }
 }
@@ -80,7 +86,8 @@ impl SearchOptions {
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct DurationSearch {
     pub duration_s: Seconds,
-    /// No infeasible grid point above the first feasible one.
+    /// No infeasible grid point above the first feasible one (true when
+    /// not checked, [`SearchOptions::check_monotone`]).
     pub monotone: bool,
 }
 
@@ -196,19 +203,30 @@ pub fn min_duration(
     template: &Transition,
     opts: &SearchOptions,
 ) -> Option<DurationSearch> {
-    min_duration_to(robot, template, opts, opts.tolerance)
+    min_duration_of(robot, &|t| template.with_duration(t), opts)
+}
+
+/// [`min_duration`] over a family of transitions given by their duration
+/// `T ↦ transition(T)`, e.g. a lead-in from rest whose goal offset
+/// `γ = −T` moves with `T` ([`Transition::from_rest`]).
+pub fn min_duration_of(
+    robot: &Robot,
+    transition: &dyn Fn(Seconds) -> Transition,
+    opts: &SearchOptions,
+) -> Option<DurationSearch> {
+    min_duration_to(robot, transition, opts, opts.tolerance)
 }
 
 fn min_duration_to(
     robot: &Robot,
-    template: &Transition,
+    transition: &dyn Fn(Seconds) -> Transition,
     opts: &SearchOptions,
     tolerance: f64,
 ) -> Option<DurationSearch> {
     let g = opts.duration_grid;
     let ratio = (opts.max_duration_s / opts.min_duration_s).powf(1.0 / (g - 1) as f64);
     let grid = |i: usize| opts.min_duration_s * ratio.powi(i as i32);
-    let mut feasible = |t: f64| screen_duration(robot, &template.with_duration(t), opts);
+    let mut feasible = |t: f64| screen_duration(robot, &transition(t), opts);
     let first = (0..g).find(|&i| feasible(grid(i)))?;
     let t = if first == 0 {
         grid(0)
@@ -216,9 +234,10 @@ fn min_duration_to(
         bisect(grid(first - 1), grid(first), tolerance, &mut feasible)
     };
     let window = grid(first) * MONOTONE_WINDOW;
-    let monotone = (first + 1..g)
-        .take_while(|&i| grid(i) <= window)
-        .all(|i| feasible(grid(i)));
+    let monotone = !opts.check_monotone
+        || (first + 1..g)
+            .take_while(|&i| grid(i) <= window)
+            .all(|i| feasible(grid(i)));
     Some(DurationSearch {
         duration_s: t,
         monotone,
@@ -318,7 +337,10 @@ pub fn optimise(
         1
     };
     let at = |k: usize, n: usize, p: Option<Seconds>| p.map_or(0.0, |p| p * k as f64 / n as f64);
-    let t_of = |d: f64, g: f64| min_duration_to(robot, &template(d, g), opts, opts.sweep_tolerance);
+    let t_of = |d: f64, g: f64| {
+        let tr = template(d, g);
+        min_duration_to(robot, &|t| tr.with_duration(t), opts, opts.sweep_tolerance)
+    };
     let t_fine = |d: f64, g: f64| min_duration(robot, &template(d, g), opts);
     let cost = |r: &Option<DurationSearch>| r.map_or(f64::INFINITY, |r| r.duration_s);
 

@@ -205,6 +205,8 @@ pub fn prepend_move(
         stops,
         stops_end_s: program.stops_end_s + duration_s,
         rest: program.rest,
+        plan_start_s: program.plan_start_s + duration_s,
+        plan_end_s: program.plan_end_s + duration_s,
     };
     check_stop_wait(&out, opts, "move to the start pose and plan", &detail)?;
     Ok((

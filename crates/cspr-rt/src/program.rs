@@ -36,7 +36,8 @@ pub struct Program {
     pub robot: Robot,
     /// One winch per cable.
     pub winches: Vec<WinchModel>,
-    /// From rest to rest.
+    /// From rest to rest: the lead-in, the plan, the lead-out (and a move
+    /// to the start before them with `--move-to-start`).
     pub main: Arc<dyn Trajectory>,
     /// Sorted by `depart_s`.
     pub stops: Vec<Stop>,
@@ -46,6 +47,11 @@ pub struct Program {
     /// Where the main trajectory starts and ends at rest (stops come to
     /// rest there or at another equilibrium of the plan, see [`Stop::rest`]).
     pub rest: Pose,
+    /// Main-trajectory time at which the verified plan's time 0 plays
+    /// (after the lead-in) [s]; the plan plays unchanged until
+    /// [`Program::plan_end_s`], where the lead-out (if any) begins.
+    pub plan_start_s: f64,
+    pub plan_end_s: f64,
 }
 
 impl std::fmt::Debug for Program {
@@ -54,6 +60,8 @@ impl std::fmt::Debug for Program {
             .field("duration_s", &self.main.duration_s())
             .field("stops", &self.stops.len())
             .field("rest", &self.rest)
+            .field("plan_start_s", &self.plan_start_s)
+            .field("plan_end_s", &self.plan_end_s)
             .finish_non_exhaustive()
     }
 }

@@ -219,6 +219,35 @@ pub fn prepare(loaded: &Loaded, stops: &StopOptions) -> Result<Program, SessionE
     )?)
 }
 
+/// The verified lead-in from rest and lead-out to rest of `loaded`'s plan,
+/// as `cspr run` finds them (the same search, [`supervisor::rest_to_rest`]);
+/// `cspr plan` reports them as `runnable_from_rest`.
+pub fn rest_to_rest(
+    loaded: &Loaded,
+    stops: &StopOptions,
+) -> Result<supervisor::RestToRest, Refusal> {
+    let plan: Arc<dyn Trajectory> = Arc::from(loaded.doc.trajectory.build());
+    supervisor::rest_to_rest(
+        &plan,
+        &loaded.doc.trajectory.rest_poses(),
+        &loaded.robot,
+        &loaded.winches,
+        &prepare_options(loaded, stops),
+    )
+}
+
+/// The pre-run summary of the main trajectory: lead-in, plan, lead-out.
+pub fn lead_summary(program: &Program) -> String {
+    let lead_out_s = program.main.duration_s() - program.plan_end_s;
+    format!(
+        "main        lead-in from rest {:.3} s (arrives in the plan's state at its t = 0), plan {:.3} s \
+         unchanged, lead-out to rest {:.3} s",
+        program.plan_start_s,
+        program.plan_end_s - program.plan_start_s,
+        lead_out_s
+    )
+}
+
 /// The pre-run summary of a program's stops: how many, how long, and the
 /// longest a stop request waits on the main trajectory for one to depart.
 pub fn stop_summary(program: &Program, stops: &StopOptions) -> String {
@@ -347,6 +376,12 @@ pub fn run(args: &RunArgs) -> Result<RunReport, SessionError> {
             st.max_duration_s
         )));
     }
+    if !(st.max_lead_s.is_finite() && st.max_lead_s > 0.2) {
+        return Err(SessionError::Input(format!(
+            "--max-lead-s {}: give a finite duration above 0.2 s",
+            st.max_lead_s
+        )));
+    }
     if !(st.max_wait_s.is_finite() && st.max_duration_s.is_finite()) {
         return Err(SessionError::Input(format!(
             "--max-stop-wait-s {} / --max-stop-s {}: give finite durations",
@@ -373,8 +408,15 @@ pub fn run(args: &RunArgs) -> Result<RunReport, SessionError> {
             ""
         }
     ));
+    let started = std::time::Instant::now();
     let program = prepare(&loaded, &args.stops)?;
+    say(lead_summary(&program));
     say(stop_summary(&program, &args.stops));
+    say(format!(
+        "prepared    in {:.3} s (re-verification, lead-in, lead-out, stop table; {} threads)",
+        started.elapsed().as_secs_f64(),
+        rayon::current_num_threads()
+    ));
     let mut transport = open_transport(&args.transport, &program, args.config.rate_hz)?;
     let reported = transport.start().map_err(|e| SessionError::Input(e.0))?;
     let (program, moved) = from_reported(&loaded, program, reported.as_ref(), args)?;

@@ -20,7 +20,23 @@
 //! with a longer stretch without a stop is refused before it starts.
 //!
 //! A plan that does not start (end) at rest gets a verified lead-in
-//! (lead-out) transition from (to) rest at its equilibrium centre.
+//! (lead-out) transition from (to) rest at its equilibrium centre
+//! ([`rest_to_rest`]). The lead-in comes *before* plan time 0 and arrives
+//! exactly at the plan's initial state: Eq. 7.8 with a rest source and the
+//! plan shifted to negative time, `p(t) = p_s + U(t/T) (p_plan(t − T) − p_s)`
+//! for `t ∈ [0, T]` ([`Transition::from_rest`]; periodic motions are
+//! defined for every `t`). For a natural motion this ramps its amplitude
+//! from 0 to 1 with `U`, so every intermediate motion is near the feasible
+//! natural family. The lead-out `p(t) = p_plan(d + t) + U(t/T) (p_s −
+//! p_plan(d + t))` leaves from the plan's final state. Between them the
+//! plan plays unchanged, so the commanded lengths are the plan's.
+//!
+//! Preparation uses every core (rayon): the plan's re-verification, the
+//! lead-in and the lead-out run side by side, then the stop departures in
+//! parallel. Each transition's duration is screened (uniform samples,
+//! bisection), then fully verified once with the winch limits and
+//! lengthened by 5 % steps until it verifies: within a few percent of the
+//! shortest, one full verification in the common case.
 
 use crate::program::{Program, Stop};
 use cspr_core::Pose;
@@ -30,9 +46,16 @@ use cspr_core::feasibility::{Verification, VerifyOptions, verify};
 use cspr_core::motion::Motion;
 use cspr_core::robot::{MAX_CABLES, Robot};
 use cspr_core::trajectory::{Piece, Piecewise, Trajectory, Transition};
-use cspr_core::transition_search::{SearchOptions, min_duration, verified_min_duration};
+use cspr_core::transition_search::{SearchOptions, min_duration_of, screen};
 use cspr_core::winch::WinchModel;
+use rayon::prelude::*;
 use std::sync::Arc;
+
+/// Lead-in durations are whole multiples of this [s], so that plan time 0
+/// falls on a tick at every loop rate that is a multiple of 100 Hz: the
+/// ticks then meet the plan's `trajectory.csv` samples (at a multiple of
+/// 100 Hz too) at the plan's own times, and command its lengths.
+pub const LEAD_IN_GRID_S: f64 = 0.01;
 
 /// Why the runner refuses to move.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -99,10 +122,16 @@ pub enum Refusal {
     )]
     NoRest,
     #[error(
-        "no verified start from rest fits into the plan ({plan_s:.3} s): {detail}; plan more cycles, \
-         or plan the motion as a `sequence` from rest (cspr plan then optimises the start's phase and duration)"
+        "no verified lead-in from rest into the plan (searched up to {max_lead_s:.1} s): {detail}; \
+         raise --max-lead-s, or plan the motion as a `sequence` from rest (cspr plan then optimises the \
+         start's phase and duration)"
     )]
-    NoLeadIn { plan_s: f64, detail: String },
+    NoLeadIn { max_lead_s: f64, detail: String },
+    #[error(
+        "no verified lead-out from the plan's end to rest (searched up to {max_lead_s:.1} s): {detail}; \
+         raise --max-lead-s, or plan the motion as a `sequence` that ends at rest"
+    )]
+    NoLeadOut { max_lead_s: f64, detail: String },
     #[error(
         "start pose mismatch: winch {cable} is at {reported_m:.4} m of cable, the plan starts at {expected_m:.4} m \
          ({diff_mm:.1} mm off, tolerance {tolerance_mm:.1} mm); move the robot to the start pose at rest, \
@@ -153,8 +182,10 @@ pub enum Refusal {
 pub struct StopOptions {
     /// Spacing Δ of the stop departure grid [s].
     pub grid_s: f64,
-    /// Longest stop (and lead-in/lead-out) searched [s].
+    /// Longest stop searched [s].
     pub max_duration_s: f64,
+    /// Longest lead-in from rest and lead-out to rest searched [s].
+    pub max_lead_s: f64,
     /// Longest the robot may keep following the main trajectory after a
     /// stop request before a stop departs [s].
     pub max_wait_s: f64,
@@ -165,6 +196,7 @@ impl Default for StopOptions {
         StopOptions {
             grid_s: 0.1,
             max_duration_s: 12.0,
+            max_lead_s: 60.0,
             max_wait_s: 2.0,
         }
     }
@@ -198,18 +230,19 @@ impl PrepareOptions {
         }
     }
 
-    fn search(&self) -> SearchOptions {
+    fn search(&self, max_duration_s: f64) -> SearchOptions {
         SearchOptions {
             verify: self.verify,
             screen_rate_hz: 200.0,
             screen_min_samples: 64,
             min_duration_s: 0.2,
-            max_duration_s: self.stops.max_duration_s,
+            max_duration_s,
             duration_grid: 16,
             tolerance: 1e-2,
             sweep_tolerance: 1e-2,
             departure_phases: 1,
             arrival_phases: 1,
+            check_monotone: false,
         }
     }
 }
@@ -316,61 +349,102 @@ pub fn is_at_rest(m: &Motion) -> bool {
         && m.angular_acceleration_rps2.norm() < tol
 }
 
-/// The shortest verified transition of the shape of `template` that also
-/// fits the winches (longer durations are tried when a limit is hit).
+/// The shortest verified transition of the family `transition(T)` that
+/// also fits the winches, up to `max_s`: the screened shortest `T`
+/// (rounded up to a multiple of `grid_s`, if given), screened again at
+/// the verification's sample rate and fully verified with the winch
+/// limits, lengthened by 5 % (25 % for a winch limit, which a slower
+/// transition relieves more) until it verifies (at most 24 times).
 fn shortest_transition(
     robot: &Robot,
     winches: &[WinchModel],
-    template: &Transition,
+    transition: &dyn Fn(f64) -> Transition,
+    max_s: f64,
+    grid_s: Option<f64>,
     opts: &PrepareOptions,
     what: &str,
 ) -> Result<(Transition, Verification), Refusal> {
-    let search = opts.search();
+    let search = opts.search(max_s);
     let mut last = Refusal::Reverification {
         what: what.into(),
-        detail: format!(
-            "no feasible duration up to {:.1} s",
-            opts.stops.max_duration_s
-        ),
+        detail: format!("no feasible duration up to {max_s:.1} s"),
     };
-    let Some(screened) = min_duration(robot, template, &search) else {
+    let Some(screened) = min_duration_of(robot, transition, &search) else {
         return Err(last);
     };
-    let Some((mut tr, _)) = verified_min_duration(robot, template, screened.duration_s, &search)
-    else {
-        return Err(last);
-    };
-    // Winch limits: a slower transition lowers rates and accelerations.
-    while tr.duration_s <= opts.stops.max_duration_s {
-        match verify_with_winches(robot, winches, &tr, &opts.verify, what) {
-            Ok(v) => return Ok((tr, v)),
-            Err(e) => last = e,
+    let on_grid = |t: f64| grid_s.map_or(t, |g| (t / g - 1e-9).ceil() * g);
+    let mut t = on_grid(screened.duration_s);
+    // Bounded: 24 lengthenings reach 3.2 × the screened duration (5 % steps).
+    for _ in 0..24 {
+        if t > max_s * (1.0 + 1e-9) {
+            break;
         }
-        tr = tr.with_duration(tr.duration_s * 1.25);
+        let tr = transition(t);
+        // At the verification's own sample rate first (no refinement, exits
+        // early): a dip the coarse screen missed costs little.
+        let samples = (t * opts.verify.sample_rate_hz).ceil() as usize;
+        let grow = if !screen(robot, &tr, samples, opts.verify.min_tension_n) {
+            1.05
+        } else {
+            match verify_with_winches(robot, winches, &tr, &opts.verify, what) {
+                Ok(v) => return Ok((tr, v)),
+                Err(e @ (Refusal::WinchLimit { .. } | Refusal::OutOfRange { .. })) => {
+                    last = e;
+                    1.25
+                }
+                Err(e) => {
+                    last = e;
+                    1.05
+                }
+            }
+        };
+        let next = on_grid(t * grow);
+        t = if next > t {
+            next
+        } else {
+            t + grid_s.unwrap_or(0.0)
+        };
     }
     Err(last)
 }
 
-/// Build the program for `plan` on `robot` with `winches`, and check all of
-/// it (main trajectory and every stop). `rests` are the plan's equilibria
-/// (e.g. its centre; the first is where a plan that does not start at rest
-/// starts). Each stop comes to rest at the nearest of the start rest and
-/// `rests` (statically feasible ones) from which a verified stop exists.
-pub fn prepare(
-    plan: Arc<dyn Trajectory>,
+/// The verified way from rest into a plan and back: the lead-in (`None`
+/// when the plan starts at rest) ends exactly in the plan's state at its
+/// time 0, the lead-out (`None` when it ends at rest) leaves from its state
+/// at its end. `cspr run` plays `lead_in`, the plan, `lead_out`; `cspr plan`
+/// reports the same as `runnable_from_rest`.
+#[derive(Debug, Clone)]
+pub struct RestToRest {
+    /// Where the lead-in starts and the lead-out ends (the plan's own start
+    /// when it starts at rest).
+    pub rest: Pose,
+    pub lead_in: Option<Transition>,
+    pub lead_out: Option<Transition>,
+}
+
+impl RestToRest {
+    /// Duration of the lead-in [s] (0 without one).
+    pub fn lead_in_s(&self) -> f64 {
+        self.lead_in.as_ref().map_or(0.0, |t| t.duration_s)
+    }
+
+    /// Duration of the lead-out [s] (0 without one).
+    pub fn lead_out_s(&self) -> f64 {
+        self.lead_out.as_ref().map_or(0.0, |t| t.duration_s)
+    }
+}
+
+/// Where a plan starts and ends at rest: its start when it starts at rest,
+/// else its first equilibrium (`rests`, e.g. a periodic motion's centre `p_s`),
+/// which must be statically feasible.
+fn rest_of(
+    plan: &dyn Trajectory,
     rests: &[Pose],
     robot: &Robot,
-    winches: &[WinchModel],
     opts: &PrepareOptions,
-) -> Result<Program, Refusal> {
-    // The plan as verified by `cspr plan`, re-verified here against this
-    // robot and its winches.
-    verify_with_winches(robot, winches, &*plan, &opts.verify, "plan")?;
-    let d = plan.duration_s();
+) -> Result<Pose, Refusal> {
     let start = plan.motion(0.0);
-    let end = plan.motion(d);
-    let starts_at_rest = is_at_rest(&start);
-    let rest = match (starts_at_rest, rests.first()) {
+    let rest = match (is_at_rest(&start), rests.first()) {
         (true, _) => start.pose,
         (false, Some(r)) => *r,
         (false, None) => return Err(Refusal::NoRest),
@@ -381,37 +455,115 @@ pub fn prepare(
             position_m: [p.x, p.y, p.z],
         });
     }
-    let rest_traj: Arc<dyn Trajectory> = Arc::new(cspr_core::trajectory::Rest {
-        pose: rest,
-        duration_s: 0.0,
-    });
+    Ok(rest)
+}
 
-    // Lead-in: from rest into the plan (Eq. 7.8 with a rest source).
-    let mut pieces = Vec::new();
-    let mut plan_from = 0.0;
-    if !starts_at_rest {
-        let template = Transition {
-            source: rest_traj.clone(),
-            goal: plan.clone(),
-            depart_s: 0.0,
-            goal_start_s: 0.0,
-            duration_s: 1.0,
-            blend: opts.blend,
-        };
-        let (tr, _) = shortest_transition(robot, winches, &template, opts, "start from rest")
-            .map_err(|e| Refusal::NoLeadIn {
-                plan_s: d,
-                detail: e.to_string(),
-            })?;
-        if tr.duration_s >= d {
-            return Err(Refusal::NoLeadIn {
-                plan_s: d,
-                detail: format!("the shortest start from rest takes {:.3} s", tr.duration_s),
-            });
+/// The shortest verified lead-in and lead-out of `plan` (see
+/// [`RestToRest`]), searched up to `opts.stops.max_lead_s` each, side by
+/// side. The lead-in's duration is a multiple of [`LEAD_IN_GRID_S`].
+pub fn rest_to_rest(
+    plan: &Arc<dyn Trajectory>,
+    rests: &[Pose],
+    robot: &Robot,
+    winches: &[WinchModel],
+    opts: &PrepareOptions,
+) -> Result<RestToRest, Refusal> {
+    let rest = rest_of(&**plan, rests, robot, opts)?;
+    let d = plan.duration_s();
+    let max_s = opts.stops.max_lead_s;
+    let lead_in = || -> Result<Option<Transition>, Refusal> {
+        if is_at_rest(&plan.motion(0.0)) {
+            return Ok(None);
         }
-        plan_from = tr.duration_s;
-        pieces.push(piece("start from rest", Arc::new(tr), 0.0));
+        let family = |t: f64| Transition::from_rest(rest, plan.clone(), 0.0, t, opts.blend);
+        let grid = Some(LEAD_IN_GRID_S);
+        shortest_transition(
+            robot,
+            winches,
+            &family,
+            max_s,
+            grid,
+            opts,
+            "lead-in from rest",
+        )
+        .map(|(tr, _)| Some(tr))
+        .map_err(|e| Refusal::NoLeadIn {
+            max_lead_s: max_s,
+            detail: e.to_string(),
+        })
+    };
+    let lead_out = || -> Result<Option<Transition>, Refusal> {
+        if is_at_rest(&plan.motion(d)) {
+            return Ok(None);
+        }
+        let family = |t: f64| Transition::to_rest(plan.clone(), d, rest, t, opts.blend);
+        shortest_transition(
+            robot,
+            winches,
+            &family,
+            max_s,
+            None,
+            opts,
+            "lead-out to rest",
+        )
+        .map(|(tr, _)| Some(tr))
+        .map_err(|e| Refusal::NoLeadOut {
+            max_lead_s: max_s,
+            detail: e.to_string(),
+        })
+    };
+    let (lead_in, lead_out) = rayon::join(lead_in, lead_out);
+    Ok(RestToRest {
+        rest,
+        lead_in: lead_in?,
+        lead_out: lead_out?,
+    })
+}
+
+/// Build the program for `plan` on `robot` with `winches`, and check all of
+/// it (main trajectory and every stop). `rests` are the plan's equilibria
+/// (e.g. its centre; the first is where a plan that does not start at rest
+/// starts). The main trajectory is the lead-in, the plan, the lead-out
+/// ([`rest_to_rest`]). Each stop comes to rest at the nearest of the start
+/// rest and `rests` (statically feasible ones) from which a verified stop
+/// exists.
+pub fn prepare(
+    plan: Arc<dyn Trajectory>,
+    rests: &[Pose],
+    robot: &Robot,
+    winches: &[WinchModel],
+    opts: &PrepareOptions,
+) -> Result<Program, Refusal> {
+    // The plan as verified by `cspr plan`, re-verified here against this
+    // robot and its winches, beside the search for its lead-in and lead-out.
+    let (verified, ends) = rayon::join(
+        || verify_with_winches(robot, winches, &*plan, &opts.verify, "plan"),
+        || rest_to_rest(&plan, rests, robot, winches, opts),
+    );
+    verified?;
+    let ends = ends?;
+    let rest = ends.rest;
+    // A stop from the plan needs about as long as its lead-out (itself a
+    // stop from the plan's end) or, by time reversal, its lead-in (the
+    // tensions of a motion played backwards are the same): the stops are
+    // searched up to 1.25 × the longer of them when that exceeds
+    // --max-stop-s.
+    let mut opts = *opts;
+    opts.stops.max_duration_s = opts
+        .stops
+        .max_duration_s
+        .max(1.25 * ends.lead_in_s().max(ends.lead_out_s()));
+    let opts = &opts;
+    let d = plan.duration_s();
+    let end = plan.motion(d);
+
+    // Lead-in, plan, lead-out: each verified (the joins are continuous up
+    // to acceleration, so the whole is too).
+    let mut pieces = Vec::new();
+    if let Some(tr) = &ends.lead_in {
+        pieces.push(piece("lead-in from rest", Arc::new(tr.clone()), 0.0));
     }
+    let plan_start_s = ends.lead_in_s();
     // What the stops leave from: the main trajectory without its lead-out,
     // the plan running on past its end (a stop departing late blends from
     // the plan's own motion, not from the lead-out's).
@@ -419,26 +571,22 @@ pub fn prepare(
     source_pieces.push(Piece {
         kind: "plan".into(),
         trajectory: plan.clone(),
-        local_start_s: plan_from,
-        duration_s: d - plan_from + opts.stops.max_duration_s,
+        local_start_s: 0.0,
+        duration_s: d + opts.stops.max_duration_s,
     });
     pieces.push(Piece {
         kind: "plan".into(),
         trajectory: plan.clone(),
-        local_start_s: plan_from,
-        duration_s: d - plan_from,
+        local_start_s: 0.0,
+        duration_s: d,
     });
-    // Lead-out: from the plan's end to rest.
-    if !is_at_rest(&end) {
-        let template = Transition::to_rest(plan.clone(), d, rest, 1.0, opts.blend);
-        let (tr, _) = shortest_transition(robot, winches, &template, opts, "return to rest")?;
-        pieces.push(piece("return to rest", Arc::new(tr), 0.0));
+    if let Some(tr) = &ends.lead_out {
+        pieces.push(piece("lead-out to rest", Arc::new(tr.clone()), 0.0));
     }
     let main: Arc<dyn Trajectory> = match Piecewise::new(pieces) {
         Some(p) if p.pieces().len() > 1 => Arc::new(p),
         _ => plan.clone(),
     };
-    verify_with_winches(robot, winches, &*main, &opts.verify, "plan as run")?;
     let source: Arc<dyn Trajectory> = match Piecewise::new(source_pieces) {
         Some(p) if p.pieces().len() > 1 => Arc::new(p),
         _ => plan.clone(),
@@ -449,10 +597,11 @@ pub fn prepare(
     // lead-out is the way to rest), or the start of the plan's last piece
     // when that is a transition ending at rest (a sequence's arrival at its
     // end pose, Sec. 7.4.2): a stop requested later finishes the plan.
-    let stops_end_s = match plan.segments().last() {
-        Some(s) if is_at_rest(&end) && s.kind == "transition" => s.start_s.max(plan_from),
-        _ => d,
-    };
+    let stops_end_s = plan_start_s
+        + match plan.segments().last() {
+            Some(s) if is_at_rest(&end) && s.kind == "transition" => s.start_s,
+            _ => d,
+        };
     let mut candidates = vec![rest];
     for r in rests {
         let new = candidates
@@ -479,6 +628,8 @@ pub fn prepare(
         stops,
         stops_end_s,
         rest,
+        plan_start_s,
+        plan_end_s: plan_start_s + d,
     };
     check_stop_wait(&program, opts, "plan", &detail)?;
     Ok(program)
@@ -501,61 +652,89 @@ pub(crate) fn stop_grid(
     to_s: f64,
     opts: &PrepareOptions,
 ) -> (Vec<Stop>, String) {
-    let mut stops = Vec::new();
-    let mut detail = String::new();
     let count = ((to_s - from_s) / opts.stops.grid_s).ceil() as usize;
-    for k in 0..count {
-        let depart_s = from_s + k as f64 * opts.stops.grid_s;
-        let here = source.motion(depart_s);
-        if is_at_rest(&here) && is_statically_feasible(robot, &here.pose, opts.verify.min_tension_n)
-        {
-            // At rest (before the first tick): halting is the stop.
-            stops.push(Stop {
-                depart_s,
-                duration_s: 0.0,
-                rest: here.pose,
-                trajectory: Arc::new(cspr_core::trajectory::Rest {
-                    pose: here.pose,
-                    duration_s: 0.0,
-                }),
-            });
-            continue;
+    let found: Vec<(Option<Stop>, String)> = (0..count)
+        .into_par_iter()
+        .map(|k| {
+            stop_at(
+                robot,
+                winches,
+                source,
+                candidates,
+                here_too,
+                from_s + k as f64 * opts.stops.grid_s,
+                opts,
+            )
+        })
+        .collect();
+    let mut stops = Vec::with_capacity(found.len());
+    let mut detail = String::new();
+    for (stop, why) in found {
+        if !why.is_empty() {
+            detail = why;
         }
-        let p = here.pose.position_m;
-        let mut by_distance = candidates.to_vec();
-        if here_too && is_statically_feasible(robot, &here.pose, opts.verify.min_tension_n) {
-            by_distance.push(here.pose);
-        }
-        by_distance.sort_by(|a, b| {
-            (a.position_m - p)
-                .norm()
-                .total_cmp(&(b.position_m - p).norm())
-        });
-        let what = format!("stop departing at t = {depart_s:.3} s");
-        let mut found = None;
-        for r in by_distance {
-            let template = Transition::to_rest(source.clone(), depart_s, r, 1.0, opts.blend);
-            match shortest_transition(robot, winches, &template, opts, &what) {
-                Ok((tr, _)) => {
-                    found = Some((tr, r));
-                    break;
-                }
-                Err(e @ (Refusal::WinchLimit { .. } | Refusal::OutOfRange { .. })) => {
-                    detail = format!("; at t = {depart_s:.3} s: {e}");
-                }
-                Err(_) => {}
-            }
-        }
-        if let Some((tr, r)) = found {
-            stops.push(Stop {
-                depart_s,
-                duration_s: tr.duration_s,
-                rest: r,
-                trajectory: Arc::new(tr),
-            });
-        }
+        stops.extend(stop);
     }
     (stops, detail)
+}
+
+/// The verified stop departing from `source` at `depart_s` (see
+/// [`stop_grid`]), or why there is none (a winch limit or range, else empty).
+fn stop_at(
+    robot: &Robot,
+    winches: &[WinchModel],
+    source: &Arc<dyn Trajectory>,
+    candidates: &[Pose],
+    here_too: bool,
+    depart_s: f64,
+    opts: &PrepareOptions,
+) -> (Option<Stop>, String) {
+    let here = source.motion(depart_s);
+    if is_at_rest(&here) && is_statically_feasible(robot, &here.pose, opts.verify.min_tension_n) {
+        // At rest (before the first tick): halting is the stop.
+        let stop = Stop {
+            depart_s,
+            duration_s: 0.0,
+            rest: here.pose,
+            trajectory: Arc::new(cspr_core::trajectory::Rest {
+                pose: here.pose,
+                duration_s: 0.0,
+            }),
+        };
+        return (Some(stop), String::new());
+    }
+    let p = here.pose.position_m;
+    let mut by_distance = candidates.to_vec();
+    if here_too && is_statically_feasible(robot, &here.pose, opts.verify.min_tension_n) {
+        by_distance.push(here.pose);
+    }
+    by_distance.sort_by(|a, b| {
+        (a.position_m - p)
+            .norm()
+            .total_cmp(&(b.position_m - p).norm())
+    });
+    let what = format!("stop departing at t = {depart_s:.3} s");
+    let mut detail = String::new();
+    let max_s = opts.stops.max_duration_s;
+    for r in by_distance {
+        let family = |t: f64| Transition::to_rest(source.clone(), depart_s, r, t, opts.blend);
+        match shortest_transition(robot, winches, &family, max_s, None, opts, &what) {
+            Ok((tr, _)) => {
+                let stop = Stop {
+                    depart_s,
+                    duration_s: tr.duration_s,
+                    rest: r,
+                    trajectory: Arc::new(tr),
+                };
+                return (Some(stop), detail);
+            }
+            Err(e @ (Refusal::WinchLimit { .. } | Refusal::OutOfRange { .. })) => {
+                detail = format!("; at t = {depart_s:.3} s: {e}");
+            }
+            Err(_) => {}
+        }
+    }
+    (None, detail)
 }
 
 /// Refuse a program in which a stop request may have to wait longer than

@@ -68,6 +68,36 @@ impl Transition {
         }
     }
 
+    /// The lead-in from rest at `pose` into `goal`, arriving at the goal's
+    /// local time `arrive_s` after `duration_s`: Eq. 7.8 with a rest
+    /// source and the goal shifted to start at `γ = arrive_s − T`,
+    /// `p(t) = p_rest + U(t/T) (p_goal(arrive_s − T + t) − p_rest)`, and
+    /// likewise the orientation. At `t = T` (`U = 1`, `U̇ = Ü = 0`) the
+    /// motion is the goal's at `arrive_s`: position, velocity,
+    /// acceleration, orientation and angular rates (jerk too with the
+    /// septic blend). For a natural periodic goal this ramps the
+    /// amplitude of the motion from 0 to 1 with `U`. The goal must be
+    /// defined before `arrive_s` (periodic motions are defined for all `t`).
+    pub fn from_rest(
+        pose: Pose,
+        goal: Arc<dyn Trajectory>,
+        arrive_s: Seconds,
+        duration_s: Seconds,
+        blend: Blend,
+    ) -> Transition {
+        Transition {
+            source: Arc::new(Rest {
+                pose,
+                duration_s: 0.0,
+            }),
+            goal,
+            depart_s: 0.0,
+            goal_start_s: arrive_s - duration_s,
+            duration_s,
+            blend,
+        }
+    }
+
     /// Goal local time at arrival, `γ + T` [s].
     pub fn arrive_s(&self) -> Seconds {
         self.goal_start_s + self.duration_s
