@@ -154,6 +154,11 @@ struct RunCmd {
     /// Pin the loop to this CPU with --realtime.
     #[arg(long)]
     cpu: Option<usize>,
+    /// CANopen network (JSON: bit rate, node ids, PDO numbers, heartbeat,
+    /// timeouts, following-error windows; docs/canopen.md). Without it:
+    /// nodes 1…n = cables, RPDO3/TPDO3, 1 Mbit/s, heartbeat 100 ms.
+    #[arg(long, value_name = "FILE")]
+    canopen: Option<PathBuf>,
     #[arg(short, long)]
     quiet: bool,
 }
@@ -192,6 +197,9 @@ struct WinchSimCmd {
     /// Loop rate assumed on CAN, which carries no timestamps [Hz].
     #[arg(long, default_value_t = 500.0)]
     can_rate: f64,
+    /// SYNCs each CiA 402 state transition of an emulated drive takes (slcan, 1–100).
+    #[arg(long, default_value_t = 3, value_parser = clap::value_parser!(u32).range(1..=100))]
+    state_syncs: u32,
     /// Write every setpoint received (CSV) here when the session ends.
     #[arg(long)]
     record: Option<PathBuf>,
@@ -241,6 +249,7 @@ fn run_run(c: RunCmd) -> Result<bool, Failure> {
             priority: c.priority,
             cpu: c.cpu,
         }),
+        canopen: c.canopen,
         quiet: c.quiet,
     };
     match session::run(&args) {
@@ -318,6 +327,7 @@ fn run_winch_sim(c: WinchSimCmd) -> Result<bool, Failure> {
             corrupt_at: c.corrupt_at,
         },
         can_rate_hz: c.can_rate,
+        state_syncs: c.state_syncs,
         record: c.record,
         once: c.once,
         path_file: c.path_file,

@@ -268,9 +268,18 @@ fn slcan_cia402_end_to_end_every_tick_once_in_order() {
     } = session("slcan", &[]);
     assert_eq!(out.status.code(), Some(0), "{}", text(&out));
     let commands = topic(&l, "/cspr/command");
-    // One SYNC enables operation during start-up; then one per tick.
-    assert_eq!(rows.len(), commands.len() + 1);
-    for (r, c) in rows[1..].iter().zip(&commands) {
+    // The start-up's last SYNCs (in Operation enabled, target = actual
+    // position: usually one, more when a statusword came late), then one per tick.
+    assert!(rows.len() > commands.len(), "{} rows", rows.len());
+    let startup = rows.len() - commands.len();
+    for r in &rows[..startup] {
+        assert_eq!(
+            &r[3..],
+            &rows[startup][3..],
+            "start-up SYNCs hold the start"
+        );
+    }
+    for (r, c) in rows[startup..].iter().zip(&commands) {
         let counts: Vec<i64> = c["counts"]
             .as_array()
             .unwrap()
@@ -313,8 +322,11 @@ fn eight_winches_end_to_end_over_serial_and_slcan() {
         assert_eq!(out.status.code(), Some(0), "{kind}: {}", text(&out));
         assert!(text(&out).contains("8 cables"), "{}", text(&out));
         let commands = topic(&l, "/cspr/command");
-        assert_eq!(rows.len(), commands.len() + sync, "{kind}");
-        for (r, c) in rows[sync..].iter().zip(&commands) {
+        // slcan: the start-up's last SYNC(s) come first (see the slcan test).
+        assert!(rows.len() >= commands.len() + sync, "{kind}");
+        let startup = rows.len() - commands.len();
+        assert!(kind == "slcan" || startup == 0, "{kind}");
+        for (r, c) in rows[startup..].iter().zip(&commands) {
             let counts: Vec<i64> = c["counts"]
                 .as_array()
                 .unwrap()

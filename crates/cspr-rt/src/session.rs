@@ -11,7 +11,7 @@ use crate::program::Program;
 use crate::runner::{self, RunConfig, RunReport};
 use crate::supervisor::{self, PrepareOptions, Refusal, StopOptions};
 use crate::sys;
-use crate::transport::canopen::CanOpenTransport;
+use crate::transport::canopen::{CanOpenConfig, CanOpenTransport};
 use crate::transport::serial::SerialTransport;
 use crate::transport::sim::{SimFaults, SimTransport};
 use crate::transport::slcan::SlcanBus;
@@ -68,6 +68,8 @@ pub struct RunArgs {
     pub move_to_start: Option<MoveOptions>,
     pub stops: StopOptions,
     pub realtime: Option<Realtime>,
+    /// The CANopen network (`--canopen FILE`; defaults without it).
+    pub canopen: Option<PathBuf>,
     pub quiet: bool,
 }
 
@@ -255,13 +257,31 @@ pub fn count_limits(winches: &[WinchModel]) -> (Vec<f64>, Vec<f64>) {
     )
 }
 
+/// The CANopen network for `n` cables: `path` (`--canopen`) or the defaults.
+pub fn canopen_config(path: Option<&Path>, n: usize) -> Result<CanOpenConfig, SessionError> {
+    match path {
+        None => Ok(CanOpenConfig::defaults(n)),
+        Some(p) => {
+            let what = format!("--canopen {}", p.display());
+            let text = std::fs::read_to_string(p).map_err(input(format!("reading {what}")))?;
+            CanOpenConfig::from_json(&text, n).map_err(input(what))
+        }
+    }
+}
+
 fn open_transport(
     spec: &TransportSpec,
     program: &Program,
     rate_hz: f64,
+    canopen: Option<&Path>,
 ) -> Result<Box<dyn Transport>, SessionError> {
     let n = program.n_cables();
     let io = |e: crate::transport::StartError| SessionError::Input(e.0);
+    if canopen.is_some() && matches!(spec, TransportSpec::Sim | TransportSpec::Serial { .. }) {
+        return Err(SessionError::Input(
+            "--canopen describes CANopen drives: use it with `--transport slcan:PATH` or `socketcan:IFACE`".into(),
+        ));
+    }
     Ok(match spec {
         TransportSpec::Sim => {
             let (speed, accel) = count_limits(&program.winches);
@@ -276,14 +296,22 @@ fn open_transport(
         TransportSpec::Serial { path, baud } => {
             Box::new(SerialTransport::open(path, *baud, n).map_err(io)?)
         }
-        TransportSpec::Slcan { path, baud } => Box::new(CanOpenTransport::new(
-            SlcanBus::open(path, *baud).map_err(io)?,
-            n,
-        )),
-        TransportSpec::SocketCan { iface } => Box::new(CanOpenTransport::new(
-            SocketCanBus::open(iface).map_err(io)?,
-            n,
-        )),
+        TransportSpec::Slcan { path, baud } => {
+            let cfg = canopen_config(canopen, n)?;
+            Box::new(CanOpenTransport::new(
+                SlcanBus::open(path, *baud).map_err(io)?,
+                cfg,
+                rate_hz,
+            ))
+        }
+        TransportSpec::SocketCan { iface } => {
+            let cfg = canopen_config(canopen, n)?;
+            Box::new(CanOpenTransport::new(
+                SocketCanBus::open(iface).map_err(io)?,
+                cfg,
+                rate_hz,
+            ))
+        }
     })
 }
 
@@ -375,7 +403,12 @@ pub fn run(args: &RunArgs) -> Result<RunReport, SessionError> {
     ));
     let program = prepare(&loaded, &args.stops)?;
     say(stop_summary(&program, &args.stops));
-    let mut transport = open_transport(&args.transport, &program, args.config.rate_hz)?;
+    let mut transport = open_transport(
+        &args.transport,
+        &program,
+        args.config.rate_hz,
+        args.canopen.as_deref(),
+    )?;
     let reported = transport.start().map_err(|e| SessionError::Input(e.0))?;
     let (program, moved) = from_reported(&loaded, program, reported.as_ref(), args)?;
     if let Some(line) = moved {
@@ -452,6 +485,8 @@ pub struct SimArgs {
     pub start_offset_m: Option<[f64; 3]>,
     pub faults: Faults,
     pub can_rate_hz: f64,
+    /// SYNCs each CiA 402 state transition takes (slcan).
+    pub state_syncs: u32,
     pub record: Option<PathBuf>,
     pub once: bool,
     /// Write the pty path here too (for scripts).
@@ -538,6 +573,7 @@ pub fn winch_sim(args: &SimArgs) -> Result<emulator::End, SessionError> {
         max_speed: speed,
         max_accel: accel,
         can_period_s: 1.0 / args.can_rate_hz,
+        state_syncs: args.state_syncs,
         faults: args.faults,
         record: args.record.clone(),
         once: args.once,

@@ -7,15 +7,25 @@ use super::{LinkError, StartError};
 use crate::protocol::slcan::{self, CanFrame, Line, LineReader, MAX_LINE, Read};
 use std::time::{Duration, Instant};
 
-/// The adapter's CAN bit rate code: `S8` = 1 Mbit/s.
-pub const BITRATE_1M: &[u8] = b"S8\r";
+/// The adapter's bit rate command `Sn\r` for `bit_rate` [bit/s]
+/// (`S0` = 10 kbit/s … `S8` = 1 Mbit/s).
+pub fn bitrate_command(bit_rate: u32) -> Option<[u8; 3]> {
+    let code = crate::transport::canopen::config::BIT_RATES
+        .iter()
+        .position(|&b| b == bit_rate)?;
+    Some([b'S', b'0' + code as u8, b'\r'])
+}
 
-/// An slcan adapter on a serial port.
+/// An slcan adapter on a serial port. Once opened, the CAN channel is
+/// closed (`C\r`) by [`CanBus::close_bus`] or, on any other way out
+/// (an error, a refusal after start-up, a panic), when dropped.
 #[derive(Debug)]
 pub struct SlcanBus {
     port: Port,
     path: String,
     reader: LineReader,
+    /// The channel is open (`O` sent, `C` not yet).
+    open: bool,
     /// Adapter errors (BEL) and malformed lines seen.
     pub errors: u64,
 }
@@ -26,6 +36,7 @@ impl SlcanBus {
             port: Port::open(path, baud)?,
             path: path.into(),
             reader: LineReader::default(),
+            open: false,
             errors: 0,
         })
     }
@@ -74,10 +85,17 @@ impl CanBus for SlcanBus {
     }
 
     /// Close (ignoring the answer: the channel may be closed already), set
-    /// 1 Mbit/s, open.
-    fn open_bus(&mut self) -> Result<(), StartError> {
+    /// the bit rate, open.
+    fn open_bus(&mut self, bit_rate: u32) -> Result<(), StartError> {
+        let s = bitrate_command(bit_rate).ok_or_else(|| {
+            StartError(format!(
+                "{}: slcan adapters have no bit rate {bit_rate} bit/s",
+                self.path
+            ))
+        })?;
         let _ = self.command(b"C\r");
-        self.command(BITRATE_1M)?;
+        self.command(&s)?;
+        self.open = true;
         self.command(b"O\r")
     }
 
@@ -106,9 +124,68 @@ impl CanBus for SlcanBus {
     }
 
     fn close_bus(&mut self) -> Result<(), StartError> {
+        self.open = false;
         self.port
             .send(b"C\r")
             .and_then(|_| self.port.drain(Duration::from_millis(200)))
             .map_err(|e| StartError(format!("{}: {e}", self.path)))
+    }
+}
+
+impl Drop for SlcanBus {
+    fn drop(&mut self) {
+        if self.open {
+            let _ = self.close_bus();
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn bit_rate_commands() {
+        assert_eq!(bitrate_command(1_000_000), Some(*b"S8\r"));
+        assert_eq!(bitrate_command(125_000), Some(*b"S4\r"));
+        assert_eq!(bitrate_command(10_000), Some(*b"S0\r"));
+        assert_eq!(bitrate_command(333_000), None);
+    }
+
+    /// The adapter is closed on a start-up error and when dropped.
+    #[test]
+    fn closed_on_every_way_out() {
+        let (master, slave) = serialport::TTYPort::pair().unwrap();
+        let mut adapter = Port::from_tty(master).unwrap();
+        use serialport::SerialPort;
+        let path = slave.name().unwrap();
+        let mut bus = SlcanBus::open(&path, 115_200).unwrap();
+        // No bit rate 333 kbit/s: refused before anything is sent.
+        assert!(bus.open_bus(333_000).is_err());
+        drop(bus);
+        let mut buf = [0u8; 64];
+        std::thread::sleep(Duration::from_millis(20));
+        assert_eq!(adapter.recv(&mut buf).unwrap_or(0), 0);
+        // Opened (the "adapter" answers OK to everything), then dropped: `C\r` last.
+        let bus = std::thread::spawn(move || {
+            let mut bus = SlcanBus::open(&path, 115_200).unwrap();
+            bus.open_bus(500_000).map(|_| bus)
+        });
+        let mut got = Vec::new();
+        let end = std::time::Instant::now() + Duration::from_secs(5);
+        while !got.ends_with(b"O\r") && std::time::Instant::now() < end {
+            let n = adapter.recv(&mut buf).unwrap_or(0);
+            for _ in buf[..n].iter().filter(|&&b| b == b'\r') {
+                adapter.send(b"\r").unwrap();
+            }
+            got.extend_from_slice(&buf[..n]);
+            std::thread::sleep(Duration::from_millis(1));
+        }
+        let bus = bus.join().unwrap().unwrap();
+        assert_eq!(got, b"C\rS6\rO\r");
+        drop(bus);
+        std::thread::sleep(Duration::from_millis(20));
+        let n = adapter.recv(&mut buf).unwrap_or(0);
+        assert_eq!(&buf[..n], b"C\r");
     }
 }

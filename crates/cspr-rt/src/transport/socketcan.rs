@@ -42,8 +42,10 @@ impl CanBus for SocketCanBus {
         "socketcan"
     }
 
-    /// The interface is configured by the OS (`ip link`); nothing to do.
-    fn open_bus(&mut self) -> Result<(), StartError> {
+    /// The interface and its bit rate are configured by the OS (`ip link
+    /// set IFACE up type can bitrate N`, N = `bit_rate` of `--canopen`);
+    /// nothing to do.
+    fn open_bus(&mut self, _bit_rate: u32) -> Result<(), StartError> {
         Ok(())
     }
 

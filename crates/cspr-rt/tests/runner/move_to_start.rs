@@ -62,6 +62,7 @@ fn args(move_to_start: Option<MoveOptions>) -> RunArgs {
         move_to_start,
         stops: StopOptions::default(),
         realtime: None,
+        canopen: None,
         quiet: true,
     }
 }

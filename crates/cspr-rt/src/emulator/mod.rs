@@ -1,15 +1,20 @@
 //! `cspr winch-sim`: winches on a pseudo-terminal. It speaks cspr's serial
-//! protocol, or slcan with CiA 402 drives behind it (node = cable number),
+//! protocol, or slcan with CiA 402 drives behind it (node = cable number)
+//! that start from factory settings ([`canopen`]: no heartbeat, predefined
+//! PDOs, event-driven transmission, several SYNCs per state change),
 //! models each drive's speed and acceleration limits ([`Drive`]), reports
 //! positions, and injects faults on request: drop the link after N
 //! frames, delay replies, report a drive fault, corrupt a reply.
 
+mod canopen;
+
 use crate::drive::Drive;
-use crate::protocol::cia402::{self, DriveState, heartbeat, nmt, object};
+use crate::protocol::cia402::{self, heartbeat, nmt};
 use crate::protocol::frame::{self, FrameReader, MAX_FRAME, Message, Status};
 use crate::protocol::slcan::{self, CanFrame, Line, LineReader, MAX_LINE, Read};
 use crate::transport::fault;
 use crate::transport::port::Port;
+use canopen::CanDrive;
 use cspr_core::robot::MAX_CABLES;
 use serialport::SerialPort;
 use std::collections::VecDeque;
@@ -49,6 +54,8 @@ pub struct Options {
     pub max_accel: Vec<f64>,
     /// Tick period assumed for CAN (which carries no timestamps) [s].
     pub can_period_s: f64,
+    /// SYNCs each CiA 402 state transition takes (CAN).
+    pub state_syncs: u32,
     pub faults: Faults,
     /// Write every setpoint received as CSV (`seq,t_us,flags,p1..pn`) here at exit.
     pub record: Option<PathBuf>,
@@ -67,6 +74,7 @@ impl Options {
             max_speed: vec![f64::INFINITY; n],
             max_accel: vec![f64::INFINITY; n],
             can_period_s: 0.002,
+            state_syncs: 3,
             faults: Faults::default(),
             record: None,
             once: false,
@@ -296,26 +304,27 @@ impl Emulator {
         let mut reader = LineReader::default();
         let mut buf = [0u8; 1024];
         let mut open = false;
-        let mut operational = false;
-        let mut states = [DriveState::SwitchOnDisabled; MAX_CABLES];
-        let mut modes = [0u8; MAX_CABLES];
-        let mut targets = [0i32; MAX_CABLES];
-        for (j, t) in targets.iter_mut().enumerate().take(n) {
-            *t = self.drives[j].reported();
-        }
-        let mut last_heartbeat = Instant::now() - Duration::from_secs(1);
+        let mut nodes: Vec<CanDrive> = (0..n)
+            .map(|j| {
+                CanDrive::new(
+                    j as u8 + 1,
+                    self.drives[j].reported(),
+                    self.opts.state_syncs,
+                )
+            })
+            .collect();
+        let mut last_heartbeat = vec![Instant::now(); n];
         let mut syncs = 0u32;
+        let mut out = Vec::new();
         loop {
             self.flush_delayed()?;
-            if open && last_heartbeat.elapsed() >= Duration::from_millis(100) {
-                last_heartbeat = Instant::now();
-                let state = if operational {
-                    heartbeat::OPERATIONAL
-                } else {
-                    heartbeat::PRE_OPERATIONAL
-                };
-                for node in 1..=n as u8 {
-                    self.can(&cia402::heartbeat_frame(node, state))?;
+            if open {
+                for (j, d) in nodes.iter().enumerate() {
+                    let every = Duration::from_millis(u64::from(d.heartbeat_ms));
+                    if d.heartbeat_ms > 0 && last_heartbeat[j].elapsed() >= every {
+                        last_heartbeat[j] = Instant::now();
+                        self.can(&cia402::heartbeat_frame(d.node, d.nmt))?;
+                    }
                 }
             }
             let got = self.read(&mut buf)?;
@@ -334,10 +343,15 @@ impl Emulator {
                     }
                 };
                 match line {
-                    Line::Command(b'S', Some(_)) if !open => self.write(b"\r")?,
+                    Line::Command(b'S', Some(0..=8)) if !open => self.write(b"\r")?,
                     Line::Command(b'O', None) if !open => {
                         open = true;
                         self.write(b"\r")?;
+                        // Boot-up: every node enters pre-operational and says so.
+                        for d in &mut nodes {
+                            d.nmt(nmt::RESET_NODE);
+                            self.can(&cia402::heartbeat_frame(d.node, heartbeat::BOOT_UP))?;
+                        }
                     }
                     Line::Command(b'C', None) if open => {
                         self.write(b"\r")?;
@@ -351,71 +365,65 @@ impl Emulator {
                     Line::Frame(_) if !open => self.write(b"\x07")?,
                     Line::Frame(f) => {
                         self.write(b"z\r")?;
+                        out.clear();
                         if f.id == cia402::cob::NMT && f.len == 2 {
-                            let all = f.data[1] == 0;
-                            if all || (1..=n as u8).contains(&f.data[1]) {
-                                operational = match f.data[0] {
-                                    nmt::START => true,
-                                    nmt::STOP | nmt::PRE_OPERATIONAL | nmt::RESET_NODE => false,
-                                    _ => operational,
-                                };
+                            for d in nodes
+                                .iter_mut()
+                                .filter(|d| f.data[1] == 0 || f.data[1] == d.node)
+                            {
+                                let was = d.nmt;
+                                d.nmt(f.data[0]);
+                                if d.nmt != was && d.nmt == heartbeat::OPERATIONAL {
+                                    let j = d.node as usize - 1;
+                                    d.tpdos(false, &self.drives[j], &mut out);
+                                }
                             }
                         } else if f.id == cia402::cob::SYNC && f.len == 0 {
-                            if !operational {
-                                continue;
-                            }
                             syncs += 1;
-                            let counted = states[..n]
-                                .iter()
-                                .all(|s| *s == DriveState::OperationEnabled);
-                            if counted {
+                            let mut moved = 0;
+                            for (j, d) in nodes.iter_mut().enumerate() {
+                                if self.drives[j].faults & fault::DRIVE != 0 {
+                                    d.latch_fault();
+                                }
+                                moved += usize::from(
+                                    d.on_sync(&mut self.drives[j], self.opts.can_period_s),
+                                );
+                            }
+                            if moved == n && n > 0 {
                                 if self.count_frame() {
                                     return Ok(End::LinkDropped);
                                 }
-                                for j in 0..n {
-                                    self.drives[j].step(targets[j], self.opts.can_period_s);
-                                }
                                 let mut pos = [0; MAX_CABLES];
-                                pos[..n].copy_from_slice(&targets[..n]);
+                                for (p, d) in pos.iter_mut().zip(&nodes) {
+                                    *p = d.target;
+                                }
                                 self.received.push((syncs, 0, 0, pos));
                             }
-                            for j in 0..n {
-                                if self.drives[j].faults & fault::DRIVE != 0
-                                    && states[j] != DriveState::Fault
-                                {
-                                    states[j] = DriveState::Fault;
-                                    self.can(&cia402::emcy_frame(j as u8 + 1, 0x5400, 0x01))?;
+                            for (j, d) in nodes.iter_mut().enumerate() {
+                                if self.drives[j].faults & fault::DRIVE != 0 {
+                                    d.latch_fault();
                                 }
-                                let sw = states[j].statusword();
-                                let p = self.drives[j].reported();
-                                self.can(&cia402::tpdo1(j as u8 + 1, sw, p))?;
+                                if std::mem::take(&mut d.emcy_due) {
+                                    out.push(cia402::emcy_frame(d.node, 0x5400, 0x01));
+                                }
+                                d.tpdos(true, &self.drives[j], &mut out);
                             }
-                        } else if let Some((node, index, sub, value)) = cia402::sdo_request(&f) {
-                            let j = node as usize;
-                            if !(1..=n).contains(&j) {
-                                continue;
-                            }
-                            if index == object::MODES_OF_OPERATION && sub == 0 && value == 8 {
-                                modes[j - 1] = value as u8;
-                                self.can(&cia402::sdo_ack(node, index, sub))?;
-                            } else {
-                                // Unsupported object or value.
-                                self.can(&cia402::sdo_abort(node, index, sub, 0x0609_0030))?;
-                            }
-                        } else if let Some((node, cw, target)) = cia402::parse_rpdo1(&f) {
-                            let j = node as usize;
-                            if operational
-                                && (1..=n).contains(&j)
-                                && modes[j - 1] == object::MODE_CSP
+                        } else if let Some((node, req)) = cia402::sdo_request(&f) {
+                            if let Some(j) = (1..=n).find(|&j| j == node as usize).map(|j| j - 1)
+                                && let Some(reply) = nodes[j].sdo(req, &self.drives[j])
                             {
-                                states[j - 1] = states[j - 1].after_control(cw);
-                                if states[j - 1] == DriveState::SwitchOnDisabled {
-                                    self.drives[j - 1].faults &= !fault::DRIVE;
-                                }
-                                if states[j - 1] == DriveState::OperationEnabled {
-                                    targets[j - 1] = target;
+                                out.push(reply);
+                            }
+                        } else {
+                            for (j, d) in nodes.iter_mut().enumerate() {
+                                if let Some(k) = d.rpdo_index(f.id) {
+                                    d.on_rpdo(k, &f);
+                                    d.tpdos(false, &self.drives[j], &mut out);
                                 }
                             }
+                        }
+                        for reply in std::mem::take(&mut out) {
+                            self.can(&reply)?;
                         }
                     }
                 }
