@@ -3,7 +3,8 @@
 //!
 //! - serial: every setpoint arrives exactly once, in order, equal to the
 //!   plan's cable lengths within quantisation; exit 0 "completed";
-//! - slcan + CiA 402: every tick's targets arrive once, in order; exit 0;
+//! - slcan + CiA 402 (emulated drives from factory settings): every tick's
+//!   targets arrive once, in order; exit 0; `--canopen FILE` and its errors;
 //! - eight winches (the largest frames) over both protocols;
 //! - faults: link drop (exit 5, alarm, `link_lost` in the log), drive fault
 //!   (stop trajectory, exit 5), SIGINT mid-trajectory (stop, exit 4),
@@ -291,6 +292,60 @@ fn slcan_cia402_end_to_end_every_tick_once_in_order() {
     // Feedback came back through TPDO1: the last reported positions are the commanded rest.
     let fb = topic(&l, "/cspr/feedback");
     assert!(fb.last().unwrap()["ack_seq"].as_u64().unwrap() > commands.len() as u64 - 10);
+}
+
+/// `--canopen FILE`: another bit rate, heartbeat, following-error window
+/// and, for cable 1, TPDO1 (remapped from the factory's statusword-only
+/// mapping) run to the end; a bad file is refused naming the field, before
+/// the device is opened; with a serial transport the flag is an error.
+#[test]
+fn canopen_network_file() {
+    let dir = tempfile::tempdir().unwrap();
+    let net = dir.path().join("net.json");
+    std::fs::write(
+        &net,
+        r#"{"bit_rate": 500000, "heartbeat_ms": 50, "following_error_window": 20000,
+            "drives": [{"cable": 1, "tpdo": 1}]}"#,
+    )
+    .unwrap();
+    let net = net.to_str().unwrap();
+    let s = session_with(
+        "slcan",
+        &[],
+        &["--ack-timeout-ms", "5000", "--canopen", net],
+    );
+    assert_eq!(s.out.status.code(), Some(0), "{}", text(&s.out));
+    let bad = dir.path().join("bad.json");
+    std::fs::write(&bad, r#"{"drives": [{"cable": 1, "node": 200}]}"#).unwrap();
+    let log = dir.path().join("x.mcap");
+    let out = run_cmd(
+        &s.plan,
+        "slcan:/nonexistent/tty",
+        &log,
+        &["--canopen", bad.to_str().unwrap()],
+    )
+    .output()
+    .unwrap();
+    assert_eq!(out.status.code(), Some(1), "{}", text(&out));
+    let t = text(&out);
+    assert!(
+        t.contains("bad.json") && t.contains("drives[0].node") && t.contains("1 to 127"),
+        "{t}"
+    );
+    let out = run_cmd(
+        &s.plan,
+        "serial:/nonexistent/tty",
+        &log,
+        &["--canopen", net],
+    )
+    .output()
+    .unwrap();
+    assert_eq!(out.status.code(), Some(1), "{}", text(&out));
+    assert!(
+        text(&out).contains("--canopen describes CANopen drives"),
+        "{}",
+        text(&out)
+    );
 }
 
 /// Eight winches (`MAX_CABLES`, the largest frames: 82-byte setpoints,

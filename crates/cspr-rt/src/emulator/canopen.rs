@@ -493,6 +493,94 @@ impl CanDrive {
     }
 }
 
+/// The drives behind the adapter (node = cable number), frame by frame.
+#[derive(Debug, Clone)]
+pub struct Network {
+    pub nodes: Vec<CanDrive>,
+}
+
+impl Network {
+    /// One drive per entry of `drives`, at its position, nodes 1…n.
+    pub fn new(drives: &[Drive], state_syncs: u32) -> Network {
+        Network {
+            nodes: drives
+                .iter()
+                .enumerate()
+                .map(|(j, d)| CanDrive::new(j as u8 + 1, d.reported(), state_syncs))
+                .collect(),
+        }
+    }
+
+    /// The adapter opened: every node boots into pre-operational and says so.
+    pub fn boot(&mut self, out: &mut Vec<CanFrame>) {
+        for d in &mut self.nodes {
+            d.nmt(nmt::RESET_NODE);
+            out.push(cia402::heartbeat_frame(d.node, heartbeat::BOOT_UP));
+        }
+    }
+
+    /// A frame from the host: NMT, SDO and RPDOs are answered into `out`;
+    /// true for a SYNC, which the caller completes with [`Network::sync_step`]
+    /// and [`Network::sync_reply`].
+    pub fn on_frame(&mut self, f: &CanFrame, drives: &[Drive], out: &mut Vec<CanFrame>) -> bool {
+        if f.id == cob::NMT && f.len == 2 {
+            for d in self
+                .nodes
+                .iter_mut()
+                .filter(|d| f.data[1] == 0 || f.data[1] == d.node)
+            {
+                let was = d.nmt;
+                d.nmt(f.data[0]);
+                if d.nmt != was && d.nmt == heartbeat::OPERATIONAL {
+                    d.tpdos(false, &drives[d.node as usize - 1], out);
+                }
+            }
+        } else if f.id == cob::SYNC && f.len == 0 {
+            return true;
+        } else if let Some((node, req)) = cia402::sdo_request(f) {
+            if let Some(j) = (1..=self.nodes.len()).find(|&j| j == node as usize)
+                && let Some(reply) = self.nodes[j - 1].sdo(req, &drives[j - 1])
+            {
+                out.push(reply);
+            }
+        } else {
+            for (j, d) in self.nodes.iter_mut().enumerate() {
+                if let Some(k) = d.rpdo_index(f.id) {
+                    d.on_rpdo(k, f);
+                    d.tpdos(false, &drives[j], out);
+                }
+            }
+        }
+        false
+    }
+
+    /// A SYNC, first half: latched faults, buffered RPDOs, the state
+    /// machines, the motion; true when every drive followed its target.
+    pub fn sync_step(&mut self, drives: &mut [Drive], dt_s: f64) -> bool {
+        let mut moved = 0;
+        for (d, drive) in self.nodes.iter_mut().zip(drives.iter_mut()) {
+            if drive.faults & fault::DRIVE != 0 {
+                d.latch_fault();
+            }
+            moved += usize::from(d.on_sync(drive, dt_s));
+        }
+        moved == self.nodes.len() && moved > 0
+    }
+
+    /// A SYNC, second half: EMCYs of new faults, then the TPDOs.
+    pub fn sync_reply(&mut self, drives: &mut [Drive], out: &mut Vec<CanFrame>) {
+        for (d, drive) in self.nodes.iter_mut().zip(drives.iter()) {
+            if drive.faults & fault::DRIVE != 0 {
+                d.latch_fault();
+            }
+            if std::mem::take(&mut d.emcy_due) {
+                out.push(cia402::emcy_frame(d.node, 0x5400, 0x01));
+            }
+            d.tpdos(true, drive, out);
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

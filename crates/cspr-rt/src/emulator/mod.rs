@@ -6,15 +6,15 @@
 //! positions, and injects faults on request: drop the link after N
 //! frames, delay replies, report a drive fault, corrupt a reply.
 
-mod canopen;
+pub(crate) mod canopen;
 
 use crate::drive::Drive;
-use crate::protocol::cia402::{self, heartbeat, nmt};
+use crate::protocol::cia402;
 use crate::protocol::frame::{self, FrameReader, MAX_FRAME, Message, Status};
 use crate::protocol::slcan::{self, CanFrame, Line, LineReader, MAX_LINE, Read};
 use crate::transport::fault;
 use crate::transport::port::Port;
-use canopen::CanDrive;
+pub(crate) use canopen::Network;
 use cspr_core::robot::MAX_CABLES;
 use serialport::SerialPort;
 use std::collections::VecDeque;
@@ -304,22 +304,14 @@ impl Emulator {
         let mut reader = LineReader::default();
         let mut buf = [0u8; 1024];
         let mut open = false;
-        let mut nodes: Vec<CanDrive> = (0..n)
-            .map(|j| {
-                CanDrive::new(
-                    j as u8 + 1,
-                    self.drives[j].reported(),
-                    self.opts.state_syncs,
-                )
-            })
-            .collect();
+        let mut net = Network::new(&self.drives[..n], self.opts.state_syncs);
         let mut last_heartbeat = vec![Instant::now(); n];
         let mut syncs = 0u32;
         let mut out = Vec::new();
         loop {
             self.flush_delayed()?;
             if open {
-                for (j, d) in nodes.iter().enumerate() {
+                for (j, d) in net.nodes.iter().enumerate() {
                     let every = Duration::from_millis(u64::from(d.heartbeat_ms));
                     if d.heartbeat_ms > 0 && last_heartbeat[j].elapsed() >= every {
                         last_heartbeat[j] = Instant::now();
@@ -347,10 +339,9 @@ impl Emulator {
                     Line::Command(b'O', None) if !open => {
                         open = true;
                         self.write(b"\r")?;
-                        // Boot-up: every node enters pre-operational and says so.
-                        for d in &mut nodes {
-                            d.nmt(nmt::RESET_NODE);
-                            self.can(&cia402::heartbeat_frame(d.node, heartbeat::BOOT_UP))?;
+                        net.boot(&mut out);
+                        for f in std::mem::take(&mut out) {
+                            self.can(&f)?;
                         }
                     }
                     Line::Command(b'C', None) if open => {
@@ -366,61 +357,19 @@ impl Emulator {
                     Line::Frame(f) => {
                         self.write(b"z\r")?;
                         out.clear();
-                        if f.id == cia402::cob::NMT && f.len == 2 {
-                            for d in nodes
-                                .iter_mut()
-                                .filter(|d| f.data[1] == 0 || f.data[1] == d.node)
-                            {
-                                let was = d.nmt;
-                                d.nmt(f.data[0]);
-                                if d.nmt != was && d.nmt == heartbeat::OPERATIONAL {
-                                    let j = d.node as usize - 1;
-                                    d.tpdos(false, &self.drives[j], &mut out);
-                                }
-                            }
-                        } else if f.id == cia402::cob::SYNC && f.len == 0 {
+                        if net.on_frame(&f, &self.drives[..n], &mut out) {
                             syncs += 1;
-                            let mut moved = 0;
-                            for (j, d) in nodes.iter_mut().enumerate() {
-                                if self.drives[j].faults & fault::DRIVE != 0 {
-                                    d.latch_fault();
-                                }
-                                moved += usize::from(
-                                    d.on_sync(&mut self.drives[j], self.opts.can_period_s),
-                                );
-                            }
-                            if moved == n && n > 0 {
+                            if net.sync_step(&mut self.drives[..n], self.opts.can_period_s) {
                                 if self.count_frame() {
                                     return Ok(End::LinkDropped);
                                 }
                                 let mut pos = [0; MAX_CABLES];
-                                for (p, d) in pos.iter_mut().zip(&nodes) {
+                                for (p, d) in pos.iter_mut().zip(&net.nodes) {
                                     *p = d.target;
                                 }
                                 self.received.push((syncs, 0, 0, pos));
                             }
-                            for (j, d) in nodes.iter_mut().enumerate() {
-                                if self.drives[j].faults & fault::DRIVE != 0 {
-                                    d.latch_fault();
-                                }
-                                if std::mem::take(&mut d.emcy_due) {
-                                    out.push(cia402::emcy_frame(d.node, 0x5400, 0x01));
-                                }
-                                d.tpdos(true, &self.drives[j], &mut out);
-                            }
-                        } else if let Some((node, req)) = cia402::sdo_request(&f) {
-                            if let Some(j) = (1..=n).find(|&j| j == node as usize).map(|j| j - 1)
-                                && let Some(reply) = nodes[j].sdo(req, &self.drives[j])
-                            {
-                                out.push(reply);
-                            }
-                        } else {
-                            for (j, d) in nodes.iter_mut().enumerate() {
-                                if let Some(k) = d.rpdo_index(f.id) {
-                                    d.on_rpdo(k, &f);
-                                    d.tpdos(false, &self.drives[j], &mut out);
-                                }
-                            }
+                            net.sync_reply(&mut self.drives[..n], &mut out);
                         }
                         for reply in std::mem::take(&mut out) {
                             self.can(&reply)?;

@@ -497,6 +497,122 @@ impl<B: CanBus> CanOpenTransport<B> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::drive::Drive;
+    use crate::emulator::Network;
+    use crate::transport::LinkError;
+    use crate::transport::canopen::CanOpenConfig;
+
+    /// The emulator's drives on an in-memory bus (no time: a heartbeat per
+    /// SYNC), answering `abort` with that abort code.
+    struct FakeBus {
+        net: Network,
+        drives: Vec<Drive>,
+        inbox: Vec<CanFrame>,
+        abort: Option<(u16, u8, u32)>,
+        closed: bool,
+    }
+
+    impl FakeBus {
+        fn new(n: usize, abort: Option<(u16, u8, u32)>) -> FakeBus {
+            let drives = vec![Drive::new(500, f64::INFINITY, f64::INFINITY); n];
+            let mut net = Network::new(&drives, 2);
+            let mut inbox = Vec::new();
+            net.boot(&mut inbox);
+            FakeBus {
+                net,
+                drives,
+                inbox,
+                abort,
+                closed: false,
+            }
+        }
+    }
+
+    impl CanBus for FakeBus {
+        fn name(&self) -> &'static str {
+            "fake"
+        }
+        fn open_bus(&mut self, _bit_rate: u32) -> Result<(), StartError> {
+            Ok(())
+        }
+        fn send(&mut self, f: &CanFrame) -> Result<(), LinkError> {
+            if let (Some((index, sub, code)), Some((node, _))) =
+                (self.abort, cia402::sdo_request(f))
+                && u16::from_le_bytes([f.data[1], f.data[2]]) == index
+                && f.data[3] == sub
+            {
+                self.inbox.push(cia402::sdo_abort(node, index, sub, code));
+                return Ok(());
+            }
+            if self.net.on_frame(f, &self.drives, &mut self.inbox) {
+                self.net.sync_step(&mut self.drives, 0.004);
+                self.net.sync_reply(&mut self.drives, &mut self.inbox);
+                for d in self.net.nodes.iter().filter(|d| d.heartbeat_ms > 0) {
+                    self.inbox.push(cia402::heartbeat_frame(d.node, d.nmt));
+                }
+            }
+            Ok(())
+        }
+        fn recv(&mut self, on: &mut dyn FnMut(CanFrame)) -> Result<(), LinkError> {
+            for f in self.inbox.drain(..) {
+                on(f);
+            }
+            Ok(())
+        }
+        fn close_bus(&mut self) -> Result<(), StartError> {
+            self.closed = true;
+            Ok(())
+        }
+    }
+
+    fn master(bus: FakeBus) -> CanOpenTransport<FakeBus> {
+        let n = bus.drives.len();
+        CanOpenTransport::new(bus, CanOpenConfig::defaults(n), 250.0)
+    }
+
+    #[test]
+    fn factory_emulator_drives_come_up() {
+        let mut m = master(FakeBus::new(3, None));
+        let p = m.bring_up().unwrap();
+        assert_eq!(&p[..3], &[500; 3]);
+        assert!(
+            m.bus
+                .net
+                .nodes
+                .iter()
+                .all(|d| d.state == DriveState::OperationEnabled)
+        );
+    }
+
+    /// An SDO abort names the node, the cable, the object, the value and
+    /// the abort code with its CiA 301 meaning; the bus is closed.
+    #[test]
+    fn an_sdo_abort_names_the_object_and_the_code() {
+        use crate::transport::Transport;
+        let mut m = master(FakeBus::new(3, Some((0x1017, 0, 0x0601_0002))));
+        let e = m.start().unwrap_err().0;
+        assert!(
+            e.starts_with("node 1 (cable 1): writing 0x1017:00 (producer heartbeat time) = 0x64: ")
+                && e.ends_with(
+                    "aborted the SDO transfer with 0x06010002 (attempt to write a read only object)"
+                ),
+            "{e}"
+        );
+        assert!(m.bus.closed);
+        let mut m = master(FakeBus::new(2, Some((0x6061, 0, 0x0602_0000))));
+        let e = m.start().unwrap_err().0;
+        assert!(
+            e.contains("0x6061:00 (modes of operation display) does not exist"),
+            "{e}"
+        );
+        let mut m = master(FakeBus::new(2, Some((0x1A02, 1, 0x0604_0041))));
+        let e = m.start().unwrap_err().0;
+        assert!(
+            e.contains("reading 0x1A02:01 (TPDO3 mapping, entry 1)")
+                && e.contains("0x06040041 (object cannot be mapped to the PDO)"),
+            "{e}"
+        );
+    }
 
     #[test]
     fn controlwords_lead_to_operation_enabled() {
