@@ -286,7 +286,6 @@ fn over_a_pty() {
     peer.stop();
     let s = peer.state();
     assert_eq!(s.record.setpoints.len(), 2);
-    assert!(s.record.link_events.iter().any(|e| e.1));
     let _ = wire::FLAG_FINAL;
     let _ = port_is_serial(&peer);
 }

@@ -40,7 +40,7 @@
 //! Record ([`serial_winch::SerialRecord`]): every HELLO (time, n), every
 //! SETPOINT (time, seq, t_us, flags, positions, velocities, and the winches'
 //! positions when it arrived), BYEs, dropped frames and why, every STATUS
-//! sent, link open/close times. `peer.state().positions()` are the winches'
+//! sent. `peer.state().positions()` are the winches'
 //! positions now.
 //!
 //! # CiA 402 drives over slcan ([`slcan`], [`cia402`])

@@ -1,5 +1,11 @@
 //! The pty side every peer shares: a pseudo-terminal pair whose master end a
 //! thread owns; the slave's path is what the code under test opens.
+//!
+//! The thread keeps its own slave descriptor open for its whole life: on
+//! Linux the last close of the slave hangs the pty up, and `serialport`'s read
+//! then reports the hang-up before the bytes still queued (a host's last
+//! frames, written just before it exits, would be lost). The cost: a peer
+//! cannot tell when the code under test closes the port.
 
 use serialport::{SerialPort, TTYPort};
 use std::io::{Read, Write};
@@ -14,8 +20,6 @@ pub trait Device: Send + 'static {
     fn on_bytes(&mut self, bytes: &[u8], now: Duration, out: &mut Vec<u8>);
     /// Called about every millisecond (timers: heartbeats, lags, delays).
     fn poll(&mut self, now: Duration, out: &mut Vec<u8>);
-    /// Whether the slave end is open (`false` while nobody has it open).
-    fn link(&mut self, _open: bool, _now: Duration) {}
 }
 
 /// A running peer: its pty path, its shared state, its thread.
@@ -28,19 +32,21 @@ pub struct Peer<D: Device> {
 }
 
 impl<D: Device> Peer<D> {
-    /// Open a pty pair and serve `device` on its master end. The slave end
-    /// is closed here: the code under test opens it by [`Peer::path`].
+    /// Open a pty pair and serve `device` on its master end; the code under
+    /// test opens the slave end by [`Peer::path`].
     pub fn spawn(device: D) -> Self {
         let (mut master, slave) = TTYPort::pair().expect("opening a pseudo-terminal pair");
         let path = slave.name().expect("pty slave has a path");
-        drop(slave);
         master
             .set_timeout(Duration::from_millis(1))
             .expect("pty timeout");
         let state = Arc::new(Mutex::new(device));
         let stop = Arc::new(AtomicBool::new(false));
         let (st, sp) = (state.clone(), stop.clone());
-        let thread = std::thread::spawn(move || serve(&mut master, &st, &sp));
+        let thread = std::thread::spawn(move || {
+            serve(&mut master, &st, &sp);
+            drop(slave);
+        });
         Peer {
             path,
             state,
@@ -59,7 +65,9 @@ impl<D: Device> Peer<D> {
         self.state.lock().unwrap_or_else(|e| e.into_inner())
     }
 
-    /// Stop the thread (closing the master end); the state stays readable.
+    /// Stop the thread (closing the master end) after it has read what is
+    /// still in the pty (until 20 ms without bytes, at most 1 s); the state
+    /// stays readable.
     pub fn stop(&mut self) {
         self.stop.store(true, Ordering::SeqCst);
         if let Some(t) = self.thread.take() {
@@ -78,37 +86,34 @@ fn serve<D: Device>(master: &mut TTYPort, state: &Mutex<D>, stop: &AtomicBool) {
     let start = Instant::now();
     let mut buf = [0u8; 4096];
     let mut out = Vec::new();
-    let mut open = false;
     let mut last_poll = Duration::ZERO;
-    while !stop.load(Ordering::SeqCst) {
+    let mut last_bytes = Duration::ZERO;
+    let mut stop_at: Option<Duration> = None;
+    loop {
         let got = master.read(&mut buf);
         let now = start.elapsed();
+        if stop_at.is_none() && stop.load(Ordering::SeqCst) {
+            stop_at = Some(now);
+        }
         let mut dev = state.lock().unwrap_or_else(|e| e.into_inner());
         match got {
             Ok(n) if n > 0 => {
-                if !open {
-                    open = true;
-                    dev.link(true, now);
-                }
+                last_bytes = now;
                 dev.on_bytes(&buf[..n], now, &mut out);
             }
             Ok(_) => {}
-            Err(e) if e.kind() == std::io::ErrorKind::TimedOut => {
-                if !open {
-                    open = true;
-                    dev.link(true, now);
-                }
-            }
+            Err(e) if e.kind() == std::io::ErrorKind::TimedOut => {}
             Err(_) => {
-                // No slave open (EIO / hang-up): wait for the code under test.
-                if open {
-                    open = false;
-                    dev.link(false, now);
-                }
                 drop(dev);
                 std::thread::sleep(Duration::from_millis(1));
                 continue;
             }
+        }
+        if let Some(t) = stop_at
+            && (now.saturating_sub(last_bytes) >= Duration::from_millis(20)
+                || now.saturating_sub(t) >= Duration::from_secs(1))
+        {
+            break;
         }
         if now.saturating_sub(last_poll) >= Duration::from_micros(500) || !out.is_empty() {
             dev.poll(now, &mut out);
@@ -116,6 +121,7 @@ fn serve<D: Device>(master: &mut TTYPort, state: &Mutex<D>, stop: &AtomicBool) {
         }
         drop(dev);
         if !out.is_empty() {
+            // Bounded: nobody reading (the slave's queue full) drops the rest.
             let mut rest = &out[..];
             let deadline = Instant::now() + Duration::from_millis(200);
             while !rest.is_empty() && Instant::now() < deadline {

@@ -100,8 +100,6 @@ pub struct SerialRecord {
     pub bad_frames: Vec<(Duration, Option<FrameError>)>,
     /// Every STATUS sent (as decoded before any corruption).
     pub statuses: Vec<(Duration, Status)>,
-    /// Times the slave end was opened / closed.
-    pub link_events: Vec<(Duration, bool)>,
 }
 
 /// The winch set (sans-IO): feed it bytes and time, it answers.
@@ -319,10 +317,6 @@ impl Device for SerialWinch {
         for (_, f) in due {
             out.extend_from_slice(&f);
         }
-    }
-
-    fn link(&mut self, open: bool, now: Duration) {
-        self.record.link_events.push((now, open));
     }
 }
 
