@@ -3,13 +3,19 @@
 //! not from cspr's own encoders):
 //!
 //! - serial: a normal run completes; every setpoint arrives once, in order,
-//!   and equals the plan's `trajectory.csv` lengths to half a count (through
-//!   the doc's winch model) where it runs the plan;
-//! - slcan: drives configured as docs/protocol.md asks (TPDO1 on every SYNC,
-//!   heartbeat) that switch state at once: a normal run completes, targets
-//!   equal the plan's lengths;
-//! - what the current master does against factory-configured drives is
-//!   probed in `diagnose_*` (ignored: they print, they assert nothing).
+//!   the last FINAL, then BYE; the commanded counts equal the plan's
+//!   `trajectory.csv` lengths to half a count (through the doc's winch
+//!   model) wherever the run follows the plan;
+//! - slcan, drives from factory settings (CiA 402 predefined PDOs,
+//!   event-driven TPDOs, heartbeat 0, three SYNCs per state change): the
+//!   master configures them by SDO without an abort before enabling, the
+//!   run completes, the targets equal the plan's lengths, the adapter is
+//!   closed;
+//! - slcan, drives pre-configured the way docs/protocol.md used to ask
+//!   (TPDO1 on every SYNC, heartbeat 50 ms, switching at once): same.
+//!
+//! Today the start from rest replaces the plan's first seconds (issue 9), so
+//! the alignment asserts a majority of the samples, not all of them.
 
 #[path = "../../cspr-rt/tests/peers/mod.rs"]
 mod peers;
@@ -199,6 +205,95 @@ fn serial_normal_run_against_the_independent_winch() {
     // "does not run the plan it verified"): 61 % of the samples. The scale,
     // direction and home of every winch are right wherever the plan runs.
     assert!(2 * matched > s.len(), "{matched} of {}", s.len());
+}
+
+/// A session against drives from factory settings (CiA 402 predefined
+/// mapping, event-driven TPDOs, heartbeat 0, three SYNCs per state change).
+fn factory_session(
+    spec: &str,
+    each: impl Fn(u8) -> DriveOptions,
+) -> (
+    Output,
+    peers::pty::Peer<peers::slcan::Bus>,
+    Vec<(f64, Vec<f64>)>,
+    Vec<Winch>,
+) {
+    let spec = example(spec);
+    let dir = tempfile::tempdir().unwrap();
+    let plan = plan(&spec, dir.path());
+    let w = winches(&spec);
+    let s = samples(dir.path());
+    let start = rest_counts(&w, [0.0, 0.0, -1.2]);
+    let mut bus = peers::slcan::start(BusOptions::drives(w.len() as u8, |node| DriveOptions {
+        initial_position: start[node as usize - 1],
+        ..each(node)
+    }));
+    let out = run(&plan, &format!("slcan:{}", bus.path()), "500", &[]);
+    bus.stop();
+    (out, bus, s, w)
+}
+
+#[test]
+fn slcan_drives_from_factory_settings_are_configured_and_run() {
+    let (out, bus, s, w) = factory_session("3dof-circle-winches", |node| DriveOptions {
+        node,
+        syncs_per_transition: 3,
+        ..Default::default()
+    });
+    let st = bus.state();
+    assert_eq!(out.status.code(), Some(0), "{}", text(&out));
+    for d in &st.drives {
+        let sdo = &d.record.sdo;
+        assert!(
+            sdo.iter().all(|r| r.result.is_ok()),
+            "node {}: {sdo:?}",
+            d.node()
+        );
+        // Configured before enabling: CSP, a heartbeat, synchronous TPDOs.
+        let written = |i: u16, sub: u8| {
+            sdo.iter()
+                .rev()
+                .find(|r| r.index == i && r.sub == sub)
+                .and_then(|r| r.written)
+        };
+        assert_eq!(written(0x6060, 0), Some(8));
+        assert!(written(0x1017, 0).is_some_and(|ms| ms > 0));
+        let first_enable = d
+            .record
+            .states
+            .iter()
+            .find(|x| x.1 == peers::cia402::State::OperationEnabled)
+            .unwrap()
+            .0;
+        assert!(sdo.iter().all(|r| r.at < first_enable));
+        let tpdo_types: Vec<u32> = (0..4)
+            .filter(|&k| d.object(0x1800 + k, 1).unwrap() & 0x8000_0000 == 0)
+            .map(|k| d.object(0x1800 + k, 2).unwrap())
+            .collect();
+        assert!(
+            !tpdo_types.is_empty() && tpdo_types.iter().all(|&t| (1..=240).contains(&t)),
+            "{tpdo_types:?}"
+        );
+        assert_eq!(d.state(), peers::cia402::State::OperationEnabled);
+    }
+    let targets: Vec<Vec<i32>> = st
+        .drives
+        .iter()
+        .map(|d| d.record.enabled_targets())
+        .collect();
+    let n = targets[0].len();
+    assert!(targets.iter().all(|t| t.len() == n));
+    let commanded: Vec<Vec<i32>> = (0..n)
+        .map(|k| targets.iter().map(|t| t[k]).collect())
+        .collect();
+    let (offset, matched) = best_alignment(&commanded, &s, &w);
+    eprintln!(
+        "slcan (factory): {matched} of {} plan samples to half a count (from SYNC {offset} of {n})",
+        s.len()
+    );
+    assert!(2 * matched > s.len(), "{matched} of {}", s.len());
+    // The adapter was closed at the end.
+    assert_eq!(st.record.commands.last().map(|c| c.1.as_str()), Some("C"));
 }
 
 fn csp_drives(n: u8, start: &[i32]) -> BusOptions {
