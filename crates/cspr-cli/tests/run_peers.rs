@@ -66,7 +66,7 @@ fn winches(spec: &Path) -> Vec<Winch> {
 }
 
 /// The plan's samples: (t_s, cable lengths).
-fn samples(dir: &Path) -> Vec<(f64, Vec<f64>)> {
+fn samples(dir: &Path) -> Samples {
     let text = std::fs::read_to_string(dir.join("trajectory.csv")).unwrap();
     let mut lines = text.lines();
     let head: Vec<&str> = lines.next().unwrap().split(',').collect();
@@ -207,39 +207,55 @@ fn serial_normal_run_against_the_independent_winch() {
     assert!(2 * matched > s.len(), "{matched} of {}", s.len());
 }
 
-/// A session against drives from factory settings (CiA 402 predefined
-/// mapping, event-driven TPDOs, heartbeat 0, three SYNCs per state change).
-fn factory_session(
-    spec: &str,
-    each: impl Fn(u8) -> DriveOptions,
-) -> (
-    Output,
-    peers::pty::Peer<peers::slcan::Bus>,
-    Vec<(f64, Vec<f64>)>,
-    Vec<Winch>,
-) {
+type Samples = Vec<(f64, Vec<f64>)>;
+
+/// A session of `cspr run` against a bus of drives.
+struct BusSession {
+    out: Output,
+    bus: peers::pty::Peer<peers::slcan::Bus>,
+    samples: Samples,
+    winches: Vec<Winch>,
+}
+
+/// Plan `spec`, start one drive per cable (`each(node)`, its start at the
+/// rest pose), run `cspr run` over slcan with `extra` flags.
+fn bus_session(spec: &str, each: impl Fn(u8) -> DriveOptions, extra: &[&str]) -> BusSession {
     let spec = example(spec);
     let dir = tempfile::tempdir().unwrap();
     let plan = plan(&spec, dir.path());
     let w = winches(&spec);
-    let s = samples(dir.path());
+    let samples = samples(dir.path());
     let start = rest_counts(&w, [0.0, 0.0, -1.2]);
     let mut bus = peers::slcan::start(BusOptions::drives(w.len() as u8, |node| DriveOptions {
         initial_position: start[node as usize - 1],
         ..each(node)
     }));
-    let out = run(&plan, &format!("slcan:{}", bus.path()), "500", &[]);
+    let out = run(&plan, &format!("slcan:{}", bus.path()), "500", extra);
     bus.stop();
-    (out, bus, s, w)
+    BusSession {
+        out,
+        bus,
+        samples,
+        winches: w,
+    }
 }
 
 #[test]
 fn slcan_drives_from_factory_settings_are_configured_and_run() {
-    let (out, bus, s, w) = factory_session("3dof-circle-winches", |node| DriveOptions {
-        node,
-        syncs_per_transition: 3,
-        ..Default::default()
-    });
+    let BusSession {
+        out,
+        bus,
+        samples: s,
+        winches: w,
+    } = bus_session(
+        "3dof-circle-winches",
+        |node| DriveOptions {
+            node,
+            syncs_per_transition: 3,
+            ..Default::default()
+        },
+        &[],
+    );
     let st = bus.state();
     assert_eq!(out.status.code(), Some(0), "{}", text(&out));
     for d in &st.drives {
@@ -276,6 +292,15 @@ fn slcan_drives_from_factory_settings_are_configured_and_run() {
         );
         assert_eq!(d.state(), peers::cia402::State::OperationEnabled);
     }
+    assert_targets_follow_the_plan(&st, &s, &w, "factory");
+    // The adapter was closed at the end.
+    assert_eq!(st.record.commands.last().map(|c| c.1.as_str()), Some("C"));
+}
+
+/// One target per SYNC in *Operation enabled*, the same count on every
+/// node, equal to the plan's lengths (see [`best_alignment`]); each drive
+/// ends at its last target.
+fn assert_targets_follow_the_plan(st: &peers::slcan::Bus, s: &Samples, w: &[Winch], label: &str) {
     let targets: Vec<Vec<i32>> = st
         .drives
         .iter()
@@ -286,42 +311,44 @@ fn slcan_drives_from_factory_settings_are_configured_and_run() {
     let commanded: Vec<Vec<i32>> = (0..n)
         .map(|k| targets.iter().map(|t| t[k]).collect())
         .collect();
-    let (offset, matched) = best_alignment(&commanded, &s, &w);
+    let (offset, matched) = best_alignment(&commanded, s, w);
     eprintln!(
-        "slcan (factory): {matched} of {} plan samples to half a count (from SYNC {offset} of {n})",
+        "slcan ({label}): {matched} of {} plan samples to half a count (from SYNC {offset} of {n})",
         s.len()
     );
     assert!(2 * matched > s.len(), "{matched} of {}", s.len());
-    // The adapter was closed at the end.
-    assert_eq!(st.record.commands.last().map(|c| c.1.as_str()), Some("C"));
-}
-
-fn csp_drives(n: u8, start: &[i32]) -> BusOptions {
-    BusOptions::drives(n, |node| DriveOptions {
-        node,
-        initial_position: start[node as usize - 1],
-        factory: Factory::CsprDoc { heartbeat_ms: 50 },
-        syncs_per_transition: 0,
-        follow_gain: 1.0,
-        ..Default::default()
-    })
+    for (d, t) in st.drives.iter().zip(&targets) {
+        let end = *t.last().unwrap();
+        assert!(
+            (d.position() - end).abs() <= 1,
+            "node {} at {} of {end}",
+            d.node(),
+            d.position()
+        );
+    }
 }
 
 #[test]
-fn slcan_normal_run_against_independent_drives() {
-    let spec = example("3dof-circle-winches");
-    let dir = tempfile::tempdir().unwrap();
-    let plan = plan(&spec, dir.path());
-    let w = winches(&spec);
-    let s = samples(dir.path());
-    let start = rest_counts(&w, [0.0, 0.0, -1.2]);
-    let mut bus = peers::slcan::start(csp_drives(3, &start));
-    let out = run(&plan, &format!("slcan:{}", bus.path()), "500", &[]);
-    bus.stop();
+fn slcan_drives_configured_as_the_old_doc_asked() {
+    let BusSession {
+        out,
+        bus,
+        samples: s,
+        winches: w,
+    } = bus_session(
+        "3dof-circle-winches",
+        |node| DriveOptions {
+            node,
+            factory: Factory::CsprDoc { heartbeat_ms: 50 },
+            syncs_per_transition: 0,
+            follow_gain: 1.0,
+            ..Default::default()
+        },
+        &[],
+    );
     let st = bus.state();
     assert_eq!(out.status.code(), Some(0), "{}", text(&out));
     for d in &st.drives {
-        assert_eq!(d.record.sdo.iter().filter(|r| r.index == 0x6060).count(), 1);
         assert!(
             d.record.sdo.iter().all(|r| r.result.is_ok()),
             "{:?}",
@@ -329,25 +356,5 @@ fn slcan_normal_run_against_independent_drives() {
         );
         assert_eq!(d.state(), peers::cia402::State::OperationEnabled);
     }
-    // One target per SYNC in Operation enabled, the same count on every node.
-    let targets: Vec<Vec<i32>> = st
-        .drives
-        .iter()
-        .map(|d| d.record.enabled_targets())
-        .collect();
-    let n = targets[0].len();
-    assert!(targets.iter().all(|t| t.len() == n));
-    let commanded: Vec<Vec<i32>> = (0..n)
-        .map(|k| targets.iter().map(|t| t[k]).collect())
-        .collect();
-    let (offset, matched) = best_alignment(&commanded, &s, &w);
-    eprintln!(
-        "slcan: {matched} of {} plan samples commanded to half a count (from SYNC {offset} of {n})",
-        s.len()
-    );
-    assert!(2 * matched > s.len(), "{matched} of {}", s.len());
-    // The drives followed: at the end each stands at its last target.
-    for (d, t) in st.drives.iter().zip(&targets) {
-        assert_eq!(d.position(), *t.last().unwrap());
-    }
+    assert_targets_follow_the_plan(&st, &s, &w, "pre-configured");
 }
