@@ -296,3 +296,68 @@ fn port_is_serial<D: crate::peers::pty::Device>(p: &crate::peers::pty::Peer<D>) 
 
 #[allow(dead_code)]
 fn _uses(_: &dyn SerialPort) {}
+
+#[test]
+fn wrong_ack_and_wrong_length() {
+    let mut w = winch(SerialWinchOptions {
+        wrong_ack: Some(Trigger::AfterSetpoints(2)),
+        wrong_length: Some(Trigger::AfterSetpoints(3)),
+        ..Default::default()
+    });
+    let mut out = Vec::new();
+    for seq in 1..=3 {
+        w.on_bytes(&setpoint(seq, &[0, 0, 0]), ms(u64::from(seq)), &mut out);
+    }
+    let f = frames(&out);
+    let acks: Vec<Option<u32>> = f
+        .iter()
+        .map(|f| parse_status(&f.as_ref().unwrap().payload).map(|s| s.ack_seq))
+        .collect();
+    // Seq 1 right, seq 2 acknowledged as 1, seq 3's STATUS does not parse
+    // (n = 4 for three winches' bytes) though its CRC is right.
+    assert_eq!(acks, [Some(1), Some(1), None]);
+    assert_eq!(f[2].as_ref().unwrap().payload[12], 4);
+}
+
+#[test]
+fn noise_without_delimiter_is_bounded() {
+    let mut w = winch(SerialWinchOptions::default());
+    let mut out = Vec::new();
+    w.on_bytes(&[0x55; 1000], ms(0), &mut out);
+    assert_eq!(w.record.bad_frames.len(), 3);
+    w.on_bytes(&[0x00], ms(0), &mut out);
+    w.on_bytes(&hello(3), ms(0), &mut out);
+    assert_eq!(statuses(&out).len(), 1);
+}
+
+#[test]
+fn hang_up_closes_the_link() {
+    let mut peer = start(SerialWinchOptions {
+        hang_up_after: Some(2),
+        ..Default::default()
+    });
+    let mut port = serialport::new(peer.path(), 1_000_000)
+        .timeout(ms(20))
+        .open_native()
+        .unwrap();
+    let mut buf = [0u8; 256];
+    let end = Instant::now() + Duration::from_secs(5);
+    let mut got = Vec::new();
+    let mut failed = false;
+    for seq in 1..=2 {
+        port.write_all(&setpoint(seq, &[0, 0, 0])).unwrap();
+    }
+    while Instant::now() < end {
+        match port.read(&mut buf) {
+            Ok(n) => got.extend_from_slice(&buf[..n]),
+            Err(e) if e.kind() == std::io::ErrorKind::TimedOut => {}
+            Err(_) => {
+                failed = true;
+                break;
+            }
+        }
+    }
+    assert!(failed, "the host sees the link fail");
+    assert_eq!(statuses(&got).len(), 2, "both setpoints answered first");
+    peer.stop();
+}

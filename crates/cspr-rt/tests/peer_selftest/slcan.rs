@@ -176,3 +176,33 @@ fn cia402_start_up_over_a_pty() {
     );
     assert!(!st.record.bus_time_per_sync_s(1_000_000).is_empty());
 }
+
+#[test]
+fn unplugged_adapter_closes_the_link() {
+    let mut o = BusOptions::drives(1, |node| DriveOptions {
+        node,
+        ..Default::default()
+    });
+    o.unplug_after_syncs = Some(2);
+    let mut peer = start(o);
+    let port = serialport::new(peer.path(), 115_200)
+        .timeout(ms(5))
+        .open_native()
+        .unwrap();
+    let mut h = Host {
+        port,
+        rx: Vec::new(),
+    };
+    h.send("S8\rO\rt0800\rt0800\r");
+    let end = Instant::now() + Duration::from_secs(5);
+    let mut buf = [0u8; 64];
+    loop {
+        assert!(Instant::now() < end, "link still up");
+        match h.port.read(&mut buf) {
+            Err(e) if e.kind() != std::io::ErrorKind::TimedOut => break,
+            _ => {}
+        }
+    }
+    peer.stop();
+    assert_eq!(peer.state().record.host_syncs, 2);
+}

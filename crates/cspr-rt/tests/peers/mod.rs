@@ -35,7 +35,9 @@
 //! `AfterTime(d)` since the first setpoint), `fault` (bits raised, latched,
 //! winch frozen), `wrong_count` (STATUS with `n` winches), `corrupt_replies`
 //! (seqs whose STATUS has a bad CRC; 0 = HELLO replies),
-//! `crc_bit_on_bad_frame`, `reply_delay`.
+//! `crc_bit_on_bad_frame`, `reply_delay`, `wrong_ack` (STATUS acknowledges
+//! `seq − 1`), `wrong_length` (`n` disagrees with the payload),
+//! `hang_up_after` (after N setpoints the pty closes: link lost).
 //!
 //! Record ([`serial_winch::SerialRecord`]): every HELLO (time, n), every
 //! SETPOINT (time, seq, t_us, flags, positions, velocities, and the winches'
@@ -70,7 +72,8 @@
 //! `mapping_only_in_preop` (default true), `boot_up_on_open`. The
 //! dictionary, the SDO aborts and the state machine are tabled in
 //! [`cia402`]. Bus options ([`slcan::BusOptions`]): the drives, the bus's
-//! `bitrate` (default 1 Mbit/s; the adapter must be set to it), `tx_ack`.
+//! `bitrate` (default 1 Mbit/s; the adapter must be set to it), `tx_ack`,
+//! `unplug_after_syncs` (the adapter goes away: the pty closes).
 //!
 //! Drive record ([`cia402::DriveRecord`]): every SDO (time, object, value
 //! written or read, result or abort code), every SYNC (time, NMT state,

@@ -20,6 +20,13 @@ pub trait Device: Send + 'static {
     fn on_bytes(&mut self, bytes: &[u8], now: Duration, out: &mut Vec<u8>);
     /// Called about every millisecond (timers: heartbeats, lags, delays).
     fn poll(&mut self, now: Duration, out: &mut Vec<u8>);
+    /// `true` once the device has gone away (cable pulled): 50 ms later
+    /// (time for the host to read the last answers) the thread closes both
+    /// ends of the pty, so the code under test sees the link fail (hang-up,
+    /// EIO).
+    fn hung_up(&self) -> bool {
+        false
+    }
 }
 
 /// A running peer: its pty path, its shared state, its thread.
@@ -89,6 +96,7 @@ fn serve<D: Device>(master: &mut TTYPort, state: &Mutex<D>, stop: &AtomicBool) {
     let mut last_poll = Duration::ZERO;
     let mut last_bytes = Duration::ZERO;
     let mut stop_at: Option<Duration> = None;
+    let mut hang_up_at: Option<Duration> = None;
     loop {
         let got = master.read(&mut buf);
         let now = start.elapsed();
@@ -119,6 +127,7 @@ fn serve<D: Device>(master: &mut TTYPort, state: &Mutex<D>, stop: &AtomicBool) {
             dev.poll(now, &mut out);
             last_poll = now;
         }
+        let hung_up = dev.hung_up();
         drop(dev);
         if !out.is_empty() {
             // Bounded: nobody reading (the slave's queue full) drops the rest.
@@ -131,6 +140,13 @@ fn serve<D: Device>(master: &mut TTYPort, state: &Mutex<D>, stop: &AtomicBool) {
                 }
             }
             out.clear();
+        }
+        if hung_up {
+            // 50 ms for the host to read the last answers, then the link goes.
+            let at = *hang_up_at.get_or_insert(now + Duration::from_millis(50));
+            if now >= at {
+                break;
+            }
         }
     }
 }

@@ -60,6 +60,14 @@ pub struct SerialWinchOptions {
     pub crc_bit_on_bad_frame: bool,
     /// Hold every reply this long.
     pub reply_delay: Duration,
+    /// From this trigger on, STATUS acknowledges `seq − 1` instead of `seq`.
+    pub wrong_ack: Option<Trigger>,
+    /// From this trigger on, STATUS says one winch more in `n` than it carries
+    /// (a length that disagrees with `n`; the CRC is right).
+    pub wrong_length: Option<Trigger>,
+    /// After this many SETPOINTs (the last one answered) the winches go away:
+    /// the pty is closed (link lost).
+    pub hang_up_after: Option<u64>,
 }
 
 impl Default for SerialWinchOptions {
@@ -75,6 +83,9 @@ impl Default for SerialWinchOptions {
             corrupt_replies: Vec::new(),
             crc_bit_on_bad_frame: true,
             reply_delay: Duration::ZERO,
+            wrong_ack: None,
+            wrong_length: None,
+            hang_up_after: None,
         }
     }
 }
@@ -223,12 +234,18 @@ impl SerialWinch {
             Hello::Version(v) => v,
             _ => wire::SERIAL_VERSION,
         };
-        let mut frame = wire::serial_frame(version, wire::TYPE_STATUS, &wire::status_payload(&st));
+        let mut payload = wire::status_payload(&st);
+        if let Some(t) = self.options.wrong_length
+            && self.active(t, now)
+        {
+            payload[12] += 1;
+        }
+        let mut frame = wire::serial_frame(version, wire::TYPE_STATUS, &payload);
         if self.options.corrupt_replies.contains(&st.ack_seq) {
             // Re-encode with a wrong CRC so that the frame decodes (COBS)
             // but fails the check.
             let mut raw = vec![version, wire::TYPE_STATUS];
-            raw.extend_from_slice(&wire::status_payload(&st));
+            raw.extend_from_slice(&payload);
             let crc = wire::crc16(&raw) ^ 0x5A5A;
             raw.extend_from_slice(&crc.to_le_bytes());
             frame = wire::cobs_encode(&raw);
@@ -250,6 +267,9 @@ impl SerialWinch {
     }
 
     fn on_frame(&mut self, f: SerialFrame, now: Duration, out: &mut Vec<u8>) {
+        if self.hung_up() {
+            return; // gone: the pty closes shortly
+        }
         match f.kind {
             wire::TYPE_HELLO if f.payload.len() == 1 => {
                 self.record.hellos.push((now, f.payload[0]));
@@ -270,13 +290,18 @@ impl SerialWinch {
                 for (w, &p) in sp.positions.iter().enumerate().take(self.target.len()) {
                     self.target[w] = f64::from(p);
                 }
-                let (seq, t_us) = (sp.seq, sp.t_us);
+                let (mut seq, t_us) = (sp.seq, sp.t_us);
                 self.record.setpoints.push(ReceivedSetpoint {
                     at: now,
                     setpoint: sp,
                     actual,
                 });
                 self.update(now);
+                if let Some(t) = self.options.wrong_ack
+                    && self.active(t, now)
+                {
+                    seq = seq.wrapping_sub(1);
+                }
                 let st = self.status(seq, t_us, now);
                 self.send(st, now, out);
             }
@@ -295,6 +320,11 @@ impl Device for SerialWinch {
         for &b in bytes {
             if b != 0 {
                 self.rx.push(b);
+                if self.rx.len() > 300 {
+                    // Longer than any message: noise without a delimiter.
+                    self.rx.clear();
+                    self.bad(now, Some(FrameError::TooShort));
+                }
                 continue;
             }
             let enc = std::mem::take(&mut self.rx);
@@ -306,6 +336,12 @@ impl Device for SerialWinch {
                 Err(e) => self.bad(now, Some(e)),
             }
         }
+    }
+
+    fn hung_up(&self) -> bool {
+        self.options
+            .hang_up_after
+            .is_some_and(|n| self.record.setpoints.len() as u64 >= n)
     }
 
     fn poll(&mut self, now: Duration, out: &mut Vec<u8>) {

@@ -40,6 +40,9 @@ pub struct BusOptions {
     /// The bus's bit rate [bit/s]; the adapter must be set to it (`S8` = 1 Mbit/s).
     pub bitrate: u32,
     pub tx_ack: TxAck,
+    /// The adapter is unplugged (the pty closed) after this many SYNCs from
+    /// the host.
+    pub unplug_after_syncs: Option<u64>,
 }
 
 impl BusOptions {
@@ -49,6 +52,7 @@ impl BusOptions {
             drives: (1..=n).map(each).collect(),
             bitrate: 1_000_000,
             tx_ack: TxAck::Z,
+            unplug_after_syncs: None,
         }
     }
 }
@@ -73,6 +77,8 @@ pub struct AdapterRecord {
     pub rejected_lines: Vec<(Duration, String)>,
     pub opened: u32,
     pub closed: u32,
+    /// SYNC frames (0x080, no data) from the host.
+    pub host_syncs: u64,
 }
 
 impl AdapterRecord {
@@ -169,6 +175,9 @@ impl Bus {
 
     fn host_frame(&mut self, f: CanFrame, now: Duration, out: &mut Vec<u8>) {
         self.record.frames.push((now, Dir::FromHost, f));
+        if f.id == 0x80 && f.len == 0 && !f.extended && !f.rtr {
+            self.record.host_syncs += 1;
+        }
         for i in 0..self.drives.len() {
             let mut produced = Vec::new();
             self.drives[i].on_frame(&f, now, &mut produced);
@@ -276,6 +285,9 @@ impl Bus {
 
 impl Device for Bus {
     fn on_bytes(&mut self, bytes: &[u8], now: Duration, out: &mut Vec<u8>) {
+        if self.hung_up() {
+            return; // unplugged: the pty closes shortly
+        }
         self.rx.extend_from_slice(bytes);
         for line in wire::take_lines(&mut self.rx) {
             self.command(&line, now, out);
@@ -287,6 +299,12 @@ impl Device for Bus {
             self.rx.clear();
             out.push(0x07);
         }
+    }
+
+    fn hung_up(&self) -> bool {
+        self.options
+            .unplug_after_syncs
+            .is_some_and(|n| self.record.host_syncs >= n)
     }
 
     fn poll(&mut self, now: Duration, out: &mut Vec<u8>) {
