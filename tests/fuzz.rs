@@ -217,8 +217,8 @@ fn protocol_decoders_take_any_bytes() {
             let f = slcan::CanFrame::new(id, &bytes[..n]);
             let _ = cia402::sdo_reply(&f);
             let _ = cia402::sdo_request(&f);
-            let _ = cia402::parse_rpdo1(&f);
-            let _ = cia402::parse_tpdo1(&f);
+            let _ = cia402::parse_rpdo(&f);
+            let _ = cia402::parse_tpdo(&f);
             let _ = cia402::parse_heartbeat(&f);
             let _ = cia402::parse_emcy(&f);
             Ok(())
