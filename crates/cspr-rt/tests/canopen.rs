@@ -240,7 +240,11 @@ fn a_plan_runs_to_its_end_on_factory_drives() {
     });
     let dir = tempfile::tempdir().unwrap();
     let plan = dir.path().join("plan.json");
-    std::fs::write(&plan, serde_json::to_string(&loaded.doc).unwrap()).unwrap();
+    std::fs::write(
+        &plan,
+        serde_json::to_string(&loaded.doc.clone().sealed()).unwrap(),
+    )
+    .unwrap();
     let args = RunArgs {
         plan,
         transport: TransportSpec::Slcan {
