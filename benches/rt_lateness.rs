@@ -96,6 +96,7 @@ fn main() {
         max_misses: 64,
         miss_window_s: 1e-9,
         ack_timeout_s: 1e9,
+        ..RunConfig::default()
     };
     println!("{seconds} s at {RATE_HZ} Hz against the emulator on {path}");
     let r = runner::run(&p, &cfg, &mut MonotonicClock, &mut serial, None, || None);

@@ -2,8 +2,9 @@
 //! parallel robots.
 //!
 //! Exit codes: 0 feasible, 3 planned but infeasible, 1 bad input or IO
-//! error, 2 usage error. `cspr run`: 0 completed, 3 refused by the safety
-//! supervisor, 4 stopped safely on request, 5 aborted on fault, 1, 2 as above.
+//! error, 2 usage error. `cspr run`: 0 completed and rest confirmed, 3
+//! refused before moving, 4 stopped on request and rest confirmed, 5 stopped
+//! on fault and rest confirmed, 6 alarm: rest not confirmed, 1, 2 as above.
 
 mod output;
 mod progress;
@@ -82,11 +83,20 @@ enum Command {
     /// drive faults, missing acknowledgements or missed deadlines. A stop
     /// request waits on the plan for the next departure with a verified stop
     /// (at most --max-stop-wait-s). The drives must report the plan's start
-    /// pose; --move-to-start moves the robot there first.
+    /// pose; --move-to-start moves the robot there first. Every tick each
+    /// winch's reported position is compared with its command (a following
+    /// error stops the robot); when the motion has ended the final position
+    /// is held until every drive reports its rest length within
+    /// --rest-tolerance-mm at standstill (at most --rest-timeout-s).
     ///
-    /// Exit status: 0 completed, 3 refused before moving (the message says
-    /// why), 4 stopped safely on request, 5 aborted on fault (link lost,
-    /// drive fault, deadline misses), 1 bad input or IO error.
+    /// Exit status: 0 completed and rest confirmed; 3 refused before moving
+    /// (plan checks, start pose, every start-up failure of the link or the
+    /// drives; the message says why); 4 stopped on request and rest
+    /// confirmed; 5 stopped on fault (drive fault, following error, protocol
+    /// errors, missing acknowledgements, deadline misses) and rest
+    /// confirmed; 6 ALARM: rest not confirmed (link lost, a drive faulted,
+    /// stalled or off its rest length; the message names the winches and
+    /// their offsets); 1 bad input or IO error.
     Run(RunCmd),
     /// Emulate the winches on a pseudo-terminal (cspr serial protocol, or
     /// slcan with CiA 402 drives); prints the pty path for `cspr run`.
@@ -145,6 +155,30 @@ struct RunCmd {
     /// Missing acknowledgements for this long trigger a stop [ms].
     #[arg(long, default_value_t = 100.0)]
     ack_timeout_ms: f64,
+    /// Following-error window for every winch [mm of cable]: a reported
+    /// position further than this from its command, for longer than
+    /// --following-time-ms, stops the robot (default: each winch's
+    /// `following_window_m` in the spec, else 20 mm).
+    #[arg(long)]
+    following_window_mm: Option<f64>,
+    /// How long the following window may be exceeded [ms] (default: each
+    /// winch's `following_time_s`, else 50 ms).
+    #[arg(long)]
+    following_time_ms: Option<f64>,
+    /// Rest is confirmed when every winch reports its rest length within
+    /// this [mm]...
+    #[arg(long, default_value_t = 2.0)]
+    rest_tolerance_mm: f64,
+    /// ...at standstill: moving less than this on average [mm/s]...
+    #[arg(long, default_value_t = 5.0)]
+    standstill_mmps: f64,
+    /// ...for this long [ms].
+    #[arg(long, default_value_t = 100.0)]
+    rest_settle_ms: f64,
+    /// Longest wait for the drives to confirm rest after the motion ended
+    /// [s]; then the run ends in an alarm (exit 6).
+    #[arg(long, default_value_t = 2.0)]
+    rest_timeout_s: f64,
     /// mlockall, SCHED_FIFO and (with --cpu) CPU pinning.
     #[arg(long)]
     realtime: bool,
@@ -189,6 +223,14 @@ struct WinchSimCmd {
     /// Fault: corrupt the reply to setpoint N.
     #[arg(long)]
     corrupt_at: Option<u64>,
+    /// Fault: a winch stops moving after N setpoints, silently (no fault
+    /// bit; it keeps answering with its stuck position), as `N` (winch 1) or `N:WINCH`.
+    #[arg(long)]
+    stall_after: Option<String>,
+    /// Fault (serial): every STATUS claims this many winches (a
+    /// misconfigured controller).
+    #[arg(long)]
+    status_cables: Option<usize>,
     /// Loop rate assumed on CAN, which carries no timestamps [Hz].
     #[arg(long, default_value_t = 500.0)]
     can_rate: f64,
@@ -223,6 +265,12 @@ fn run_run(c: RunCmd) -> Result<bool, Failure> {
             max_misses: c.max_misses,
             miss_window_s: c.miss_window_s,
             ack_timeout_s: c.ack_timeout_ms * 1e-3,
+            rest: cspr_rt::rest::RestOptions {
+                tolerance_m: c.rest_tolerance_mm * 1e-3,
+                standstill_mps: c.standstill_mmps * 1e-3,
+                settle_s: c.rest_settle_ms * 1e-3,
+                timeout_s: c.rest_timeout_s,
+            },
         },
         log: c.log,
         assume_at_start: c.assume_at_start,
@@ -237,6 +285,8 @@ fn run_run(c: RunCmd) -> Result<bool, Failure> {
             max_duration_s: c.max_stop_s,
             max_wait_s: c.max_stop_wait_s,
         },
+        following_window_m: c.following_window_mm.map(|w| w * 1e-3),
+        following_time_s: c.following_time_ms.map(|t| t * 1e-3),
         realtime: c.realtime.then_some(session::Realtime {
             priority: c.priority,
             cpu: c.cpu,
@@ -245,8 +295,8 @@ fn run_run(c: RunCmd) -> Result<bool, Failure> {
     };
     match session::run(&args) {
         Ok(report) => {
-            let code = report.outcome.exit_code();
-            let msg = report.outcome.describe();
+            let code = report.exit_code();
+            let msg = report.describe();
             if code == 0 {
                 if !c.quiet {
                     println!("outcome     {msg}");
@@ -264,6 +314,20 @@ fn run_run(c: RunCmd) -> Result<bool, Failure> {
     }
 }
 
+/// A winch-sim fault given as `N` (winch 1) or `N:WINCH`.
+fn count_and_winch(flag: &str, v: Option<&str>) -> Result<Option<(u64, usize)>, Failure> {
+    let Some(s) = v else {
+        return Ok(None);
+    };
+    let (n, w) = s.split_once(':').unwrap_or((s, "1"));
+    match (n.parse(), w.parse()) {
+        (Ok(n), Ok(w)) => Ok(Some((n, w))),
+        _ => Err(Failure::Input(anyhow::anyhow!(
+            "{flag} `{s}`: give N or N:WINCH (winches numbered from 1)"
+        ))),
+    }
+}
+
 fn run_winch_sim(c: WinchSimCmd) -> Result<bool, Failure> {
     use cspr_rt::emulator::{Faults, Protocol};
     let protocol = match c.protocol.as_str() {
@@ -275,20 +339,15 @@ fn run_winch_sim(c: WinchSimCmd) -> Result<bool, Failure> {
             )));
         }
     };
-    let fault_after = match c.fault_after.as_deref() {
-        None => None,
-        Some(s) => {
-            let (n, w) = s.split_once(':').unwrap_or((s, "1"));
-            match (n.parse(), w.parse()) {
-                (Ok(n), Ok(w)) => Some((n, w)),
-                _ => {
-                    return Err(Failure::Input(anyhow::anyhow!(
-                        "--fault-after `{s}`: give N or N:WINCH (winches numbered from 1)"
-                    )));
-                }
-            }
-        }
-    };
+    let fault_after = count_and_winch("--fault-after", c.fault_after.as_deref())?;
+    let stall_after = count_and_winch("--stall-after", c.stall_after.as_deref())?;
+    if let Some(n) = c.status_cables
+        && !(1..=8).contains(&n)
+    {
+        return Err(Failure::Input(anyhow::anyhow!(
+            "--status-cables {n}: give 1 to 8"
+        )));
+    }
     let start_offset_m = match c.start_offset_mm.as_deref() {
         None => None,
         Some(&[x, y, z]) if [x, y, z].iter().all(|v| v.is_finite()) => {
@@ -316,6 +375,8 @@ fn run_winch_sim(c: WinchSimCmd) -> Result<bool, Failure> {
             delay: c.delay_ms.map(std::time::Duration::from_millis),
             fault_after,
             corrupt_at: c.corrupt_at,
+            stall_after,
+            status_cables: c.status_cables,
         },
         can_rate_hz: c.can_rate,
         record: c.record,

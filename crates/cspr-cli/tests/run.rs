@@ -5,10 +5,11 @@
 //!   plan's cable lengths within quantisation; exit 0 "completed";
 //! - slcan + CiA 402: every tick's targets arrive once, in order; exit 0;
 //! - eight winches (the largest frames) over both protocols;
-//! - faults: link drop (exit 5, alarm, `link_lost` in the log), drive fault
-//!   (stop trajectory, exit 5), SIGINT mid-trajectory (stop, exit 4),
-//!   delayed replies (acknowledgement timeout, stop, exit 5), a corrupted
-//!   reply (rejected, run completes);
+//! - faults: link drop (exit 6, alarm, `link_lost` in the log), drive fault
+//!   (stop trajectory; the faulted drive cannot confirm rest: exit 6,
+//!   `rest_alarm`), SIGINT mid-trajectory (stop, rest confirmed, exit 4),
+//!   delayed replies (acknowledgement timeout, stop, rest confirmed, exit
+//!   5), a corrupted reply (rejected, logged, run completes);
 //! - refusals (exit 3): start pose mismatch, unverified plan, winch limit.
 //!
 //! The machines are noisy: the tests relax the deadline-miss policy and the
@@ -330,7 +331,7 @@ fn eight_winches_end_to_end_over_serial_and_slcan() {
 #[test]
 fn link_drop_aborts_with_an_alarm_and_is_logged() {
     let Session { out, log: l, .. } = session("serial", &["--drop-after", "500"]);
-    assert_eq!(out.status.code(), Some(5), "{}", text(&out));
+    assert_eq!(out.status.code(), Some(6), "{}", text(&out));
     assert!(text(&out).contains("ALARM"), "{}", text(&out));
     let ev = event_names(&l);
     assert!(ev.contains(&"link_lost".to_string()), "{ev:?}");
@@ -341,14 +342,21 @@ fn drive_fault_runs_the_stop_trajectory() {
     let Session {
         out, rows, log: l, ..
     } = session("serial", &["--fault-after", "600:2"]);
-    assert_eq!(out.status.code(), Some(5), "{}", text(&out));
+    // The drive still reports its fault at the end: rest is not confirmed.
+    assert_eq!(out.status.code(), Some(6), "{}", text(&out));
+    let t = text(&out);
+    assert!(t.contains("winch 2 reported a fault"), "{t}");
     assert!(
-        text(&out).contains("winch 2 reported a fault"),
-        "{}",
-        text(&out)
+        t.contains("rest is NOT confirmed: winch 2 reports a fault"),
+        "{t}"
     );
     let ev = event_names(&l);
-    for e in ["stop_requested", "stop_departed", "at_rest"] {
+    for e in [
+        "stop_requested",
+        "stop_departed",
+        "motion_ended",
+        "rest_alarm",
+    ] {
         assert!(ev.contains(&e.to_string()), "{e} missing: {ev:?}");
     }
     // The stop was commanded to the end: flagged stopping, then final.
@@ -368,9 +376,20 @@ fn delayed_replies_time_out_and_stop() {
 
 #[test]
 fn a_corrupted_reply_is_rejected_and_the_run_completes() {
-    let Session { out, .. } = session("serial", &["--corrupt-at", "300"]);
+    let Session { out, log: l, .. } = session("serial", &["--corrupt-at", "300"]);
     assert_eq!(out.status.code(), Some(0), "{}", text(&out));
-    assert!(text(&out).contains("1 replies rejected"), "{}", text(&out));
+    assert!(
+        text(&out).contains("1 replies rejected (the last: a frame failing its CRC)"),
+        "{}",
+        text(&out)
+    );
+    // Logged too.
+    let bad: Vec<_> = topic(&l, "/cspr/events")
+        .into_iter()
+        .filter(|e| e["event"] == "bad_replies")
+        .collect();
+    assert_eq!(bad.len(), 1, "{bad:?}");
+    assert_eq!(bad[0]["error"], "a frame failing its CRC");
 }
 
 #[test]
@@ -422,7 +441,10 @@ fn sigint_mid_trajectory_stops_safely() {
         t_dep >= t_req && t_dep <= t_req + 0.1 + 1e-6,
         "{t_req} {t_dep}"
     );
-    assert_eq!(event_names(&l).last().map(String::as_str), Some("at_rest"));
+    assert_eq!(
+        event_names(&l).last().map(String::as_str),
+        Some("rest_confirmed")
+    );
 }
 
 #[test]
@@ -629,5 +651,60 @@ fn a_stop_wait_limit_too_small_for_the_sequence_is_refused() {
         text(&out).contains("give finite durations"),
         "{}",
         text(&out)
+    );
+}
+
+#[test]
+fn a_silently_stalling_winch_is_a_following_error_and_an_alarm() {
+    // Winch 3 stops moving after 600 setpoints (3 s, in the plan), with no
+    // fault bit: the following error stops the robot; winch 3 cannot reach
+    // its rest length, so rest is not confirmed (exit 6), on both media.
+    for kind in ["serial", "slcan"] {
+        let Session { out, log: l, .. } = session(kind, &["--stall-after", "600:3"]);
+        let t = text(&out);
+        assert_eq!(out.status.code(), Some(6), "{kind}: {t}");
+        assert!(t.contains("following error: winch 3 was"), "{kind}: {t}");
+        assert!(
+            t.contains("rest is NOT confirmed: winch 3 at "),
+            "{kind}: {t}"
+        );
+        let ev = event_names(&l);
+        for e in [
+            "following_error",
+            "stop_requested",
+            "stop_departed",
+            "motion_ended",
+            "rest_alarm",
+        ] {
+            assert!(ev.contains(&e.to_string()), "{kind}: {e} missing: {ev:?}");
+        }
+        let alarm = topic(&l, "/cspr/events")
+            .into_iter()
+            .find(|e| e["event"] == "rest_alarm")
+            .unwrap();
+        let w = &alarm["winches"];
+        assert_eq!(w[0]["confirmed"], true, "{kind}: {alarm}");
+        assert_eq!(w[1]["confirmed"], true, "{kind}: {alarm}");
+        assert_eq!(w[2]["confirmed"], false, "{kind}: {alarm}");
+        assert!(
+            w[2]["offset_m"].as_f64().unwrap().abs() > 0.002,
+            "{kind}: {alarm}"
+        );
+    }
+}
+
+#[test]
+fn a_status_for_the_wrong_winch_count_is_refused_saying_what_was_received() {
+    let dir = tempfile::tempdir().unwrap();
+    let plan = plan(&example(), dir.path());
+    let t = refused_against_winch_sim(dir.path(), &plan, &["--status-cables", "2"]);
+    assert!(
+        t.contains("refused before moving: serial: the winches on "),
+        "{t}"
+    );
+    assert!(
+        t.contains("answered HELLO (for 3 winches) with")
+            && t.contains("a STATUS for 2 winches where 3 are driven"),
+        "{t}"
     );
 }

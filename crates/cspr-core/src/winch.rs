@@ -9,6 +9,18 @@
 //! otherwise:
 //!
 //! `counts(ρ) = direction · round((ρ − ρ₀)/m)`, `ρ(counts) = ρ₀ + direction · counts · m`.
+//!
+//! Following error (the idea of CiA 402's following error window 0x6065
+//! and time-out 0x6066): the runner compares each reported position with
+//! the position commanded for the same tick; a winch whose error stays
+//! above `following_window_m` for longer than `following_time_s` is a
+//! fault.
+
+/// Default following-error window [m] of cable length: a few ticks of lag
+/// at the cable speeds of the shipped examples (≈ 2 m/s × 2 ms per tick).
+pub const DEFAULT_FOLLOWING_WINDOW_M: f64 = 0.02;
+/// Default following-error time [s]: how long the window may be exceeded.
+pub const DEFAULT_FOLLOWING_TIME_S: f64 = 0.05;
 
 /// One cable's winch.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -25,6 +37,10 @@ pub struct WinchModel {
     pub max_accel_mps2: f64,
     /// Largest tension the winch may hold [N] (∞: unlimited).
     pub max_tension_n: f64,
+    /// Largest |reported − commanded| cable length tolerated [m].
+    pub following_window_m: f64,
+    /// How long the following window may be exceeded before it is a fault [s].
+    pub following_time_s: f64,
 }
 
 /// What a length or rate does not fit into a winch's 32-bit position.
@@ -40,7 +56,8 @@ impl WinchModel {
         std::f64::consts::TAU * drum_radius_m / (counts_per_rev * gear_ratio)
     }
 
-    /// An ideal winch for dry runs: 1 µm per count, home at length 0, no limits.
+    /// An ideal winch for dry runs: 1 µm per count, home at length 0, no
+    /// limits, the default following-error window.
     pub fn ideal() -> WinchModel {
         WinchModel {
             metres_per_count: 1e-6,
@@ -49,6 +66,8 @@ impl WinchModel {
             max_speed_mps: f64::INFINITY,
             max_accel_mps2: f64::INFINITY,
             max_tension_n: f64::INFINITY,
+            following_window_m: DEFAULT_FOLLOWING_WINDOW_M,
+            following_time_s: DEFAULT_FOLLOWING_TIME_S,
         }
     }
 

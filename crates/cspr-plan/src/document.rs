@@ -47,6 +47,12 @@ pub struct WinchDoc {
     pub max_speed_mps: Option<f64>,
     pub max_accel_mps2: Option<f64>,
     pub max_tension_n: Option<f64>,
+    /// Following-error window [m] (absent: the default).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub following_window_m: Option<f64>,
+    /// Following-error time [s] (absent: the default).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub following_time_s: Option<f64>,
 }
 
 impl WinchDoc {
@@ -59,6 +65,8 @@ impl WinchDoc {
             max_speed_mps: lim(w.max_speed_mps),
             max_accel_mps2: lim(w.max_accel_mps2),
             max_tension_n: lim(w.max_tension_n),
+            following_window_m: Some(w.following_window_m),
+            following_time_s: Some(w.following_time_s),
         }
     }
 
@@ -71,6 +79,12 @@ impl WinchDoc {
             max_speed_mps: lim(self.max_speed_mps),
             max_accel_mps2: lim(self.max_accel_mps2),
             max_tension_n: lim(self.max_tension_n),
+            following_window_m: self
+                .following_window_m
+                .unwrap_or(cspr_core::winch::DEFAULT_FOLLOWING_WINDOW_M),
+            following_time_s: self
+                .following_time_s
+                .unwrap_or(cspr_core::winch::DEFAULT_FOLLOWING_TIME_S),
         }
     }
 }

@@ -179,6 +179,15 @@ struct RawWinch {
     /// Largest tension the winch holds [N] (default unlimited).
     #[serde(default)]
     max_tension_n: Option<f64>,
+    /// Following-error window: the largest |reported − commanded| cable
+    /// length tolerated [m] (default 0.02; `cspr run --following-window-mm`
+    /// overrides it).
+    #[serde(default)]
+    following_window_m: Option<f64>,
+    /// How long the following window may be exceeded before the run stops
+    /// on a fault [s] (default 0.05; `cspr run --following-time-ms`).
+    #[serde(default)]
+    following_time_s: Option<f64>,
 }
 
 /// The moving platform.
@@ -891,6 +900,20 @@ fn winch(raw: &RawWinch, path: &str) -> Result<WinchModel, SpecError> {
         max_speed_mps: limit("max_speed_mps", raw.max_speed_mps, "m/s")?,
         max_accel_mps2: limit("max_accel_mps2", raw.max_accel_mps2, "m/s²")?,
         max_tension_n: limit("max_tension_n", raw.max_tension_n, "newtons")?,
+        following_window_m: match raw.following_window_m {
+            Some(w) => positive(&join(path, "following_window_m"), w, "metres")?,
+            None => cspr_core::winch::DEFAULT_FOLLOWING_WINDOW_M,
+        },
+        following_time_s: match raw.following_time_s {
+            Some(t) if (0.0..=10.0).contains(&t) => t,
+            Some(t) => {
+                return err(
+                    join(path, "following_time_s"),
+                    format!("must be a time from 0 to 10 s, got {t}"),
+                );
+            }
+            None => cspr_core::winch::DEFAULT_FOLLOWING_TIME_S,
+        },
     })
 }
 

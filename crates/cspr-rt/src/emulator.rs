@@ -2,7 +2,8 @@
 //! protocol, or slcan with CiA 402 drives behind it (node = cable number),
 //! models each drive's speed and acceleration limits ([`Drive`]), reports
 //! positions, and injects faults on request: drop the link after N
-//! frames, delay replies, report a drive fault, corrupt a reply.
+//! frames, delay replies, report a drive fault, corrupt a reply, stall a
+//! winch silently, report a wrong winch count.
 
 use crate::drive::Drive;
 use crate::protocol::cia402::{self, DriveState, heartbeat, nmt, object};
@@ -35,6 +36,12 @@ pub struct Faults {
     pub fault_after: Option<(u64, usize)>,
     /// Corrupt the reply to this setpoint/SYNC (one flipped byte).
     pub corrupt_at: Option<u64>,
+    /// This winch (from 1) stops moving after this many setpoints/SYNCs,
+    /// silently: no fault bit, it keeps answering with its stuck position.
+    pub stall_after: Option<(u64, usize)>,
+    /// Serial: every STATUS claims this many winches (the positions of the
+    /// first ones; a wrong count, as from a misconfigured controller).
+    pub status_cables: Option<usize>,
 }
 
 /// Emulator settings.
@@ -182,11 +189,25 @@ impl Emulator {
         self.opts.faults.drop_after.is_some_and(|d| self.frames > d)
     }
 
+    /// Whether winch `j` (from 0) is stalled now.
+    fn stalled(&self, j: usize) -> bool {
+        self.opts
+            .faults
+            .stall_after
+            .is_some_and(|(after, cable)| self.frames > after && cable == j + 1)
+    }
+
     fn status(&self, ack_seq: u32, t_us: u64) -> Vec<u8> {
+        let n = self
+            .opts
+            .faults
+            .status_cables
+            .unwrap_or(self.opts.n)
+            .min(MAX_CABLES);
         let mut s = Status {
             ack_seq,
             t_us,
-            n: self.opts.n as u8,
+            n: n as u8,
             position: [0; MAX_CABLES],
             faults: [0; MAX_CABLES],
         };
@@ -254,7 +275,7 @@ impl Emulator {
                         let dt = last_t_us.map_or(0.0, |t| sp.t_us.saturating_sub(t) as f64 * 1e-6);
                         last_t_us = Some(sp.t_us);
                         for j in 0..self.opts.n {
-                            if last_t_us.is_some() && dt > 0.0 {
+                            if last_t_us.is_some() && dt > 0.0 && !self.stalled(j) {
                                 self.drives[j].step(sp.position[j], dt);
                             }
                         }
@@ -373,7 +394,9 @@ impl Emulator {
                                     return Ok(End::LinkDropped);
                                 }
                                 for j in 0..n {
-                                    self.drives[j].step(targets[j], self.opts.can_period_s);
+                                    if !self.stalled(j) {
+                                        self.drives[j].step(targets[j], self.opts.can_period_s);
+                                    }
                                 }
                                 let mut pos = [0; MAX_CABLES];
                                 pos[..n].copy_from_slice(&targets[..n]);

@@ -7,6 +7,8 @@
 //! | the fixed-rate loop | [`runner`] |
 //! | clocks (monotonic, stepped) | [`clock`] |
 //! | safety checks before moving, stop trajectories | [`supervisor`] |
+//! | following error (reported vs commanded, per winch) | [`following`] |
+//! | rest confirmed from the drives' feedback | [`rest`] |
 //! | what runs: main trajectory + stops | [`program`] |
 //! | slow static move to the plan's start | [`move_to_start`] |
 //! | links to the winches | [`transport`] (sim, serial, slcan, SocketCAN) |
@@ -21,10 +23,12 @@
 pub mod clock;
 pub mod drive;
 pub mod emulator;
+pub mod following;
 pub mod log;
 pub mod move_to_start;
 pub mod program;
 pub mod protocol;
+pub mod rest;
 pub mod runner;
 pub mod session;
 pub mod stats;

@@ -10,9 +10,11 @@
 //! [`LogScene`] also `/tf`, `/robot` and `/workspace`, the robot drawn as
 //! in `trajectory.mcap` ([`cspr_plan::scene`], 30 Hz, off the tick path).
 
+use crate::following::FollowingError;
 use crate::program::Program;
+use crate::rest::RestState;
 use crate::stats::TimingSummary;
-use crate::transport::LinkError;
+use crate::transport::{LinkError, ReplyError};
 use cspr_core::Motion;
 use cspr_core::dynamics::tensions;
 use cspr_core::kinematics::cable_kinematics;
@@ -43,6 +45,15 @@ pub enum StopReason {
     DeadlineMisses { count: u32 },
     /// No acknowledgement for `ticks` ticks.
     AckTimeout { ticks: u32 },
+    /// No acknowledgement for `ticks` ticks while `count` replies were
+    /// rejected, the last for `error` (a protocol error that persists).
+    ProtocolErrors {
+        ticks: u32,
+        count: u64,
+        error: ReplyError,
+    },
+    /// A winch did not follow its command (see [`crate::following`]).
+    FollowingError(FollowingError),
 }
 
 impl StopReason {
@@ -73,6 +84,22 @@ impl std::fmt::Display for StopReason {
             StopReason::AckTimeout { ticks } => {
                 write!(f, "no acknowledgement from the winches for {ticks} ticks")
             }
+            StopReason::ProtocolErrors {
+                ticks,
+                count,
+                error,
+            } => write!(
+                f,
+                "no valid acknowledgement for {ticks} ticks: {count} replies rejected, the last {error}"
+            ),
+            StopReason::FollowingError(e) => write!(
+                f,
+                "following error: winch {} was {:.1} mm off its command for {:.0} ms (window {:.1} mm)",
+                e.cable,
+                e.error_m * 1e3,
+                e.for_s * 1e3,
+                e.window_m * 1e3
+            ),
         }
     }
 }
@@ -100,8 +127,24 @@ pub enum Event {
     },
     /// Stop requested past the last departure: the main trajectory ends at rest.
     StopByMainEnd,
-    /// Came to rest.
-    AtRest,
+    /// The commanded motion came to rest (the plan's end or a stop's):
+    /// the wait for the drives to confirm rest begins.
+    MotionEnded,
+    /// Every drive reported rest (lengths within the tolerance, at
+    /// standstill) `wait_s` after the motion ended.
+    RestConfirmed {
+        wait_s: f64,
+        max_offset_m: f64,
+    },
+    /// Rest not confirmed (timeout, link lost): the winches and why.
+    RestAlarm(RestState),
+    /// A winch did not follow its command (logged once per winch).
+    FollowingError(FollowingError),
+    /// Replies were rejected since the last tick (`total` so far, the last for `error`).
+    BadReplies {
+        total: u64,
+        error: Option<ReplyError>,
+    },
     Completed,
     LinkLost(LinkError),
     DeadlineMiss {
@@ -130,7 +173,26 @@ impl Event {
                 json!({"event": "stop_departed", "stop_index": index, "depart_s": depart_s})
             }
             Event::StopByMainEnd => json!({"event": "stop_by_main_end"}),
-            Event::AtRest => json!({"event": "at_rest"}),
+            Event::MotionEnded => json!({"event": "motion_ended"}),
+            Event::RestConfirmed {
+                wait_s,
+                max_offset_m,
+            } => json!({"event": "rest_confirmed", "wait_s": wait_s, "max_offset_m": max_offset_m}),
+            Event::RestAlarm(r) => {
+                let n = r.n as usize;
+                let winches: Vec<Value> = (0..n)
+                    .map(|j| {
+                        json!({"winch": j + 1, "confirmed": r.unconfirmed[j].is_none(),
+                               "why": r.unconfirmed[j].map(|u| format!("{u:?}")),
+                               "reported_m": r.reported_m[j], "offset_m": r.offset_m[j]})
+                    })
+                    .collect();
+                json!({"event": "rest_alarm", "message": r.to_string(), "winches": winches})
+            }
+            Event::FollowingError(e) => json!({"event": "following_error", "winch": e.cable,
+                "error_m": e.error_m, "window_m": e.window_m, "for_s": e.for_s}),
+            Event::BadReplies { total, error } => json!({"event": "bad_replies", "total": total,
+                "error": error.map(|e| e.to_string())}),
             Event::Completed => json!({"event": "completed"}),
             Event::LinkLost(e) => json!({"event": "link_lost", "error": e.to_string()}),
             Event::DeadlineMiss { late_ns } => {
@@ -146,7 +208,8 @@ impl Event {
 pub struct TickRecord {
     pub seq: u32,
     pub t_s: f64,
-    /// 0 main trajectory, 1 stop trajectory.
+    /// 0 main trajectory, 1 stop trajectory, 2 holding the final position
+    /// while rest is confirmed.
     pub mode: u8,
     pub deadline_ns: u64,
     pub lateness_ns: u64,
@@ -240,7 +303,7 @@ fn schema(topic: &str) -> Value {
 fn tick_messages(r: &TickRecord) -> [Value; 3] {
     let n = r.n as usize;
     [
-        json!({"seq": r.seq, "t_s": r.t_s, "mode": if r.mode == 0 { "main" } else { "stop" },
+        json!({"seq": r.seq, "t_s": r.t_s, "mode": match r.mode { 0 => "main", 1 => "stop", _ => "rest" },
             "length_m": &r.length_m[..n], "rate_mps": &r.rate_mps[..n], "counts": &r.counts[..n]}),
         json!({"seq": r.seq, "ack_seq": r.ack_seq, "position_counts": &r.fb_position[..n], "faults": &r.fb_faults[..n]}),
         json!({"seq": r.seq, "deadline_ns": r.deadline_ns, "lateness_us": r.lateness_ns as f64 / 1e3,

@@ -9,12 +9,22 @@
 //! Deadline policy: a tick that wakes a whole period or more after its
 //! deadline is a *miss*; the schedule is shifted by the whole periods lost
 //! (the trajectory time stays tick-indexed, so the motion slows down
-//! instead of jumping), and `max_misses` misses within `miss_window_s`
-//! request a stop.
+//! instead of jumping: after a late tick the rest of the motion comes
+//! later by the skipped slots), and `max_misses` misses within
+//! `miss_window_s` request a stop.
+//!
+//! Feedback: every acknowledgement is compared with its command
+//! ([`crate::following`]: a winch out of its window for longer than its
+//! time stops the robot), and when the commanded motion has come to rest
+//! the loop holds the final position until the drives confirm rest
+//! ([`crate::rest`], bounded). The exit status says both what ended the
+//! motion and whether rest was confirmed ([`RunReport::exit_code`]).
 
 use crate::clock::Clock;
+use crate::following::FollowingMonitor;
 use crate::log::{Event, LogTx, Record, StopReason, TickRecord};
 use crate::program::Program;
+use crate::rest::{RestCheck, RestOptions, RestState};
 use crate::stats::TimingStats;
 use crate::transport::{Feedback, LinkError, Setpoint, Transport};
 use cspr_core::Motion;
@@ -31,6 +41,8 @@ pub struct RunConfig {
     pub miss_window_s: f64,
     /// Missing acknowledgements for this long request a stop.
     pub ack_timeout_s: f64,
+    /// How rest is confirmed at the end of the motion.
+    pub rest: RestOptions,
 }
 
 impl Default for RunConfig {
@@ -40,18 +52,20 @@ impl Default for RunConfig {
             max_misses: 10,
             miss_window_s: 1.0,
             ack_timeout_s: 0.1,
+            rest: RestOptions::default(),
         }
     }
 }
 
-/// How a run ended.
+/// What ended the commanded motion.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum Outcome {
-    /// The main trajectory ran to its end at rest.
+    /// The main trajectory ran to its end.
     Completed,
-    /// Stopped at rest on a signal.
+    /// A stop on a signal brought the motion to rest.
     StoppedOnRequest(StopReason),
-    /// Stopped at rest on a fault (drive fault, deadline misses, missing acks).
+    /// A stop on a fault (drive fault, following error, deadline misses,
+    /// missing acknowledgements) brought the motion to rest.
     StoppedOnFault(StopReason),
     /// The link is gone: nothing more could be commanded.
     LinkLost {
@@ -62,47 +76,77 @@ pub enum Outcome {
 }
 
 impl Outcome {
-    /// Exit status of `cspr run`: 0 completed, 4 stopped on request, 5 aborted on fault.
-    pub fn exit_code(&self) -> u8 {
+    fn describe(&self) -> String {
         match self {
-            Outcome::Completed => 0,
-            Outcome::StoppedOnRequest(_) => 4,
-            Outcome::StoppedOnFault(_) | Outcome::LinkLost { .. } => 5,
-        }
-    }
-
-    pub fn describe(&self) -> String {
-        match self {
-            Outcome::Completed => "completed: the plan ran to its end at rest".into(),
+            Outcome::Completed => "completed: the plan ran to its end".into(),
             Outcome::StoppedOnRequest(r) => {
-                format!(
-                    "stopped safely on request ({r}): the stop trajectory brought the robot to rest"
-                )
+                format!("stopped safely on request ({r}): the stop trajectory ended")
             }
             Outcome::StoppedOnFault(r) => {
-                format!("aborted on fault ({r}): the stop trajectory brought the robot to rest")
+                format!("aborted on fault ({r}): the stop trajectory ended")
             }
             Outcome::LinkLost {
                 error,
                 t_s,
                 during_stop,
             } => format!(
-                "ALARM: aborted, link to the winches lost at t = {t_s:.3} s ({error}){}; \
-                 nothing more could be commanded: check the robot",
+                "link to the winches lost at t = {t_s:.3} s ({error}){}; nothing more could be commanded",
                 if *during_stop { " during a stop" } else { "" }
             ),
         }
     }
 }
 
+/// Whether the drives confirmed rest after the motion ended.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Rest {
+    /// Every drive reported rest `wait_s` after the motion ended.
+    Confirmed { wait_s: f64, max_offset_m: f64 },
+    /// Not confirmed within the timeout (or the link was lost): why, per winch.
+    NotConfirmed(RestState),
+}
+
 /// The end of a run.
 #[derive(Debug, Clone)]
 pub struct RunReport {
     pub outcome: Outcome,
+    pub rest: Rest,
     pub stats: TimingStats,
     /// Setpoints that did not fit into the link.
     pub send_dropped: u64,
     pub last_feedback: Feedback,
+}
+
+impl RunReport {
+    /// Exit status of `cspr run`: 0 completed and rest confirmed, 4 stopped
+    /// on request and rest confirmed, 5 stopped on fault and rest
+    /// confirmed, 6 alarm: rest not confirmed (whatever ended the motion).
+    pub fn exit_code(&self) -> u8 {
+        match (self.rest, self.outcome) {
+            (Rest::NotConfirmed(_), _) | (_, Outcome::LinkLost { .. }) => 6,
+            (Rest::Confirmed { .. }, Outcome::Completed) => 0,
+            (Rest::Confirmed { .. }, Outcome::StoppedOnRequest(_)) => 4,
+            (Rest::Confirmed { .. }, Outcome::StoppedOnFault(_)) => 5,
+        }
+    }
+
+    pub fn describe(&self) -> String {
+        let what = self.outcome.describe();
+        match self.rest {
+            Rest::Confirmed {
+                wait_s,
+                max_offset_m,
+            } if !matches!(self.outcome, Outcome::LinkLost { .. }) => format!(
+                "{what}; rest confirmed by the drives {:.0} ms later (largest offset {:.2} mm)",
+                wait_s * 1e3,
+                max_offset_m * 1e3
+            ),
+            Rest::NotConfirmed(r) if !matches!(self.outcome, Outcome::LinkLost { .. }) => {
+                format!("ALARM: {what}, but rest is NOT confirmed: {r}; check the robot")
+            }
+            _ => format!("ALARM: {what}; rest is NOT confirmed: check the robot"),
+        }
+    }
 }
 
 /// Evaluate `traj` at `t_s` and fill `sp` with winch positions and rate
@@ -174,7 +218,8 @@ impl MissWindow {
     }
 }
 
-/// Run `program` to its end (or to rest after a stop) through `transport`.
+/// Run `program` to its end (or to rest after a stop) through `transport`,
+/// then wait for the drives to confirm rest.
 ///
 /// `stop_signal` reports a pending SIGINT/SIGTERM (see [`crate::sys::stop_signal`]).
 pub fn run<C: Clock, T: Transport + ?Sized>(
@@ -191,6 +236,7 @@ pub fn run<C: Clock, T: Transport + ?Sized>(
     let main_end = program.main.duration_s();
     let ack_timeout_ticks = (cfg.ack_timeout_s / dt).ceil().max(1.0) as u32;
     let window_ticks = (cfg.miss_window_s / dt).ceil() as u64;
+    let rest_timeout_ticks = (cfg.rest.timeout_s / dt).ceil() as u64;
 
     let mut stats = TimingStats::default();
     let mut fb = Feedback::new(n);
@@ -200,7 +246,20 @@ pub fn run<C: Clock, T: Transport + ?Sized>(
         len: 0,
         head: 0,
     };
+    let mut following = FollowingMonitor::new(&program.winches, dt);
+    let mut following_logged = [false; MAX_CABLES];
+    let mut rest = RestCheck::new(&program.winches, &cfg.rest, dt);
+    // Rejected replies: seen so far, and when the last acknowledgement arrived.
+    let mut bad_seen = 0u64;
+    let mut bad_at_ack = 0u64;
+    let mut last_ack = 0u32;
     let mut mode = Mode::Main;
+    // Once the motion has ended: how, and the tick it ended at.
+    let mut ended: Option<(Outcome, u64)> = None;
+    let mut held = (
+        program.main.motion(0.0),
+        cable_kinematics(&program.robot, &program.main.motion(0.0)),
+    );
     let mut send_dropped = 0u64;
     let mut shift_ns = 0u64;
     let t0 = clock.now_ns() + period_ns;
@@ -219,7 +278,7 @@ pub fn run<C: Clock, T: Transport + ?Sized>(
     );
 
     let mut k: u64 = 0;
-    let outcome = loop {
+    let (outcome, rest_result) = loop {
         k += 1;
         let seq = k as u32;
         let deadline = t0 + k * period_ns + shift_ns;
@@ -234,7 +293,7 @@ pub fn run<C: Clock, T: Transport + ?Sized>(
             stats.deadline_misses += 1;
             shift_ns += late / period_ns * period_ns;
             emit(&mut log, seq, t, Event::DeadlineMiss { late_ns: late });
-            if misses.push(k, cfg.max_misses as usize, window_ticks) {
+            if misses.push(k, cfg.max_misses as usize, window_ticks) && ended.is_none() {
                 request = Some(StopReason::DeadlineMisses {
                     count: cfg.max_misses,
                 });
@@ -269,33 +328,56 @@ pub fn run<C: Clock, T: Transport + ?Sized>(
             Mode::FinishMain { .. } => (&*program.main, t, main_end, Setpoint::STOPPING),
             _ => (&*program.main, t, main_end, 0),
         };
-        let last = local_t >= end;
         sp.seq = seq;
-        sp.flags = flags | if last { Setpoint::FINAL } else { 0 };
-        let (motion, kin) = command(program, traj, local_t.min(end), &mut sp);
+        let last = ended.is_none() && local_t >= end;
+        if ended.is_none() {
+            // The motion: evaluated in closed form at this tick.
+            sp.flags = flags | if last { Setpoint::FINAL } else { 0 };
+            held = command(program, traj, local_t.min(end), &mut sp);
+        }
+        // (After the motion ended: the final position again, flagged FINAL.)
+        // The run's time on the tick grid (monotonic through stops).
+        sp.t_us = (t * 1e6).round() as u64;
+        following.commanded(seq, &sp.position);
+        let (motion, kin) = held;
         if let Err(e) = transport.send(&sp) {
             if e == LinkError::Busy {
                 send_dropped += 1;
                 emit(&mut log, seq, t, Event::SendDropped);
             } else {
                 emit(&mut log, seq, t, Event::LinkLost(e));
-                break Outcome::LinkLost {
-                    error: e,
-                    t_s: t,
-                    during_stop: mode != Mode::Main,
-                };
+                break link_lost(e, t, mode != Mode::Main, &rest);
             }
         }
         if let Err(e) = transport.poll(&mut fb) {
             emit(&mut log, seq, t, Event::LinkLost(e));
-            break Outcome::LinkLost {
-                error: e,
-                t_s: t,
-                during_stop: mode != Mode::Main,
-            };
+            break link_lost(e, t, mode != Mode::Main, &rest);
+        }
+        if fb.bad_replies > bad_seen {
+            bad_seen = fb.bad_replies;
+            emit(
+                &mut log,
+                seq,
+                t,
+                Event::BadReplies {
+                    total: bad_seen,
+                    error: fb.last_error,
+                },
+            );
+        }
+        if fb.ack_seq != last_ack {
+            last_ack = fb.ack_seq;
+            bad_at_ack = fb.bad_replies;
         }
 
         // Supervisor: runtime checks.
+        if let Some(e) = following.check(&fb, seq) {
+            if !following_logged[e.cable - 1] {
+                following_logged[e.cable - 1] = true;
+                emit(&mut log, seq, t, Event::FollowingError(e));
+            }
+            request = request.or(Some(StopReason::FollowingError(e)));
+        }
         if let Some(s) = stop_signal() {
             request = request.or(Some(StopReason::Signal(s)));
         }
@@ -304,9 +386,17 @@ pub fn run<C: Clock, T: Transport + ?Sized>(
         }
         let unacked = seq.saturating_sub(fb.ack_seq);
         if unacked > ack_timeout_ticks {
-            request = request.or(Some(StopReason::AckTimeout { ticks: unacked }));
+            let rejected = fb.bad_replies - bad_at_ack;
+            request = request.or(Some(match fb.last_error {
+                Some(error) if rejected > 0 => StopReason::ProtocolErrors {
+                    ticks: unacked,
+                    count: rejected,
+                    error,
+                },
+                _ => StopReason::AckTimeout { ticks: unacked },
+            }));
         }
-        if let (Some(reason), Mode::Main) = (request, mode) {
+        if let (Some(reason), Mode::Main, None) = (request, mode, ended) {
             emit(&mut log, seq, t, Event::StopRequested(reason));
             // The first stop departing from the next tick on; until it
             // departs the main trajectory plays on (grid times without a
@@ -339,7 +429,11 @@ pub fn run<C: Clock, T: Transport + ?Sized>(
             let mut r = TickRecord {
                 seq,
                 t_s: t,
-                mode: u8::from(flags != 0),
+                mode: if ended.is_some() {
+                    2
+                } else {
+                    u8::from(flags != 0)
+                },
                 deadline_ns: deadline,
                 lateness_ns: late,
                 compute_ns: compute,
@@ -353,17 +447,16 @@ pub fn run<C: Clock, T: Transport + ?Sized>(
                 motion,
             };
             r.length_m[..n].copy_from_slice(&kin.length_m[..n]);
-            r.rate_mps[..n].copy_from_slice(&kin.rate_mps[..n]);
+            if ended.is_none() {
+                r.rate_mps[..n].copy_from_slice(&kin.rate_mps[..n]);
+            }
             l.push(Record::Tick(r));
         }
 
         if last {
-            emit(&mut log, seq, t, Event::AtRest);
-            break match mode {
-                Mode::Main => {
-                    emit(&mut log, seq, t, Event::Completed);
-                    Outcome::Completed
-                }
+            emit(&mut log, seq, t, Event::MotionEnded);
+            let outcome = match mode {
+                Mode::Main => Outcome::Completed,
                 Mode::Pending { reason, .. }
                 | Mode::FinishMain { reason }
                 | Mode::Stopping { reason, .. } => {
@@ -374,12 +467,59 @@ pub fn run<C: Clock, T: Transport + ?Sized>(
                     }
                 }
             };
+            ended = Some((outcome, k));
+            rest.begin(&sp.position, seq);
+            // The feed-forward of a motion at rest.
+            sp.velocity = [0; MAX_CABLES];
+        }
+        if let Some((outcome, at)) = ended {
+            if rest.update(&fb) {
+                let r = rest.state();
+                let wait_s = (k - at) as f64 * dt;
+                let max_offset_m = r.max_offset_m();
+                emit(
+                    &mut log,
+                    seq,
+                    t,
+                    Event::RestConfirmed {
+                        wait_s,
+                        max_offset_m,
+                    },
+                );
+                if outcome == Outcome::Completed {
+                    emit(&mut log, seq, t, Event::Completed);
+                }
+                break (
+                    outcome,
+                    Rest::Confirmed {
+                        wait_s,
+                        max_offset_m,
+                    },
+                );
+            }
+            if k - at >= rest_timeout_ticks {
+                emit(&mut log, seq, t, Event::RestAlarm(*rest.state()));
+                break (outcome, Rest::NotConfirmed(*rest.state()));
+            }
         }
     };
     RunReport {
         outcome,
+        rest: rest_result,
         stats,
         send_dropped,
         last_feedback: fb,
     }
+}
+
+/// The end of a run whose link failed: rest cannot be confirmed.
+fn link_lost(error: LinkError, t_s: f64, during_stop: bool, rest: &RestCheck) -> (Outcome, Rest) {
+    (
+        Outcome::LinkLost {
+            error,
+            t_s,
+            during_stop,
+        },
+        Rest::NotConfirmed(*rest.state()),
+    )
 }

@@ -35,13 +35,16 @@ pub enum SessionError {
     /// The supervisor refused the plan (exit 3).
     #[error("refused: {0}")]
     Refused(#[from] Refusal),
+    /// The link or the drives did not come up: refused before moving (exit 3).
+    #[error("refused before moving: {0}")]
+    StartUp(String),
 }
 
 impl SessionError {
     pub fn exit_code(&self) -> u8 {
         match self {
             SessionError::Input(_) => 1,
-            SessionError::Refused(_) => 3,
+            SessionError::Refused(_) | SessionError::StartUp(_) => 3,
         }
     }
 }
@@ -67,6 +70,9 @@ pub struct RunArgs {
     /// Off the start pose: move there first (`None`: refuse).
     pub move_to_start: Option<MoveOptions>,
     pub stops: StopOptions,
+    /// Override every winch's following-error window [m] and time [s].
+    pub following_window_m: Option<f64>,
+    pub following_time_s: Option<f64>,
     pub realtime: Option<Realtime>,
     pub quiet: bool,
 }
@@ -261,7 +267,7 @@ fn open_transport(
     rate_hz: f64,
 ) -> Result<Box<dyn Transport>, SessionError> {
     let n = program.n_cables();
-    let io = |e: crate::transport::StartError| SessionError::Input(e.0);
+    let io = |e: crate::transport::StartError| SessionError::StartUp(e.0);
     Ok(match spec {
         TransportSpec::Sim => {
             let (speed, accel) = count_limits(&program.winches);
@@ -313,7 +319,12 @@ pub fn run(args: &RunArgs) -> Result<RunReport, SessionError> {
             println!("{s}");
         }
     };
-    let loaded = load(&args.plan, args.spec.as_deref())?;
+    let mut loaded = load(&args.plan, args.spec.as_deref())?;
+    check_feedback_args(args)?;
+    for w in &mut loaded.winches {
+        w.following_window_m = args.following_window_m.unwrap_or(w.following_window_m);
+        w.following_time_s = args.following_time_s.unwrap_or(w.following_time_s);
+    }
     if !(1.0..=20_000.0).contains(&args.config.rate_hz) {
         return Err(SessionError::Input(format!(
             "--rate {} Hz: give a rate between 1 and 20000 Hz",
@@ -376,24 +387,44 @@ pub fn run(args: &RunArgs) -> Result<RunReport, SessionError> {
     let program = prepare(&loaded, &args.stops)?;
     say(stop_summary(&program, &args.stops));
     let mut transport = open_transport(&args.transport, &program, args.config.rate_hz)?;
-    let reported = transport.start().map_err(|e| SessionError::Input(e.0))?;
-    let (program, moved) = from_reported(&loaded, program, reported.as_ref(), args)?;
+    // Every failure from here to the first tick closes the link first.
+    let started = transport
+        .start()
+        .map_err(|e| SessionError::StartUp(format!("{}: {}", transport.name(), e.0)))
+        .and_then(|reported| from_reported(&loaded, program, reported.as_ref(), args));
+    let (program, moved) = match started {
+        Ok(p) => p,
+        Err(e) => {
+            let _ = transport.finish();
+            return Err(e);
+        }
+    };
     if let Some(line) = moved {
         say(line);
         say(stop_summary(&program, &args.stops));
     }
-    sys::install_stop_handler()
-        .map_err(|e| SessionError::Input(format!("installing the SIGINT/SIGTERM handler: {e}")))?;
-    if let Some(rt) = &args.realtime {
-        realtime(rt)?;
-    }
+    let ready = (|| {
+        sys::install_stop_handler().map_err(|e| {
+            SessionError::Input(format!("installing the SIGINT/SIGTERM handler: {e}"))
+        })?;
+        if let Some(rt) = &args.realtime {
+            realtime(rt)?;
+        }
+        Ok(())
+    })();
     let (mut tx, rx) = log::ring(1 << 15);
-    let logger = match &args.log {
-        Some(p) => Some(
-            McapLog::start(p, rx, Some(log::LogScene::new(&program)))
-                .map_err(SessionError::Input)?,
-        ),
-        None => None,
+    let logger = ready.and_then(|()| match &args.log {
+        Some(p) => McapLog::start(p, rx, Some(log::LogScene::new(&program)))
+            .map(Some)
+            .map_err(SessionError::Input),
+        None => Ok(None),
+    });
+    let logger = match logger {
+        Ok(l) => l,
+        Err(e) => {
+            let _ = transport.finish();
+            return Err(e);
+        }
     };
     say(format!("running     on {}", transport.name()));
     let report = runner::run(
@@ -407,10 +438,13 @@ pub fn run(args: &RunArgs) -> Result<RunReport, SessionError> {
     let finish = transport.finish();
     let summary = report.stats.summary();
     say(format!("timing      {summary}"));
-    if report.last_feedback.bad_replies > 0 {
+    let fb = &report.last_feedback;
+    if fb.bad_replies > 0 {
         say(format!(
-            "link        {} replies rejected (CRC or framing)",
-            report.last_feedback.bad_replies
+            "link        {} replies rejected{}",
+            fb.bad_replies,
+            fb.last_error
+                .map_or(String::new(), |e| format!(" (the last: {e})"))
         ));
     }
     if report.send_dropped > 0 {
@@ -420,7 +454,7 @@ pub fn run(args: &RunArgs) -> Result<RunReport, SessionError> {
         ));
     }
     if let Some(l) = logger {
-        let outcome = report.outcome.describe();
+        let outcome = report.describe();
         let records = l
             .finish(&outcome, &summary, tx.dropped)
             .map_err(SessionError::Input)?;
@@ -432,12 +466,62 @@ pub fn run(args: &RunArgs) -> Result<RunReport, SessionError> {
             tx.dropped
         ));
     }
-    if let Err(e) = finish
-        && report.outcome == runner::Outcome::Completed
-    {
-        return Err(SessionError::Input(format!("closing the link: {e}")));
+    if let Err(e) = finish {
+        // The run's exit status stands; the user learns the link did not close cleanly.
+        eprintln!("warning: closing the link: {e}");
     }
     Ok(report)
+}
+
+/// The feedback flags' ranges (following error, rest confirmation).
+fn check_feedback_args(args: &RunArgs) -> Result<(), SessionError> {
+    let bad = |flag: &str, v: f64, range: &str| {
+        Err(SessionError::Input(format!("{flag} {v}: give {range}")))
+    };
+    if let Some(w) = args.following_window_m
+        && !(w.is_finite() && w > 0.0 && w <= 10.0)
+    {
+        return bad(
+            "--following-window-mm",
+            w * 1e3,
+            "a window above 0 and up to 10000 mm",
+        );
+    }
+    if let Some(t) = args.following_time_s
+        && !(0.0..=10.0).contains(&t)
+    {
+        return bad("--following-time-ms", t * 1e3, "0 to 10000 ms");
+    }
+    let r = &args.config.rest;
+    if !(r.tolerance_m > 0.0 && r.tolerance_m <= 1.0) {
+        return bad(
+            "--rest-tolerance-mm",
+            r.tolerance_m * 1e3,
+            "a tolerance above 0 and up to 1000 mm",
+        );
+    }
+    if !(r.standstill_mps > 0.0 && r.standstill_mps <= 1.0) {
+        return bad(
+            "--standstill-mmps",
+            r.standstill_mps * 1e3,
+            "a speed above 0 and up to 1000 mm/s",
+        );
+    }
+    if !(r.timeout_s > 0.0 && r.timeout_s <= 600.0) {
+        return bad(
+            "--rest-timeout-s",
+            r.timeout_s,
+            "a wait above 0 and up to 600 s",
+        );
+    }
+    if !(r.settle_s >= 0.0 && r.settle_s < r.timeout_s) {
+        return bad(
+            "--rest-settle-ms",
+            r.settle_s * 1e3,
+            "0 ms or more, shorter than --rest-timeout-s (the drives must stay at rest that long within it)",
+        );
+    }
+    Ok(())
 }
 
 /// Everything `cspr winch-sim` takes.

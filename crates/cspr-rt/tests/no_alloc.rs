@@ -1,8 +1,9 @@
 //! Nothing on the tick path allocates: a counting global allocator counts
 //! the allocations made by the loop's thread while `runner::run` runs. The
 //! only ones are the two timing histograms set up before the first tick, so
-//! the count is the same for runs of any length, with or without a stop,
-//! on the simulated winches and through the serial transport to the
+//! the count is the same for runs of any length, with or without a stop
+//! (on a signal, a drive fault, a following error), with rest confirmed or
+//! an alarm, on the simulated winches and through the serial transport to the
 //! emulator on a pseudo-terminal.
 
 mod support;
@@ -112,6 +113,17 @@ fn the_tick_path_does_not_allocate() {
         ..SimFaults::default()
     };
     let (o3, _, a3) = sim_run(&p, None, fault);
+    // A silent stall: following error, stop, rest alarm.
+    let stall = SimFaults {
+        stall_at: Some((300, 2)),
+        ..SimFaults::default()
+    };
+    let (o4, _, a4) = sim_run(&p, None, stall);
+    assert!(matches!(
+        o4,
+        Outcome::StoppedOnFault(cspr_rt::log::StopReason::FollowingError(_))
+    ));
+    assert_eq!(a4, a1);
     assert_eq!(o1, Outcome::Completed);
     assert!(matches!(o2, Outcome::StoppedOnRequest(_)));
     assert!(matches!(o3, Outcome::StoppedOnFault(_)));
@@ -144,6 +156,7 @@ fn the_tick_path_does_not_allocate() {
         max_misses: 64,
         // Noisy machine: count misses, never stop on them.
         miss_window_s: 1e-9,
+        ..RunConfig::default()
     };
     let (r, allocs) = counted(|| {
         runner::run(

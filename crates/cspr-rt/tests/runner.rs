@@ -10,10 +10,14 @@
 //! - refusals: unverified plan, winch speed limit, start pose mismatch;
 //! - [`stop_wait`]: a Ch. 7 sequence whose transitions have departures
 //!   without a verified stop: requests wait on the plan, bounded;
-//! - [`move_to_start`]: `--move-to-start` from a reported pose off the start.
+//! - [`move_to_start`]: `--move-to-start` from a reported pose off the start;
+//! - [`feedback`]: following error (a silently stalling winch), rest
+//!   confirmed from the drives' feedback, exit statuses 0/4/5/6.
 
 mod support;
 
+#[path = "runner/feedback.rs"]
+mod feedback;
 #[path = "runner/move_to_start.rs"]
 mod move_to_start;
 #[path = "runner/stop_wait.rs"]
@@ -24,9 +28,11 @@ use cspr_core::kinematics::cable_kinematics;
 use cspr_rt::clock::SteppedClock;
 use cspr_rt::log::{Event, Record, StopReason};
 use cspr_rt::program::Program;
-use cspr_rt::runner::{Outcome, RunConfig, RunReport};
+use cspr_rt::rest::Unconfirmed;
+use cspr_rt::runner::{Outcome, Rest, RunConfig, RunReport};
 use cspr_rt::session::{self, SessionError};
 use cspr_rt::supervisor::{self, Refusal, is_at_rest};
+use cspr_rt::transport::fault;
 use cspr_rt::transport::sim::{SimFaults, SimTransport};
 use std::sync::OnceLock;
 
@@ -77,7 +83,11 @@ fn clean_run_completes_on_time() {
     let mut clock = SteppedClock::new(vec![], 1_000);
     let (r, rec) = run_with(&cfg(), &mut clock, SimFaults::default(), None);
     assert_eq!(r.outcome, Outcome::Completed);
-    let expected = (program().main.duration_s() * RATE).ceil() as u64 + 1;
+    assert_eq!(r.exit_code(), 0);
+    // The motion's ticks, then the final position held for the settle
+    // time (0.1 s) until rest is confirmed.
+    let settle = (RunConfig::default().rest.settle_s * RATE).ceil() as u64;
+    let expected = (program().main.duration_s() * RATE).ceil() as u64 + 1 + settle;
     assert!(
         (r.stats.ticks as i64 - expected as i64).abs() <= 1,
         "{} vs {expected}",
@@ -152,7 +162,11 @@ fn too_many_deadline_misses_stop_the_robot() {
     );
     let ev = events(&rec);
     assert!(ev.iter().any(|e| matches!(e, Event::StopDeparted { .. })));
-    assert_eq!(ev.last(), Some(&Event::AtRest));
+    assert!(
+        matches!(ev.last(), Some(Event::RestConfirmed { .. })),
+        "{ev:?}"
+    );
+    assert_eq!(r.exit_code(), 5);
 }
 
 #[test]
@@ -214,12 +228,22 @@ fn drive_fault_stops_and_says_which_winch() {
         }
         o => panic!("{o:?}"),
     }
-    assert_eq!(r.outcome.exit_code(), 5);
     assert!(
         events(&rec)
             .iter()
             .any(|e| matches!(e, Event::StopDeparted { .. }))
     );
+    // The drive still reports its fault at the end: it does not hold its
+    // position under control, so rest is not confirmed (alarm, exit 6).
+    match r.rest {
+        Rest::NotConfirmed(s) => {
+            assert_eq!(s.unconfirmed[1], Some(Unconfirmed::Fault(fault::DRIVE)));
+            assert_eq!(s.unconfirmed[0], None);
+        }
+        r => panic!("{r:?}"),
+    }
+    assert_eq!(r.exit_code(), 6);
+    assert!(matches!(events(&rec).last(), Some(Event::RestAlarm(_))));
 }
 
 #[test]
@@ -235,6 +259,12 @@ fn missing_acknowledgements_stop() {
         r.outcome,
         Outcome::StoppedOnFault(StopReason::AckTimeout { ticks: 26 })
     );
+    // Nothing heard since: rest cannot be confirmed.
+    match r.rest {
+        Rest::NotConfirmed(s) => assert_eq!(s.unconfirmed[0], Some(Unconfirmed::NoFeedback)),
+        r => panic!("{r:?}"),
+    }
+    assert_eq!(r.exit_code(), 6);
 }
 
 #[test]
@@ -256,7 +286,7 @@ fn link_loss_aborts_and_is_recorded() {
         "{:?}",
         r.outcome
     );
-    assert_eq!(r.outcome.exit_code(), 5);
+    assert_eq!(r.exit_code(), 6);
     assert_eq!(r.stats.ticks, 500);
     assert!(matches!(events(&rec).last(), Some(Event::LinkLost(_))));
 }

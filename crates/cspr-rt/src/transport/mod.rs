@@ -78,8 +78,11 @@ pub struct Feedback {
     pub ack_seq: u32,
     /// Replies received in total.
     pub replies: u64,
-    /// Replies rejected (CRC, framing).
+    /// Replies rejected (CRC, framing, or a STATUS whose winch count or
+    /// sequence disagrees: see [`ReplyError`]).
     pub bad_replies: u64,
+    /// Why the last rejected reply was rejected.
+    pub last_error: Option<ReplyError>,
     pub n: u8,
     /// Reported positions [counts].
     pub position: [i32; MAX_CABLES],
@@ -93,6 +96,7 @@ impl Feedback {
             ack_seq: 0,
             replies: 0,
             bad_replies: 0,
+            last_error: None,
             n: n as u8,
             position: [0; MAX_CABLES],
             faults: [0; MAX_CABLES],
@@ -105,6 +109,73 @@ impl Feedback {
             .iter()
             .position(|&f| f != 0)
             .map(|j| (j + 1, self.faults[j]))
+    }
+}
+
+/// Why a reply was rejected (no heap data: built on the tick path).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ReplyError {
+    /// Not a valid frame: COBS, CRC, version, type or payload length.
+    Frame(crate::protocol::frame::FrameError),
+    /// A STATUS for `got` winches where `expected` are driven.
+    WinchCount { got: u8, expected: u8 },
+    /// A STATUS acknowledging a sequence never sent (`ack_seq > last_sent`)
+    /// or older than one already acknowledged (`ack_seq < last_acked`).
+    Sequence {
+        ack_seq: u32,
+        last_sent: u32,
+        last_acked: u32,
+    },
+    /// A message of this type, which the winches never send.
+    Unexpected(u8),
+}
+
+impl fmt::Display for ReplyError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        use crate::protocol::frame::FrameError as E;
+        match self {
+            ReplyError::Frame(E::Framing) => {
+                write!(f, "a frame that is not valid COBS or too long")
+            }
+            ReplyError::Frame(E::Crc) => write!(f, "a frame failing its CRC"),
+            ReplyError::Frame(E::Version(v)) => {
+                write!(
+                    f,
+                    "a frame of protocol version {v} (this host speaks {})",
+                    crate::protocol::frame::VERSION
+                )
+            }
+            ReplyError::Frame(E::UnknownType(t)) => write!(f, "a frame of unknown type {t:#04x}"),
+            ReplyError::Frame(E::Length) => {
+                write!(
+                    f,
+                    "a frame whose payload length does not match its type and winch count"
+                )
+            }
+            ReplyError::WinchCount { got, expected } => {
+                write!(f, "a STATUS for {got} winches where {expected} are driven")
+            }
+            ReplyError::Sequence {
+                ack_seq,
+                last_sent,
+                last_acked,
+            } => {
+                if ack_seq > last_sent {
+                    write!(
+                        f,
+                        "a STATUS acknowledging setpoint {ack_seq}, never sent (last sent {last_sent})"
+                    )
+                } else {
+                    write!(
+                        f,
+                        "a STATUS acknowledging setpoint {ack_seq}, older than the acknowledged {last_acked}"
+                    )
+                }
+            }
+            ReplyError::Unexpected(t) => {
+                write!(f, "a message of type {t:#04x}, which winches do not send")
+            }
+        }
     }
 }
 

@@ -1,9 +1,16 @@
 //! `serial:PATH`: cspr's framed protocol ([`crate::protocol::frame`]) on a
 //! serial line. One SETPOINT frame per tick; the winches answer each with
 //! a STATUS (acknowledged sequence, positions, fault bits).
+//!
+//! Replies are checked strictly: a STATUS for another winch count, or
+//! acknowledging a setpoint never sent or older than one already
+//! acknowledged, is rejected like a frame failing its CRC (counted in
+//! [`Feedback::bad_replies`] with the reason in [`Feedback::last_error`]);
+//! when rejections persist no acknowledgement arrives and the supervisor
+//! stops the robot.
 
 use super::port::Port;
-use super::{Feedback, LinkError, Setpoint, StartError, Transport};
+use super::{Feedback, LinkError, ReplyError, Setpoint, StartError, Transport};
 use crate::protocol::frame::{self, FrameReader, MAX_FRAME, Message, Status};
 use cspr_core::robot::MAX_CABLES;
 use std::time::{Duration, Instant};
@@ -18,14 +25,27 @@ pub struct SerialTransport {
     last_seq: u32,
 }
 
-fn apply(s: &Status, fb: &mut Feedback) {
-    let n = (s.n as usize).min(fb.n as usize);
-    if s.ack_seq >= fb.ack_seq {
-        fb.ack_seq = s.ack_seq;
-        fb.position[..n].copy_from_slice(&s.position[..n]);
-        fb.faults[..n].copy_from_slice(&s.faults[..n]);
+/// Take in one STATUS when it agrees with what was sent.
+fn apply(s: &Status, fb: &mut Feedback, last_sent: u32) -> Result<(), ReplyError> {
+    if s.n != fb.n {
+        return Err(ReplyError::WinchCount {
+            got: s.n,
+            expected: fb.n,
+        });
     }
+    if s.ack_seq > last_sent || s.ack_seq < fb.ack_seq {
+        return Err(ReplyError::Sequence {
+            ack_seq: s.ack_seq,
+            last_sent,
+            last_acked: fb.ack_seq,
+        });
+    }
+    let n = s.n as usize;
+    fb.ack_seq = s.ack_seq;
+    fb.position[..n].copy_from_slice(&s.position[..n]);
+    fb.faults[..n].copy_from_slice(&s.faults[..n]);
     fb.replies += 1;
+    Ok(())
 }
 
 impl SerialTransport {
@@ -39,17 +59,61 @@ impl SerialTransport {
         })
     }
 
-    fn read_into(&mut self, fb: &mut Feedback) -> Result<(), LinkError> {
+    /// Take in every reply that has arrived; returns the bytes read.
+    fn read_into(&mut self, fb: &mut Feedback) -> Result<usize, LinkError> {
         let mut buf = [0u8; 512];
+        let last_sent = self.last_seq;
+        let mut total = 0;
         loop {
             let got = self.port.recv(&mut buf)?;
             if got == 0 {
-                return Ok(());
+                return Ok(total);
             }
-            self.reader.push(&buf[..got], |m| match m {
-                Ok(Message::Status(s)) => apply(&s, fb),
-                Ok(_) | Err(_) => fb.bad_replies += 1,
+            total += got;
+            self.reader.push(&buf[..got], |m| {
+                let r = match m {
+                    Ok(Message::Status(s)) => apply(&s, fb, last_sent),
+                    Ok(Message::Setpoint(_)) => Err(ReplyError::Unexpected(frame::kind::SETPOINT)),
+                    Ok(Message::Hello { .. }) => Err(ReplyError::Unexpected(frame::kind::HELLO)),
+                    Ok(Message::Bye { .. }) => Err(ReplyError::Unexpected(frame::kind::BYE)),
+                    Err(e) => Err(ReplyError::Frame(e)),
+                };
+                if let Err(e) = r {
+                    fb.bad_replies += 1;
+                    fb.last_error = Some(e);
+                }
             });
+        }
+    }
+}
+
+/// What went wrong at HELLO, from what was received in its second.
+fn hello_failure(
+    path: &str,
+    n: usize,
+    bytes: usize,
+    fb: &Feedback,
+    first: Option<ReplyError>,
+) -> String {
+    match (bytes, first) {
+        (0, _) => format!(
+            "no reply from the winches on {path} within 1 s (is `cspr winch-sim` or the controller running there?)"
+        ),
+        (_, None) => format!(
+            "the winches on {path} sent {bytes} bytes within 1 s but no complete frame \
+             (check the baud rate and that the controller speaks the cspr protocol, docs/protocol.md)"
+        ),
+        (_, Some(e)) => {
+            let last = fb.last_error.filter(|l| *l != e);
+            format!(
+                "the winches on {path} answered HELLO (for {n} winches) with {} rejected repl{} in 1 s: {e}{}; \
+                 check that the controller is configured for this robot and speaks protocol version {} \
+                 (docs/protocol.md)",
+                fb.bad_replies,
+                if fb.bad_replies == 1 { "y" } else { "ies" },
+                last.map_or(String::new(), |l| format!(", last {l}")),
+                frame::VERSION
+            )
         }
     }
 }
@@ -59,11 +123,14 @@ impl Transport for SerialTransport {
         "serial"
     }
 
-    /// Send HELLO and wait (≤ 1 s) for the winches' first status.
+    /// Send HELLO and wait (≤ 1 s) for the winches' first status; when
+    /// none is accepted, the error says what was received instead.
     fn start(&mut self) -> Result<Option<[i32; MAX_CABLES]>, StartError> {
         let mut out = [0u8; MAX_FRAME];
         let len = frame::encode(&Message::Hello { n: self.n as u8 }, &mut out);
         let mut fb = Feedback::new(self.n);
+        let mut bytes = 0usize;
+        let mut first_error = None;
         let deadline = Instant::now() + Duration::from_secs(1);
         let mut next_hello = Instant::now();
         while Instant::now() < deadline {
@@ -73,16 +140,21 @@ impl Transport for SerialTransport {
                     .map_err(|e| StartError(format!("{}: {e}", self.path)))?;
                 next_hello += Duration::from_millis(200);
             }
-            self.read_into(&mut fb)
+            bytes += self
+                .read_into(&mut fb)
                 .map_err(|e| StartError(format!("{}: {e}", self.path)))?;
+            first_error = first_error.or(fb.last_error);
             if fb.replies > 0 {
                 return Ok(Some(fb.position));
             }
             std::thread::sleep(Duration::from_millis(2));
         }
-        Err(StartError(format!(
-            "no reply from the winches on {} within 1 s (is `cspr winch-sim` or the controller running there?)",
-            self.path
+        Err(StartError(hello_failure(
+            &self.path,
+            self.n,
+            bytes,
+            &fb,
+            first_error,
         )))
     }
 
@@ -96,7 +168,7 @@ impl Transport for SerialTransport {
 
     #[inline]
     fn poll(&mut self, fb: &mut Feedback) -> Result<(), LinkError> {
-        self.read_into(fb)
+        self.read_into(fb).map(|_| ())
     }
 
     fn finish(&mut self) -> Result<(), StartError> {

@@ -15,6 +15,9 @@ pub struct SimFaults {
     pub drop_link_at: Option<u32>,
     /// Stop acknowledging from this setpoint on (the link stays up).
     pub silent_from: Option<u32>,
+    /// This winch (numbered from 1) stops moving from this setpoint on,
+    /// silently: it keeps acknowledging, reports its stuck position, no fault bit.
+    pub stall_at: Option<(u32, usize)>,
 }
 
 /// Simulated winches driven once per setpoint.
@@ -73,7 +76,13 @@ impl Transport for SimTransport {
             return Err(LinkError::Closed);
         }
         for j in 0..self.n {
-            self.drives[j].step(sp.position[j], self.period_s);
+            let stalled = self
+                .faults
+                .stall_at
+                .is_some_and(|(seq, cable)| sp.seq >= seq && cable == j + 1);
+            if !stalled {
+                self.drives[j].step(sp.position[j], self.period_s);
+            }
         }
         if let Some((seq, cable)) = self.faults.drive_fault_at
             && sp.seq >= seq

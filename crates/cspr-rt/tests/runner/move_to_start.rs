@@ -61,6 +61,8 @@ fn args(move_to_start: Option<MoveOptions>) -> RunArgs {
         start_tolerance_m: 0.002,
         move_to_start,
         stops: StopOptions::default(),
+        following_window_m: None,
+        following_time_s: None,
         realtime: None,
         quiet: true,
     }

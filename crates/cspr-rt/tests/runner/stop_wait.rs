@@ -99,9 +99,11 @@ fn the_sequence_runs_to_completion_on_sim() {
     }
     assert_eq!(ev.last().map(|e| e.1), Some(Event::Completed));
     let t = ticks(&rec);
+    // The motion's ticks, then the final position held until rest is confirmed.
     let expected = (program().main.duration_s() * RATE).ceil() as usize + 1;
-    assert!((t.len() as i64 - expected as i64).abs() <= 1);
-    assert!(t.iter().all(|r| r.mode == 0));
+    let motion = t.iter().filter(|r| r.mode != 2).count();
+    assert!((motion as i64 - expected as i64).abs() <= 1);
+    assert!(t.iter().take(motion).all(|r| r.mode == 0));
 }
 
 #[test]
@@ -160,7 +162,7 @@ fn a_stop_requested_in_a_stretch_without_one_waits_on_the_plan_then_stops_at_res
     assert!(
         tk.iter()
             .filter(|r| r.t_s >= departed.0)
-            .all(|r| r.mode == 1)
+            .all(|r| r.mode == 1 || r.mode == 2)
     );
     // Ends at rest at the stop's rest pose.
     let s = &p.stops[index];
@@ -173,7 +175,8 @@ fn a_stop_requested_in_a_stretch_without_one_waits_on_the_plan_then_stops_at_res
         );
         assert_eq!(last.fb_position[j], last.counts[j]);
     }
-    assert!((last.t_s - (s.depart_s + s.duration_s)).abs() < 1.0 / RATE + 1e-9);
+    let motion_end = tk.iter().rfind(|r| r.mode != 2).unwrap();
+    assert!((motion_end.t_s - (s.depart_s + s.duration_s)).abs() < 1.0 / RATE + 1e-9);
     // The motion as commanded, main until the departure and then the stop,
     // verifies (inverse dynamics, positive tensions, winch limits).
     let as_run = Piecewise::new(vec![
