@@ -1688,4 +1688,33 @@ mod tests {
             "robot.winches[0]"
         );
     }
+
+    #[test]
+    fn following_window_has_defaults_and_a_range() {
+        let w = json!({"metres_per_count": 1e-5, "home_length_m": 1.5});
+        let s = check(with_winches(json!([w, w, w]))).unwrap();
+        let w0 = s.winches.unwrap()[0];
+        assert_eq!(
+            w0.following_window_m,
+            cspr_core::winch::DEFAULT_FOLLOWING_WINDOW_M
+        );
+        assert_eq!(
+            w0.following_time_s,
+            cspr_core::winch::DEFAULT_FOLLOWING_TIME_S
+        );
+        let mut own = w.clone();
+        own["following_window_m"] = json!(0.005);
+        own["following_time_s"] = json!(0.0);
+        let s = check(with_winches(json!([w, own, w]))).unwrap();
+        let w1 = s.winches.unwrap()[1];
+        assert_eq!((w1.following_window_m, w1.following_time_s), (0.005, 0.0));
+        for (field, v) in [("following_window_m", 0.0), ("following_time_s", 11.0)] {
+            let mut bad = w.clone();
+            bad[field] = json!(v);
+            assert_eq!(
+                check(with_winches(json!([w, w, bad]))).unwrap_err().path,
+                format!("robot.winches[2].{field}")
+            );
+        }
+    }
 }
