@@ -64,6 +64,7 @@ fn args(move_to_start: Option<MoveOptions>) -> RunArgs {
         following_window_m: None,
         following_time_s: None,
         realtime: None,
+        canopen: None,
         quiet: true,
     }
 }
