@@ -74,6 +74,8 @@ fn whole_plan(name: &str) {
     let mut sim = support::sim_at(&p, &p.start_counts(), RATE, SimFaults::default());
     let (report, records) = support::run_logged(&p, &cfg, &mut clock, &mut sim, None);
     assert_eq!(report.outcome, Outcome::Completed, "{name}");
+    // The simulated drives confirm rest at the end.
+    assert_eq!(report.exit_code(), 0, "{name}: {}", report.describe());
     let ticks = support::ticks(&records);
 
     // Commanded lengths at rest at both ends.
