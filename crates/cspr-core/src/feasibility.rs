@@ -327,6 +327,30 @@ pub fn verify(
     robot: &Robot,
     traj: &dyn Trajectory,
     opts: &VerifyOptions,
+    on_sample: impl FnMut(&Sample),
+) -> Verification {
+    verify_classified(robot, traj, opts, true, on_sample)
+}
+
+/// [`verify`] without classifying each sample against the static workspace
+/// (one tension solve per sample instead of two): the same feasibility
+/// verdict, extrema and limits; `fraction_outside_static` is 0 and every
+/// sample's `outside_static_workspace` false. For checks that do not report
+/// the static workspace (the runner's supervisor).
+pub fn verify_dynamics(
+    robot: &Robot,
+    traj: &dyn Trajectory,
+    opts: &VerifyOptions,
+    on_sample: impl FnMut(&Sample),
+) -> Verification {
+    verify_classified(robot, traj, opts, false, on_sample)
+}
+
+fn verify_classified(
+    robot: &Robot,
+    traj: &dyn Trajectory,
+    opts: &VerifyOptions,
+    classify_static: bool,
     mut on_sample: impl FnMut(&Sample),
 ) -> Verification {
     let duration = traj.duration_s();
@@ -366,7 +390,7 @@ pub fn verify(
     for i in 0..=steps {
         let t = (i as f64 * dt).min(duration);
         let (motion, kin, ten) = evaluate(robot, traj, t);
-        let outside_static = !holds_statically(robot, &kin, &motion.pose, 0.0);
+        let outside_static = classify_static && !holds_statically(robot, &kin, &motion.pose, 0.0);
         outside += outside_static as usize;
         for j in 0..n {
             speed_max = speed_max.max(kin.rate_mps[j].abs());

@@ -42,11 +42,11 @@ use crate::program::{Program, Stop};
 use cspr_core::Pose;
 use cspr_core::blend::Blend;
 use cspr_core::dynamics::is_statically_feasible;
-use cspr_core::feasibility::{Verification, VerifyOptions, verify};
+use cspr_core::feasibility::{self, Verification, VerifyOptions, verify_dynamics};
 use cspr_core::motion::Motion;
 use cspr_core::robot::{MAX_CABLES, Robot};
 use cspr_core::trajectory::{Piece, Piecewise, Trajectory, Transition};
-use cspr_core::transition_search::{SearchOptions, min_duration_of, screen};
+use cspr_core::transition_search::{SearchOptions, min_duration_of};
 use cspr_core::winch::WinchModel;
 use rayon::prelude::*;
 use std::sync::Arc;
@@ -267,7 +267,8 @@ pub fn verify_with_winches(
             worst[k] = Some((e, j + 1, t, v, lim));
         }
     };
-    let v = verify(robot, traj, opts, |s| {
+    // The static-workspace classification is for reports, not needed here.
+    let v = verify_dynamics(robot, traj, opts, |s| {
         for (j, w) in winches.iter().enumerate() {
             note(0, j, s.t_s, s.kin.rate_mps[j].abs(), w.max_speed_mps);
             note(1, j, s.t_s, s.kin.accel_mps2[j].abs(), w.max_accel_mps2);
@@ -374,16 +375,19 @@ fn shortest_transition(
     };
     let on_grid = |t: f64| grid_s.map_or(t, |g| (t / g - 1e-9).ceil() * g);
     let mut t = on_grid(screened.duration_s);
+    let mut first = true;
     // Bounded: 24 lengthenings reach 3.2 × the screened duration (5 % steps).
     for _ in 0..24 {
         if t > max_s * (1.0 + 1e-9) {
             break;
         }
         let tr = transition(t);
-        // At the verification's own sample rate first (no refinement, exits
-        // early): a dip the coarse screen missed costs little.
-        let samples = (t * opts.verify.sample_rate_hz).ceil() as usize;
-        let grow = if !screen(robot, &tr, samples, opts.verify.min_tension_n) {
+        // After a failure, at the verification's own samples first
+        // (coarse to fine, no refinement, exits early): a dip the coarse
+        // screen missed costs little.
+        let retry = !first;
+        first = false;
+        let grow = if retry && !feasibility::screen(robot, &tr, &opts.verify).feasible {
             1.05
         } else {
             match verify_with_winches(robot, winches, &tr, &opts.verify, what) {

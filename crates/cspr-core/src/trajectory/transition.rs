@@ -133,3 +133,58 @@ impl Trajectory for Transition {
         Segment::whole("transition", self.duration_s)
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::trajectory::{Periodic, TiltPeriodic};
+    use nalgebra::{UnitQuaternion, Vector3};
+
+    /// A tilted natural motion (Ch. 4): translation and rotation both move.
+    fn goal() -> Arc<dyn Trajectory> {
+        Arc::new(TiltPeriodic {
+            translation: Periodic {
+                center_m: Vector3::new(0.0, 0.0, -1.2),
+                cos_m: Vector3::new(0.3, 0.0, 0.0),
+                sin_m: Vector3::new(0.0, 0.3, 0.2),
+                omega_rps: 2.0,
+                cycles: 2.0,
+                orientation: UnitQuaternion::identity(),
+            },
+            tilt_rad: 0.4,
+            circle_m: 0.01,
+        })
+    }
+
+    #[test]
+    fn lead_in_starts_at_rest_and_arrives_in_the_goal_state() {
+        let g = goal();
+        let rest = Pose::at(Vector3::new(0.0, 0.0, -1.2));
+        for blend in [Blend::Quintic, Blend::Septic] {
+            let t = 3.7;
+            let lead = Transition::from_rest(rest, g.clone(), 0.0, t, blend);
+            let a = lead.motion(0.0);
+            assert_eq!(a.pose, rest);
+            assert_eq!(a.velocity_mps, Vector3::zeros());
+            assert_eq!(a.acceleration_mps2, Vector3::zeros());
+            assert_eq!(a.angular_velocity_rps, Vector3::zeros());
+            assert_eq!(a.angular_acceleration_rps2, Vector3::zeros());
+            // At T: the goal at its t = 0, every derivative.
+            let (b, want) = (lead.motion(t), g.motion(0.0));
+            let close = |x: Vector3<f64>, y: Vector3<f64>| (x - y).norm() < 1e-12;
+            assert!(close(b.pose.position_m, want.pose.position_m));
+            assert!(b.pose.orientation.angle_to(&want.pose.orientation) < 1e-12);
+            assert!(close(b.velocity_mps, want.velocity_mps));
+            assert!(close(b.acceleration_mps2, want.acceleration_mps2));
+            assert!(close(b.angular_velocity_rps, want.angular_velocity_rps));
+            assert!(close(
+                b.angular_acceleration_rps2,
+                want.angular_acceleration_rps2
+            ));
+            // Halfway: the goal's motion at negative time, half blended.
+            let m = lead.motion(0.5 * t).pose.position_m;
+            let p = g.motion(-0.5 * t).pose.position_m;
+            assert!(close(m, rest.position_m + 0.5 * (p - rest.position_m)));
+        }
+    }
+}
