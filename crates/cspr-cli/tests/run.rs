@@ -6,21 +6,13 @@
 //! - slcan + CiA 402 (emulated drives from factory settings): every tick's
 //!   targets arrive once, in order; exit 0; `--canopen FILE` and its errors;
 //! - eight winches (the largest frames) over both protocols;
-<<<<<<< HEAD
-//! - faults: link drop (exit 5, alarm, `link_lost` in the log), drive fault
-//!   (stop trajectory, exit 5), SIGINT mid-trajectory (stop, exit 4),
-//!   delayed replies (acknowledgement timeout, stop, exit 5), a corrupted
-//!   reply (rejected, run completes);
-//! - refusals (exit 3): start pose mismatch, unverified plan, winch limit;
-//!   a plan edited after planning (digest mismatch, exit 1).
-=======
 //! - faults: link drop (exit 6, alarm, `link_lost` in the log), drive fault
 //!   (stop trajectory; the faulted drive cannot confirm rest: exit 6,
 //!   `rest_alarm`), SIGINT mid-trajectory (stop, rest confirmed, exit 4),
 //!   delayed replies (acknowledgement timeout, stop, rest confirmed, exit
 //!   5), a corrupted reply (rejected, logged, run completes);
-//! - refusals (exit 3): start pose mismatch, unverified plan, winch limit.
->>>>>>> main
+//! - refusals (exit 3): start pose mismatch, unverified plan, winch limit;
+//!   a plan edited after planning (digest mismatch, exit 1).
 //!
 //! The machines are noisy: the tests relax the deadline-miss policy and the
 //! acknowledgement timeout (except where a test needs them) and assert no timing.

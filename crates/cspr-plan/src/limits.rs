@@ -56,6 +56,10 @@ pub const METRES_PER_COUNT: Range = Range::new(1e-12, 1.0, "m");
 pub const COUNTS_PER_REV: Range = Range::new(1.0, 1e9, "counts");
 /// Motor turns per drum turn.
 pub const GEAR_RATIO: Range = Range::new(1e-3, 1e5, "motor turns per drum turn");
+/// A winch's following-error window [m] (reported vs commanded length).
+pub const FOLLOWING_WINDOW: Range = Range::new(1e-6, 10.0, "m");
+/// How long the following error may exceed its window [s].
+pub const FOLLOWING_TIME: Range = Range::new(0.0, 10.0, "s");
 /// Distance of the 6-DOF preset's centre of mass below its attachments [m].
 pub const PRESET_D_M: Range = Range::new(-10.0, 10.0, "m");
 /// Half-span L of the planar preset [m].

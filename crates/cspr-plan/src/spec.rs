@@ -229,10 +229,12 @@ struct RawWinch {
     /// length tolerated [m] (default 0.02; `cspr run --following-window-mm`
     /// overrides it).
     #[serde(default)]
+    #[schemars(range(min = limits::FOLLOWING_WINDOW.min, max = limits::FOLLOWING_WINDOW.max))]
     following_window_m: Option<f64>,
     /// How long the following window may be exceeded before the run stops
     /// on a fault [s] (default 0.05; `cspr run --following-time-ms`).
     #[serde(default)]
+    #[schemars(range(min = limits::FOLLOWING_TIME.min, max = limits::FOLLOWING_TIME.max))]
     following_time_s: Option<f64>,
 }
 
@@ -1077,7 +1079,6 @@ fn winch(raw: &RawWinch, path: &str) -> Result<WinchModel, SpecError> {
     Ok(WinchModel {
         metres_per_count,
         direction,
-<<<<<<< HEAD
         home_length_m: bounded(
             &join(path, "home_length_m"),
             raw.home_length_m,
@@ -1087,26 +1088,18 @@ fn winch(raw: &RawWinch, path: &str) -> Result<WinchModel, SpecError> {
         max_speed_mps: limit("max_speed_mps", raw.max_speed_mps, &limits::SPEED)?,
         max_accel_mps2: limit("max_accel_mps2", raw.max_accel_mps2, &limits::ACCEL)?,
         max_tension_n: limit("max_tension_n", raw.max_tension_n, &limits::TENSION)?,
-=======
-        home_length_m: finite(&join(path, "home_length_m"), raw.home_length_m)?,
-        max_speed_mps: limit("max_speed_mps", raw.max_speed_mps, "m/s")?,
-        max_accel_mps2: limit("max_accel_mps2", raw.max_accel_mps2, "m/s²")?,
-        max_tension_n: limit("max_tension_n", raw.max_tension_n, "newtons")?,
         following_window_m: match raw.following_window_m {
-            Some(w) => positive(&join(path, "following_window_m"), w, "metres")?,
+            Some(w) => quantity(
+                &join(path, "following_window_m"),
+                w,
+                &limits::FOLLOWING_WINDOW,
+            )?,
             None => cspr_core::winch::DEFAULT_FOLLOWING_WINDOW_M,
         },
         following_time_s: match raw.following_time_s {
-            Some(t) if (0.0..=10.0).contains(&t) => t,
-            Some(t) => {
-                return err(
-                    join(path, "following_time_s"),
-                    format!("must be a time from 0 to 10 s, got {t}"),
-                );
-            }
+            Some(t) => quantity(&join(path, "following_time_s"), t, &limits::FOLLOWING_TIME)?,
             None => cspr_core::winch::DEFAULT_FOLLOWING_TIME_S,
         },
->>>>>>> main
     })
 }
 
