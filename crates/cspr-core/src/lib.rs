@@ -19,6 +19,8 @@
 //! | δ/T search of a transition | [`transition_search`] | Sec. 7.4.2, Fig. 7.4 |
 //! | elliptic K, Jacobi sn/cn/dn | [`elliptic`] | Eqs. 3.25–3.27 |
 //! | attainable and intermediate-point regions (exact polygons) | [`region`] | Eqs. 5.6–5.7, 5.28, 5.35–5.37 |
+//! | geometric paths through waypoints (C² spline / blended segments, q₀ exp(r/2)) | [`geometric_path`] | beyond the thesis (uses Eqs. 6.11–6.17, 7.15) |
+//! | time-optimal path parameterisation (TOPP-RA) | [`topp`], [`lp2`], [`trajectory::TimedPath`] | beyond the thesis (Sec. 8 open problem) |
 //! | verification | [`feasibility`] | Sec. 2.3.2 (guarantee) |
 //! | static workspace slices | [`static_workspace`] | Sec. 2.3.2 |
 //! | forward simulation | [`sim`] | Eqs. 4.2–4.3 (fixed-frame form) |
@@ -31,7 +33,9 @@ pub mod elliptic;
 pub mod equivalent_spring;
 pub mod feasibility;
 pub mod forward_kinematics;
+pub mod geometric_path;
 pub mod kinematics;
+pub mod lp2;
 pub mod motion;
 pub mod quat;
 pub mod region;
@@ -39,6 +43,7 @@ pub mod robot;
 pub mod sim;
 pub mod static_workspace;
 pub mod tension_distribution;
+pub mod topp;
 pub mod trajectory;
 pub mod transition_search;
 pub mod winch;

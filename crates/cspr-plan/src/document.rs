@@ -3,12 +3,13 @@
 //! was verified.
 
 use cspr_core::blend::Blend;
+use cspr_core::geometric_path::{Curve, GeometricPath};
 use cspr_core::motion::Pose;
 use cspr_core::robot::{Cable, PlatformKind, Robot, RobotError};
 use cspr_core::trajectory::pendulum::PendulumStart;
 use cspr_core::trajectory::{
-    Leg, Periodic, Piece, Piecewise, PlanarPendulum, PointToPoint, Rest, TiltPeriodic, Trajectory,
-    Transition,
+    Leg, Periodic, Piece, Piecewise, PlanarPendulum, PointToPoint, Rest, TiltPeriodic, TimedPath,
+    Trajectory, Transition,
 };
 use cspr_core::winch::WinchModel;
 use nalgebra::{Matrix3, Quaternion, UnitQuaternion, Vector3};
@@ -436,6 +437,63 @@ impl PointToPointDoc {
     }
 }
 
+/// A geometric path with its time-optimal timing (the `path` family): the
+/// waypoints and curve rebuild the path exactly, the grid and `ṡ²` values
+/// the timing ([`cspr_core::trajectory::TimedPath`]).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PathDoc {
+    /// `spline` or `blend`.
+    pub curve: String,
+    /// Blend radius of a `blend` curve [m of path length].
+    pub blend_radius_m: Option<f64>,
+    /// Weight of rotation in the path length [m/rad].
+    pub lever_m: f64,
+    pub points: Vec<PoseDoc>,
+    /// Path length [m].
+    pub length_m: f64,
+    pub duration_s: f64,
+    /// Grid `s_i` [m] from 0 to the length.
+    pub grid_m: Vec<f64>,
+    /// `ṡ²` at each grid point [(m/s)²], zero at both ends.
+    pub speed_squared: Vec<f64>,
+}
+
+impl PathDoc {
+    /// The curve kind as a value.
+    fn curve(&self) -> Result<Curve, String> {
+        match (self.curve.as_str(), self.blend_radius_m) {
+            ("spline", None) => Ok(Curve::Spline),
+            ("blend", Some(r)) => Ok(Curve::Blended { radius_m: r }),
+            _ => Err(
+                "path: curve must be \"spline\" (no blend radius) or \"blend\" with blend_radius_m"
+                    .into(),
+            ),
+        }
+    }
+
+    /// The timed path, or why the document does not describe one.
+    pub fn to_timed_path(&self) -> Result<TimedPath, String> {
+        let poses: Vec<Pose> = self.points.iter().map(PoseDoc::to_pose).collect();
+        let path = GeometricPath::new(&poses, self.curve()?, self.lever_m)
+            .map_err(|e| format!("path: {e}"))?;
+        TimedPath::new(path, self.grid_m.clone(), self.speed_squared.clone())
+            .map_err(|e| format!("path timing: {e}"))
+    }
+
+    /// A document that does not rebuild becomes a zero-length rest at a NaN
+    /// pose, which never verifies.
+    fn build(&self) -> Box<dyn Trajectory> {
+        match self.to_timed_path() {
+            Ok(t) => Box::new(t),
+            Err(_) => Box::new(Rest {
+                pose: Pose::at(Vector3::repeat(f64::NAN)),
+                duration_s: 0.0,
+            }),
+        }
+    }
+}
+
 /// The resolved trajectory, by family.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(tag = "type", rename_all = "snake_case")]
@@ -443,6 +501,7 @@ pub enum TrajectoryDoc {
     Periodic(PeriodicDoc),
     Sequence(SequenceDoc),
     PointToPoint(PointToPointDoc),
+    Path(PathDoc),
 }
 
 impl TrajectoryDoc {
@@ -454,6 +513,7 @@ impl TrajectoryDoc {
             TrajectoryDoc::Periodic(p) => p.build(),
             TrajectoryDoc::Sequence(s) => Box::new(s.to_piecewise()),
             TrajectoryDoc::PointToPoint(p) => Box::new(p.to_trajectory()),
+            TrajectoryDoc::Path(p) => p.build(),
         }
     }
 
@@ -475,6 +535,8 @@ impl TrajectoryDoc {
                 .chain(std::iter::once(s.end.to_pose()))
                 .collect(),
             TrajectoryDoc::PointToPoint(_) => Vec::new(),
+            // Starts at rest; its end is a statically feasible rest too.
+            TrajectoryDoc::Path(p) => p.points.last().map(PoseDoc::to_pose).into_iter().collect(),
         }
     }
 
@@ -485,6 +547,7 @@ impl TrajectoryDoc {
             TrajectoryDoc::Periodic(_) => Ok(()),
             TrajectoryDoc::Sequence(s) => s.check(),
             TrajectoryDoc::PointToPoint(p) => p.check(),
+            TrajectoryDoc::Path(p) => p.to_timed_path().map(|_| ()),
         }
     }
 }

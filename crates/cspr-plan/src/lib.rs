@@ -9,6 +9,7 @@
 //!   one piecewise trajectory (Ch. 7);
 //! - [`point_to_point`]: planning point-to-point legs, rest and
 //!   intermediate points (Ch. 5–6);
+//! - [`path`]: a path through waypoints, time-optimal (TOPP-RA, beyond the thesis);
 //! - [`document`]: `plan.json`, a typed document that rebuilds the verified
 //!   trajectory (used by `cspr run`);
 //! - [`report`]: `report.json`, `trajectory.csv`, the summary;
@@ -22,6 +23,7 @@
 
 pub mod document;
 pub mod foxglove;
+pub mod path;
 pub mod plots;
 pub mod point_to_point;
 pub mod progress;

@@ -9,6 +9,7 @@
 //! | `path.svg` | top and side views (planar: the plane) with anchors, static workspace, markers; planar platform at several instants | 5.4, 6.5, 7.7, 3.8, 3.10 |
 //! | `regions.svg` | attainable / intermediate-point regions as filled polygons with their points | 5.3, 5.5, 6.8 |
 //! | `sweep.svg` | `T_min(δ)` of each transition with the chosen optimum | 7.4 |
+//! | `path_speed.svg` | a `path`'s speed `ṡ(s)` against its limit curves, the active limit coloured | (TOPP-RA, beyond the thesis) |
 //!
 //! Colours are fixed per cable (cable 1 blue, 2 orange, 3 green, …) and per
 //! marker kind, the same in every plot.
@@ -964,6 +965,123 @@ pub fn sweep_svg(curves: &[SweepCurve], title: &str) -> PlotResult<String> {
             chart
                 .draw_series([Cross::new(c.chosen, 7, color.stroke_width(3))])
                 .map_err(perr)?;
+        }
+        legend.draw(&strip)?;
+        page.present().map_err(perr)?;
+    }
+    Ok(out)
+}
+
+/// The curves of a time-optimal timing along a path, as `(s, ṡ)` points.
+#[derive(Debug)]
+pub struct SpeedCurves {
+    /// The planned `ṡ(s)`, with the kind of limit active on each step
+    /// (index into `active_names`).
+    pub profile: Vec<(f64, f64)>,
+    pub active: Vec<usize>,
+    pub active_names: Vec<String>,
+    /// The maximum velocity curve (largest `ṡ` any `s̈` allows at `s`).
+    pub upper: Vec<(f64, f64)>,
+    /// The smallest `ṡ` at which `s` can be passed (0 inside the static workspace).
+    pub lower: Vec<(f64, f64)>,
+    /// The upper end of the controllable set (largest `ṡ` from which the
+    /// platform can still stop at the end).
+    pub controllable: Vec<(f64, f64)>,
+    /// `s` of the waypoints.
+    pub waypoints_s: Vec<f64>,
+}
+
+/// `ṡ` against `s`: the planned speed (coloured by the active limit), the
+/// maximum velocity curve, the lower limit and the controllable set — the
+/// familiar TOPP picture.
+pub fn path_speed_svg(c: &SpeedCurves, title: &str) -> PlotResult<String> {
+    let mut out = String::new();
+    {
+        let page = SVGBackend::with_string(&mut out, (960, 580)).into_drawing_area();
+        page.fill(&WHITE).map_err(perr)?;
+        let mut legend = Legend::default();
+        for (k, name) in c.active_names.iter().enumerate() {
+            legend.add(
+                format!("ṡ(s), active: {name}"),
+                Swatch::Line(CABLE_COLORS[k % CABLE_COLORS.len()]),
+            );
+        }
+        legend.add("maximum velocity curve", Swatch::Line(LIMIT_COLOR));
+        legend.add(
+            "controllable set (can still stop)",
+            Swatch::Dashed(GUIDE_COLOR),
+        );
+        legend.add(
+            "lower limit (outside the static workspace)",
+            Swatch::Line(ANCHOR_COLOR),
+        );
+        legend.add("waypoints", Swatch::Dashed(WORKSPACE_COLOR));
+        let (root, strip) = legend.split(&page);
+        let peak = c.profile.iter().map(|p| p.1).fold(0.0, f64::max);
+        let top = (peak * 1.6).max(1e-6);
+        let clip = |v: &[(f64, f64)]| -> Vec<(f64, f64)> {
+            v.iter().map(|&(s, x)| (s, x.min(top))).collect()
+        };
+        let len = c.profile.last().map_or(1.0, |p| p.0).max(1e-9);
+        let mut chart = ChartBuilder::on(&root)
+            .caption(title, (FONT, 22))
+            .margin(14)
+            .x_label_area_size(46)
+            .y_label_area_size(64)
+            .build_cartesian_2d(0.0..len, 0.0..top)
+            .map_err(perr)?;
+        chart
+            .configure_mesh()
+            .x_desc("path coordinate s [m]")
+            .y_desc("path speed ṡ [m/s]")
+            .axis_desc_style((FONT, 16))
+            .label_style((FONT, 13))
+            .light_line_style(WHITE.mix(0.0))
+            .draw()
+            .map_err(perr)?;
+        for &s in &c.waypoints_s {
+            chart
+                .draw_series(DashedLineSeries::new(
+                    [(s, 0.0), (s, top)],
+                    4,
+                    4,
+                    WORKSPACE_COLOR.mix(0.6).stroke_width(1),
+                ))
+                .map_err(perr)?;
+        }
+        chart
+            .draw_series(LineSeries::new(clip(&c.upper), LIMIT_COLOR.stroke_width(2)))
+            .map_err(perr)?;
+        chart
+            .draw_series(DashedLineSeries::new(
+                clip(&c.controllable),
+                6,
+                4,
+                GUIDE_COLOR.stroke_width(2),
+            ))
+            .map_err(perr)?;
+        chart
+            .draw_series(LineSeries::new(
+                clip(&c.lower),
+                ANCHOR_COLOR.stroke_width(2),
+            ))
+            .map_err(perr)?;
+        // One polyline per run of steps with the same active limit.
+        let mut start = 0;
+        while start + 1 < c.profile.len() {
+            let kind = c.active.get(start).copied().unwrap_or(0);
+            let mut end = start + 1;
+            while end + 1 < c.profile.len() && c.active.get(end).copied().unwrap_or(0) == kind {
+                end += 1;
+            }
+            let color = CABLE_COLORS[kind % CABLE_COLORS.len()];
+            chart
+                .draw_series(LineSeries::new(
+                    c.profile[start..=end].to_vec(),
+                    color.stroke_width(3),
+                ))
+                .map_err(perr)?;
+            start = end;
         }
         legend.draw(&strip)?;
         page.present().map_err(perr)?;

@@ -251,6 +251,7 @@ pub fn plan(spec: &Spec, spec_file: &str) -> Result<Planned, SpecError> {
         TrajectorySpec::Periodic(p) => plan_periodic(spec, p, spec_file),
         TrajectorySpec::Sequence(s) => crate::sequence::plan_sequence(spec, s, spec_file),
         TrajectorySpec::PointToPoint(p) => crate::point_to_point::plan(spec, p, spec_file),
+        TrajectorySpec::Path(p) => crate::path::plan(spec, p, spec_file),
     }
 }
 

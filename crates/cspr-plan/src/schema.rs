@@ -10,8 +10,8 @@
 //! A new trajectory family adds one line to [`trajectory`].
 
 use crate::spec::{
-    PLATFORM_TYPES, PRESET_NAMES, RawPeriodic, RawPointToPoint, RawPreset, RawRobot, RawSequence,
-    RawSpec,
+    PLATFORM_TYPES, PRESET_NAMES, RawPath, RawPeriodic, RawPointToPoint, RawPreset, RawRobot,
+    RawSequence, RawSpec,
 };
 use schemars::{JsonSchema, Schema, SchemaGenerator, json_schema};
 use serde_json::{Value, json};
@@ -41,6 +41,7 @@ pub(crate) fn trajectory(g: &mut SchemaGenerator) -> Schema {
         ("periodic", RawPeriodic::json_schema(g)),
         ("sequence", RawSequence::json_schema(g)),
         ("point_to_point", RawPointToPoint::json_schema(g)),
+        ("path", RawPath::json_schema(g)),
     ];
     let names: Vec<&str> = families.iter().map(|f| f.0).collect();
     let branches: Vec<Value> = families.into_iter().map(|(n, s)| branch(n, s)).collect();
@@ -74,6 +75,10 @@ pub(crate) fn blend(_: &mut SchemaGenerator) -> Schema {
 
 pub(crate) fn intermediate_points(_: &mut SchemaGenerator) -> Schema {
     json_schema!({"type": "string", "enum": ["auto", "none"]})
+}
+
+pub(crate) fn path_curve(_: &mut SchemaGenerator) -> Schema {
+    json_schema!({"type": "string", "enum": ["spline", "blend"]})
 }
 
 pub(crate) fn preset_name(_: &mut SchemaGenerator) -> Schema {

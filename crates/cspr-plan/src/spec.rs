@@ -3,6 +3,7 @@
 //! every error naming its JSON path and the fix.
 
 use cspr_core::blend::Blend;
+use cspr_core::geometric_path::{Curve, GeometricPath, PathError};
 use cspr_core::robot::{Cable, MAX_CABLES, PlatformKind, Robot, RobotError};
 use cspr_core::trajectory::pendulum::PendulumStart;
 use cspr_core::winch::WinchModel;
@@ -471,6 +472,7 @@ pub enum TrajectorySpec {
     Periodic(PeriodicSpec),
     Sequence(SequenceSpec),
     PointToPoint(PointToPointSpec),
+    Path(PathSpec),
 }
 
 /// How long the leg into a target lasts.
@@ -1305,7 +1307,7 @@ fn sequence(v: &Value, robot: &Robot) -> Result<SequenceSpec, SpecError> {
     })
 }
 
-const TRAJECTORY_TYPES: &str = "`periodic`, `sequence` or `point_to_point`";
+const TRAJECTORY_TYPES: &str = "`periodic`, `sequence`, `point_to_point` or `path`";
 
 fn search(raw: Option<&RawPointSearch>, path: &str) -> Result<PointSearch, SpecError> {
     let mut out = PointSearch::default();
@@ -1494,6 +1496,188 @@ fn point_to_point(
         search: search(raw.search.as_ref(), &join(p, "search"))?,
     })
 }
+// ------------------------------------------------- path (TOPP-RA) family
+
+/// Follow a geometric path through waypoints as fast as the cables and
+/// winches allow, from rest to rest (time-optimal, TOPP-RA).
+#[derive(Debug, Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields)]
+#[schemars(rename = "Path")]
+pub(crate) struct RawPath {
+    #[serde(rename = "type")]
+    _kind: String,
+    /// Waypoints in order (at least 2); the path starts at rest on the first
+    /// and ends at rest on the last, which must be statically feasible.
+    #[schemars(with = "Vec<RawWaypoint>", length(min = 2))]
+    points: Vec<Value>,
+    /// `"spline"`: a C² cubic spline through every waypoint (default);
+    /// `"blend"`: straight segments with C² blends of `blend_radius_m`.
+    #[serde(default)]
+    #[schemars(schema_with = "crate::schema::path_curve")]
+    curve: Option<String>,
+    /// Blend radius at the inner waypoints [m of path length] (`curve: "blend"`).
+    #[serde(default)]
+    blend_radius_m: Option<f64>,
+    /// Points of the TOPP-RA grid along the path (default 1000, 10–20000).
+    #[serde(default)]
+    #[schemars(range(min = 10, max = 20000))]
+    grid_points: Option<usize>,
+    /// Re-plans allowed when the verification finds a violation between grid
+    /// points (each doubles the grid and adds a margin; default 3, at most 6).
+    #[serde(default)]
+    #[schemars(range(min = 0, max = 6))]
+    refinements: Option<usize>,
+}
+
+/// One waypoint of a path.
+#[derive(Debug, Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields)]
+#[schemars(rename = "Waypoint")]
+struct RawWaypoint {
+    /// Position [m]: `[x, y, z]`, planar `[x, y]`.
+    #[schemars(length(min = 2, max = 3))]
+    position: Vec<f64>,
+    /// Orientation as a unit quaternion [w, x, y, z] (rigid platforms).
+    #[serde(default)]
+    #[schemars(length(min = 4, max = 4))]
+    quaternion: Option<Vec<f64>>,
+    /// Orientation as tilt-and-torsion angles [φ, θ, σ] (Eq. 6.45, rigid platforms).
+    #[serde(default)]
+    #[schemars(length(min = 3, max = 3))]
+    tilt_torsion_rad: Option<Vec<f64>>,
+    /// Rotation θ of a planar platform [rad].
+    #[serde(default)]
+    theta_rad: Option<f64>,
+}
+
+/// A validated `path` request.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PathSpec {
+    pub waypoints: Vec<Pose>,
+    pub curve: Curve,
+    pub grid_points: usize,
+    pub refinements: usize,
+}
+
+fn path_spec(v: &Value, robot: &Robot) -> Result<PathSpec, SpecError> {
+    let p = "trajectory";
+    let raw: RawPath = from_value(v, p)?;
+    let ppath = join(p, "points");
+    if raw.points.len() < 2 {
+        return err(
+            ppath,
+            format!(
+                "a path needs at least 2 waypoints, got {}",
+                raw.points.len()
+            ),
+        );
+    }
+    let mut waypoints = Vec::with_capacity(raw.points.len());
+    for (i, v) in raw.points.iter().enumerate() {
+        let path = format!("{ppath}[{i}]");
+        let w: RawWaypoint = from_value(v, &path)?;
+        let position = vector(&join(&path, "position"), &w.position, robot.kind)?;
+        let mut given = serde_json::Map::new();
+        if let Some(q) = &w.quaternion {
+            given.insert("quaternion".into(), serde_json::json!(q));
+        }
+        if let Some(t) = &w.tilt_torsion_rad {
+            given.insert("tilt_torsion_rad".into(), serde_json::json!(t));
+        }
+        if let Some(t) = w.theta_rad {
+            given.insert("theta_rad".into(), serde_json::json!(t));
+        }
+        let orientation = if given.is_empty() {
+            UnitQuaternion::identity()
+        } else {
+            orientation(Some(&Value::Object(given)), robot.kind, &path)?
+        };
+        for (j, c) in robot.cables.iter().enumerate() {
+            let rho = position + orientation * c.attach_m - c.base_m;
+            if rho.dot(&robot.down()) <= 0.0 {
+                return err(
+                    join(&path, "position"),
+                    format!(
+                        "the platform would be at or above the anchor of cable {}; waypoints must hang below the anchors: lower this point",
+                        j + 1
+                    ),
+                );
+            }
+        }
+        waypoints.push(Pose {
+            position_m: position,
+            orientation,
+        });
+    }
+    let curve = match raw.curve.as_deref() {
+        None | Some("spline") => {
+            if raw.blend_radius_m.is_some() {
+                return err(
+                    join(p, "blend_radius_m"),
+                    "a blend radius is for `\"curve\": \"blend\"`; remove it or set the curve",
+                );
+            }
+            Curve::Spline
+        }
+        Some("blend") => {
+            let path = join(p, "blend_radius_m");
+            let Some(r) = raw.blend_radius_m else {
+                return err(
+                    path,
+                    "`\"curve\": \"blend\"` needs `blend_radius_m`, the radius of the blend at each inner waypoint [m]",
+                );
+            };
+            Curve::Blended {
+                radius_m: positive(&path, r, "metres")?,
+            }
+        }
+        Some(other) => {
+            return err(
+                join(p, "curve"),
+                format!("unknown curve `{other}`; use \"spline\" or \"blend\""),
+            );
+        }
+    };
+    let grid_points = raw.grid_points.unwrap_or(1000);
+    if !(10..=20_000).contains(&grid_points) {
+        return err(join(p, "grid_points"), "must be between 10 and 20000");
+    }
+    let refinements = raw.refinements.unwrap_or(3);
+    if refinements > 6 {
+        return err(join(p, "refinements"), "must be at most 6");
+    }
+    // The geometric checks (duplicates, turns) with their waypoint numbers.
+    GeometricPath::new(&waypoints, curve, path_lever_m(robot)).map_err(|e| {
+        let at = match e {
+            PathError::Duplicate { index, .. } | PathError::TooFarTurned { index, .. } => {
+                format!("{ppath}[{}]", index - 1)
+            }
+            _ => ppath.clone(),
+        };
+        SpecError {
+            path: at,
+            message: e.to_string(),
+        }
+    })?;
+    Ok(PathSpec {
+        waypoints,
+        curve,
+        grid_points,
+        refinements,
+    })
+}
+
+/// The lever arm that weighs rotation against translation in a path's
+/// length: the largest attachment radius (0.1 m for a point mass).
+pub fn path_lever_m(robot: &Robot) -> f64 {
+    let r = robot
+        .cables
+        .iter()
+        .map(|c| c.attach_m.norm())
+        .fold(0.0, f64::max);
+    if r > 1e-6 { r } else { 0.1 }
+}
+
 /// Validate a parsed spec.
 pub fn validate(v: &Value) -> Result<Spec, SpecError> {
     let raw: RawSpec = from_value(v, "")?;
@@ -1526,6 +1710,7 @@ pub fn validate(v: &Value) -> Result<Spec, SpecError> {
         Some("point_to_point") => {
             TrajectorySpec::PointToPoint(point_to_point(&raw.trajectory, &robot, min_tension_n)?)
         }
+        Some("path") => TrajectorySpec::Path(path_spec(&raw.trajectory, &robot)?),
         Some(other) => {
             return err(
                 "trajectory.type",

@@ -8,6 +8,7 @@ pub mod piecewise;
 pub mod point_to_point;
 pub mod rest;
 pub mod tilt;
+pub mod timed_path;
 pub mod transition;
 
 pub use pendulum::PlanarPendulum;
@@ -16,6 +17,7 @@ pub use piecewise::{Piece, Piecewise};
 pub use point_to_point::{Leg, PointToPoint};
 pub use rest::Rest;
 pub use tilt::TiltPeriodic;
+pub use timed_path::TimedPath;
 pub use transition::Transition;
 
 use crate::motion::{Motion, Seconds};
