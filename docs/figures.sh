@@ -8,7 +8,7 @@ cargo build --release -q -p cspr-cli
 out=$(mktemp -d)
 trap 'rm -rf "$out"' EXIT
 for ex in 3dof-elevated-ellipse 6dof-constant-orientation-ellipse 6dof-tilt-combined planar-translation-line planar-circle-rotation \
-          3dof-star-point-to-point 3dof-sequence; do
+          3dof-star-point-to-point 3dof-star-path 3dof-sequence; do
   ./target/release/cspr plan "examples/$ex.json" -o "$out/$ex" -q || [ $? -eq 3 ]
   for svg in "$out/$ex"/*.svg; do
     cp "$svg" "docs/figures/$ex-$(basename "$svg")"
