@@ -12,7 +12,13 @@ use nalgebra::Vector3;
 
 fn timed(robot: &Robot, poses: &[Pose], curve: Curve, min_tension_n: f64) -> TimedPath {
     let path = GeometricPath::new(poses, curve, 0.1).unwrap();
-    let p = parameterize(robot, &path, &Limits::tensions(min_tension_n, f64::INFINITY), 400).unwrap();
+    let p = parameterize(
+        robot,
+        &path,
+        &Limits::tensions(min_tension_n, f64::INFINITY),
+        400,
+    )
+    .unwrap();
     TimedPath::new(path, p.s_m, p.x).unwrap()
 }
 
@@ -44,5 +50,8 @@ fn rigid_body_follows_a_time_optimal_turning_path() {
     .collect();
     let traj = timed(&robot, &poses, Curve::Blended { radius_m: 0.05 }, 0.02);
     let (e_pos, e_rot) = track(&robot, &traj, traj.duration_s(), 1e-4);
-    assert!(e_pos < 1e-5 && e_rot < 1e-5, "errors {e_pos} m, {e_rot} rad");
+    assert!(
+        e_pos < 1e-5 && e_rot < 1e-5,
+        "errors {e_pos} m, {e_rot} rad"
+    );
 }
