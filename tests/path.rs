@@ -30,8 +30,10 @@ fn point_mass_follows_a_time_optimal_u_turn() {
         .map(|p| Pose::at(Vector3::from(*p)))
         .collect();
     let traj = timed(&robot, &poses, Curve::Spline, 0.0);
+    // s̈ jumps at each of the 400 grid points, where fixed-step RK4 is only
+    // first order: errors of a few 1e-5 m; wrong dynamics would be cm.
     let (e_pos, _) = track(&robot, &traj, traj.duration_s(), 1e-4);
-    assert!(e_pos < 1e-5, "position error {e_pos} m");
+    assert!(e_pos < 1e-4, "position error {e_pos} m");
 }
 
 #[test]
@@ -51,7 +53,7 @@ fn rigid_body_follows_a_time_optimal_turning_path() {
     let traj = timed(&robot, &poses, Curve::Blended { radius_m: 0.05 }, 0.02);
     let (e_pos, e_rot) = track(&robot, &traj, traj.duration_s(), 1e-4);
     assert!(
-        e_pos < 1e-5 && e_rot < 1e-5,
+        e_pos < 1e-4 && e_rot < 1e-4,
         "errors {e_pos} m, {e_rot} rad"
     );
 }

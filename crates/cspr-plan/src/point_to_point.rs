@@ -62,6 +62,10 @@ pub enum Frequency {
     /// Chosen by the rest-point search (the two last legs need different
     /// frequencies, Eq. 5.22: `h ≠ 1`).
     Searched,
+    /// A point was inserted into a leg with the spec's `omega_rad_s` /
+    /// `duration_s`: the two legs' frequencies (natural, or searched for a
+    /// rest point) scaled so that together they take the target's time.
+    Fitted,
 }
 
 impl Frequency {
@@ -70,6 +74,7 @@ impl Frequency {
             Frequency::Natural => "natural",
             Frequency::Override => "override",
             Frequency::Searched => "search",
+            Frequency::Fitted => "fitted",
         }
     }
 }
@@ -319,6 +324,34 @@ pub fn best_intermediate(
     candidates: &[Pose],
     opts: &VerifyOptions,
 ) -> Option<(usize, PairScore)> {
+    best_intermediate_within(robot, from, accel, to, candidates, opts, None)
+}
+
+/// Scale the frequencies `(ω_a, ω_b)` of two legs so that together they
+/// last `total_s` (`π/ω_a + π/ω_b = T`, the ratio of the two kept); `None`
+/// leaves them as they are.
+pub fn fit_duration(w_a: f64, w_b: f64, total_s: Option<f64>) -> (f64, f64) {
+    match total_s {
+        Some(t) => {
+            let k = (basis::segment_duration_s(w_a) + basis::segment_duration_s(w_b)) / t;
+            (w_a * k, w_b * k)
+        }
+        None => (w_a, w_b),
+    }
+}
+
+/// [`best_intermediate`] with the two legs' natural frequencies scaled so
+/// that together they take `total_s` when given (a target's `duration_s` /
+/// `omega_rad_s` honoured across the inserted point).
+pub fn best_intermediate_within(
+    robot: &Robot,
+    from: &Pose,
+    accel: &Vector3<f64>,
+    to: &Pose,
+    candidates: &[Pose],
+    opts: &VerifyOptions,
+    total_s: Option<f64>,
+) -> Option<(usize, PairScore)> {
     best_pair(
         robot,
         candidates,
@@ -326,6 +359,7 @@ pub fn best_intermediate(
             let w1 =
                 natural_frequency_rps(robot, 0.5 * (from.position_m.z + c.position_m.z)).ok()?;
             let w2 = natural_frequency_rps(robot, 0.5 * (c.position_m.z + to.position_m.z)).ok()?;
+            let (w1, w2) = fit_duration(w1, w2, total_s);
             Some((Leg::new(*from, *c, w1, *accel), *to, w2))
         },
         opts,
@@ -342,7 +376,8 @@ fn heights(search: &PointSearch, z_a: f64, z_b: f64, offsets: &[f64]) -> Vec<f64
 
 /// Search an intermediate point between `from` and `to`: the first height
 /// (in the order of [`PointSearch::heights_m`]) with a feasible candidate,
-/// and on it the candidate with the lowest tension ratio.
+/// and on it the candidate with the lowest tension ratio. With `total_s`
+/// the two legs together last that long.
 pub fn search_intermediate(
     robot: &Robot,
     from: &Pose,
@@ -350,6 +385,7 @@ pub fn search_intermediate(
     to: &Pose,
     search: &PointSearch,
     min_tension_n: f64,
+    total_s: Option<f64>,
 ) -> Option<PairScore> {
     let opts = screen_opts(search, min_tension_n);
     let offsets = [0.0, -0.1, 0.1, -0.2, 0.2, -0.3, 0.3];
@@ -357,7 +393,7 @@ pub fn search_intermediate(
         .into_iter()
         .find_map(|z| {
             let cands = candidate_grid(robot, search, z);
-            best_intermediate(robot, from, accel, to, &cands, &opts).map(|(_, s)| s)
+            best_intermediate_within(robot, from, accel, to, &cands, &opts, total_s).map(|(_, s)| s)
         })
 }
 
@@ -368,7 +404,9 @@ const REST_FREQUENCY_RATIOS: [f64; 7] = [1.0, 0.8, 1.25, 0.7, 1.4, 0.6, 1.6];
 /// The rest point before `to`: for each height `z*` and last-leg frequency,
 /// `c*` from Eq. 5.27 so that the final acceleration is zero; for a rigid
 /// platform also each tilt `θ*` (tilt axis along `c*`, no torsion, Sec.
-/// 6.4.2). Returns the feasible choice with the lowest tension ratio.
+/// 6.4.2). Returns the feasible choice with the lowest tension ratio. With
+/// `total_s` each pair of frequencies is scaled so the two legs together
+/// last that long (before `c*` is placed for it).
 pub fn search_rest_point(
     robot: &Robot,
     from: &Pose,
@@ -376,6 +414,7 @@ pub fn search_rest_point(
     to: &Pose,
     search: &PointSearch,
     min_tension_n: f64,
+    total_s: Option<f64>,
 ) -> Option<PairScore> {
     let opts = screen_opts(search, min_tension_n);
     let offsets: Vec<f64> = linspace(-0.4, 0.3, 15).collect();
@@ -394,7 +433,7 @@ pub fn search_rest_point(
             continue;
         };
         for r in REST_FREQUENCY_RATIOS {
-            let wb = wb * r;
+            let (wa, wb) = fit_duration(wa, wb * r, total_s);
             let (p, q) = (from.position_m, to.position_m);
             let (Some(x), Some(y)) = (
                 basis::rest_point(p.x, accel.x, wa, q.x, wb),
@@ -437,9 +476,15 @@ pub fn plan_legs(robot: &Robot, spec: &PointToPointSpec) -> Result<PointToPointP
         let (w, frequency) = leg_omega(robot, &from, target, &path)?;
         let direct = Leg::new(from, target.pose, w, accel);
         let margin = target.min_tension_n;
+        // A timed target keeps its time when a point is inserted into its
+        // leg: the two legs together take it.
+        let total_s = match target.timing {
+            LegTiming::Omega(w) => Some(basis::segment_duration_s(w)),
+            LegTiming::Natural => None,
+        };
         let mut inserted = None;
         if spec.return_to_rest && k == last && direct.end_accel_mps2().norm() > 1e-9 {
-            match search_rest_point(robot, &from, &accel, &target.pose, &spec.search, margin) {
+            match search_rest_point(robot, &from, &accel, &target.pose, &spec.search, margin, total_s) {
                 Some(pair) => inserted = Some((pair, PointOrigin::Rest)),
                 None => problems.push(format!(
                     "no rest point before the last target (point {}) was found on the search grid: \
@@ -451,7 +496,15 @@ pub fn plan_legs(robot: &Robot, spec: &PointToPointSpec) -> Result<PointToPointP
         } else if spec.auto_intermediate
             && !screen(robot, &direct, &screen_opts(&spec.search, margin)).feasible
         {
-            match search_intermediate(robot, &from, &accel, &target.pose, &spec.search, margin) {
+            match search_intermediate(
+                robot,
+                &from,
+                &accel,
+                &target.pose,
+                &spec.search,
+                margin,
+                total_s,
+            ) {
                 Some(pair) => inserted = Some((pair, PointOrigin::Intermediate)),
                 None => problems.push(format!(
                     "target {} (`{path}`) cannot be reached from point {}, and no intermediate point was found on the search grid; \
@@ -467,7 +520,9 @@ pub fn plan_legs(robot: &Robot, spec: &PointToPointSpec) -> Result<PointToPointP
                     pose: pair.first.end,
                     origin,
                 });
-                let second_freq = if origin == PointOrigin::Rest
+                let (first_freq, second_freq) = if total_s.is_some() {
+                    (Frequency::Fitted, Frequency::Fitted)
+                } else if origin == PointOrigin::Rest
                     && natural_omega(
                         robot,
                         pair.second.start.position_m.z,
@@ -476,13 +531,13 @@ pub fn plan_legs(robot: &Robot, spec: &PointToPointSpec) -> Result<PointToPointP
                     )
                     .is_ok_and(|w| (w - pair.second.omega_rps).abs() > 1e-12)
                 {
-                    Frequency::Searched
+                    (Frequency::Natural, Frequency::Searched)
                 } else {
-                    Frequency::Natural
+                    (Frequency::Natural, Frequency::Natural)
                 };
                 legs.push(PlannedLeg {
                     leg: pair.first,
-                    frequency: Frequency::Natural,
+                    frequency: first_freq,
                     min_tension_n: margin,
                 });
                 legs.push(PlannedLeg {
@@ -747,6 +802,59 @@ mod tests {
         assert!(end.acceleration_mps2.norm() < 1e-9);
         assert!(end.velocity_mps.norm() < 1e-9);
     }
+    /// A timed target keeps its time when a point is inserted into its leg
+    /// (issue 11: it used to be dropped): the rest point before the last
+    /// target and an intermediate point both split the given duration.
+    #[test]
+    fn a_timed_target_keeps_its_duration_across_an_inserted_point() {
+        let mut spec = example("3dof-star-point-to-point.json");
+        let TrajectorySpec::PointToPoint(p) = &mut spec.trajectory else {
+            unreachable!()
+        };
+        let last = p.targets.len() - 1;
+        let natural = plan_legs(&spec.robot, p).unwrap();
+        let n = natural.legs.len();
+        let natural_s = natural.legs[n - 2].leg.duration_s() + natural.legs[n - 1].leg.duration_s();
+        let wanted = 1.1 * natural_s;
+        p.targets[last].timing = LegTiming::Omega(basis::segment_frequency_rps(wanted));
+        let timed = plan_legs(&spec.robot, p).unwrap();
+        let n = timed.legs.len();
+        assert_eq!(
+            timed.points[timed.points.len() - 2].origin,
+            PointOrigin::Rest
+        );
+        let got = timed.legs[n - 2].leg.duration_s() + timed.legs[n - 1].leg.duration_s();
+        assert!((got - wanted).abs() < 1e-9, "{got} s, wanted {wanted} s");
+        assert_eq!(timed.legs[n - 1].frequency, Frequency::Fitted);
+        assert!(timed.trajectory().end_accel_mps2().norm() < 1e-9);
+        // Intermediate points: both legs of each fitted candidate take T.
+        let robot = Robot::laval_3dof();
+        let (from, to) = (
+            Pose::at(Vector3::new(0.0, 0.0, -1.2)),
+            Pose::at(Vector3::new(0.0, 0.7, -1.1)),
+        );
+        let cands = candidate_grid(
+            &robot,
+            &PointSearch {
+                grid: [9, 9, 1],
+                ..PointSearch::default()
+            },
+            -1.15,
+        );
+        let opts = screen_opts(&PointSearch::default(), 0.0);
+        if let Some((_, pair)) = best_intermediate_within(
+            &robot,
+            &from,
+            &Vector3::zeros(),
+            &to,
+            &cands,
+            &opts,
+            Some(2.5),
+        ) {
+            assert!((pair.first.duration_s() + pair.second.duration_s() - 2.5).abs() < 1e-9);
+        }
+    }
+
     /// The screened, parallel search finds the same feasible candidates and
     /// the same best point as a brute force that fully verifies both legs
     /// of every candidate (a 6-DOF return towards the centre from outside
