@@ -15,7 +15,7 @@
 use crate::dynamics::{Tensions, holds_statically, tensions};
 use crate::kinematics::{CableKinematics, cable_kinematics};
 use crate::motion::{Motion, Seconds};
-use crate::robot::{MAX_CABLES, Robot};
+use crate::robot::{MAX_CABLES, Robot, within_lower, within_upper};
 use crate::trajectory::Trajectory;
 
 /// What to check.
@@ -89,9 +89,37 @@ pub struct Verification {
     pub fraction_outside_static: f64,
     pub segments: Vec<SegmentCheck>,
     pub singular: Option<SingularAt>,
+    /// Only for robots the height rule applies to ([`height_rule_applies`]).
     pub above_anchor: Option<AboveAnchor>,
+    /// The tension furthest above its own cable's limit
+    /// ([`Robot::tension_limit_n`]), if any cable exceeds it.
+    pub over_limit: Option<OverLimit>,
     pub min_tension_limit_n: f64,
+    /// The robot's common upper limit (cables may have lower ones, see `over_limit`).
     pub max_tension_limit_n: f64,
+}
+
+/// A tension above its cable's upper limit.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct OverLimit {
+    pub tension: Extremum,
+    pub limit_n: f64,
+}
+
+impl OverLimit {
+    /// Keep the larger excess of `cur` and the tension `e` (if it exceeds `limit_n`).
+    fn worst(cur: Option<OverLimit>, e: Extremum, limit_n: f64) -> Option<OverLimit> {
+        if within_upper(e.value_n, limit_n) {
+            return cur;
+        }
+        match cur {
+            Some(c) if c.tension.value_n - c.limit_n >= e.value_n - limit_n => Some(c),
+            _ => Some(OverLimit {
+                tension: e,
+                limit_n,
+            }),
+        }
+    }
 }
 
 const REFINE_ITERATIONS: usize = 40;
@@ -236,6 +264,27 @@ fn is_above_anchor(kin: &CableKinematics, j: usize, down: &nalgebra::Vector3<f64
     kin.rho_m(j).dot(down) <= 0.0
 }
 
+/// Whether the height rule "every attachment hangs below its anchor"
+/// applies to `robot`: only to robots with as many cables as degrees of
+/// freedom, which are suspended by necessity (their cables cannot tension
+/// each other, only gravity does; the thesis' analysis, e.g. the attainable
+/// regions of Sec. 5.5.1, assumes the platform below the anchors). For
+/// redundant robots, including fully constrained and mixed frames with
+/// anchors above and below the platform, feasibility is the tension
+/// question alone.
+pub fn height_rule_applies(robot: &Robot) -> bool {
+    robot.cables.len() == robot.kind.dof()
+}
+
+/// Whether the tensions meet the lower bound and every cable's upper limit
+/// (within [`crate::robot::LIMIT_TOLERANCE`] of the limit).
+fn within_limits(robot: &Robot, ten: &Tensions, min_tension_n: f64) -> bool {
+    (0..ten.n).all(|j| {
+        within_lower(ten.tension_n[j], min_tension_n)
+            && within_upper(ten.tension_n[j], robot.tension_limit_n(j))
+    })
+}
+
 /// The outcome of [`screen`]: the sampled extremes, or the first violation.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Screen {
@@ -295,6 +344,7 @@ pub fn screen_every(
     let steps = (duration / dt).ceil().max(1.0) as usize;
     let stride = stride.max(1);
     let down = robot.down();
+    let height_rule = height_rule_applies(robot);
     let mut out = Screen {
         feasible: false,
         min_tension_n: f64::INFINITY,
@@ -303,14 +353,14 @@ pub fn screen_every(
     for i in coarse_to_fine(steps).filter(|&i| i % stride == 0 || i == steps) {
         let (_, kin, ten) = evaluate(robot, traj, (i as f64 * dt).min(duration));
         let Some(ten) = ten else { return out };
-        if (0..kin.n).any(|j| is_above_anchor(&kin, j, &down)) {
+        if height_rule && (0..kin.n).any(|j| is_above_anchor(&kin, j, &down)) {
             return out;
         }
         let (_, lo) = ten.min();
         let (_, hi) = ten.max();
         out.min_tension_n = out.min_tension_n.min(lo);
         out.max_tension_n = out.max_tension_n.max(hi);
-        if lo < opts.min_tension_n || hi > robot.max_tension_n {
+        if !within_limits(robot, &ten, opts.min_tension_n) {
             return out;
         }
     }
@@ -334,6 +384,7 @@ pub fn verify(
     let steps = (duration / dt).ceil().max(1.0) as usize;
     let n = robot.cables.len();
     let down = robot.down();
+    let height_rule = height_rule_applies(robot);
     let mut min = Extremum {
         value_n: f64::INFINITY,
         t_s: 0.0,
@@ -347,6 +398,7 @@ pub fn verify(
     let (mut speed_max, mut accel_max, mut outside) = (0.0f64, 0.0f64, 0usize);
     let mut singular = None;
     let mut above_anchor = None;
+    let mut over_limit: Option<OverLimit> = None;
     let mut candidates: Vec<Candidate> = Vec::new();
     let mut prev: Option<Node> = None;
     let segments = traj.segments();
@@ -371,7 +423,7 @@ pub fn verify(
         for j in 0..n {
             speed_max = speed_max.max(kin.rate_mps[j].abs());
             accel_max = accel_max.max(kin.accel_mps2[j].abs());
-            if above_anchor.is_none() && is_above_anchor(&kin, j, &down) {
+            if height_rule && above_anchor.is_none() && is_above_anchor(&kin, j, &down) {
                 let p = motion.pose.position_m;
                 above_anchor = Some(AboveAnchor {
                     t_s: t,
@@ -419,12 +471,14 @@ pub fn verify(
                     cable: j + 1,
                 };
             }
+            let e = Extremum {
+                value_n: f[j],
+                t_s: t,
+                cable: j + 1,
+            };
+            over_limit = OverLimit::worst(over_limit, e, robot.tension_limit_n(j));
             if f[j] > max.value_n {
-                max = Extremum {
-                    value_n: f[j],
-                    t_s: t,
-                    cable: j + 1,
-                };
+                max = e;
             }
         }
         let cur = node(robot, traj, t, Some(f), duration);
@@ -461,16 +515,15 @@ pub fn verify(
     };
     for &(j, a, b, sign) in &candidates {
         let (t, v) = refine(robot, traj, j, a, b, sign);
-        consider(
-            Extremum {
-                value_n: v,
-                t_s: t,
-                cable: j + 1,
-            },
-            &mut min,
-            &mut max,
-            sign > 0.0,
-        );
+        let e = Extremum {
+            value_n: v,
+            t_s: t,
+            cable: j + 1,
+        };
+        if sign < 0.0 && v.is_finite() {
+            over_limit = OverLimit::worst(over_limit, e, robot.tension_limit_n(j));
+        }
+        consider(e, &mut min, &mut max, sign > 0.0);
     }
     // Segment minima also see the exact boundary of each segment.
     for (s, seg) in segments.iter().enumerate() {
@@ -490,8 +543,8 @@ pub fn verify(
 
     let feasible = singular.is_none()
         && above_anchor.is_none()
-        && min.value_n >= opts.min_tension_n
-        && max.value_n <= robot.max_tension_n;
+        && over_limit.is_none()
+        && within_lower(min.value_n, opts.min_tension_n);
     Verification {
         feasible,
         duration_s: duration,
@@ -514,6 +567,7 @@ pub fn verify(
             .collect(),
         singular,
         above_anchor,
+        over_limit,
         min_tension_limit_n: opts.min_tension_n,
         max_tension_limit_n: robot.max_tension_n,
     }

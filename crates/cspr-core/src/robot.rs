@@ -77,6 +77,26 @@ pub struct Robot {
     pub gravity_mps2: Vector3<f64>,
     /// Largest admissible cable tension [N] (`f64::INFINITY` if unlimited).
     pub max_tension_n: f64,
+    /// Each cable's own upper limit [N] (its winch's rating; `∞` where only
+    /// [`Robot::max_tension_n`] applies): see [`Robot::tension_limit_n`].
+    pub cable_max_tension_n: [f64; MAX_CABLES],
+}
+
+/// Relative tolerance of every comparison against a tension limit: a
+/// tension within `1e-9` of the limit's magnitude meets it (the
+/// distribution's round-off, e.g. 720.000000000012 N against 720 N).
+pub const LIMIT_TOLERANCE: f64 = 1e-9;
+
+/// `value ≤ limit` within [`LIMIT_TOLERANCE`] of the limit (`∞`: always).
+#[inline]
+pub fn within_upper(value: f64, limit: f64) -> bool {
+    value <= limit + LIMIT_TOLERANCE * limit.abs()
+}
+
+/// `value ≥ limit` within [`LIMIT_TOLERANCE`] of the limit.
+#[inline]
+pub fn within_lower(value: f64, limit: f64) -> bool {
+    value >= limit - LIMIT_TOLERANCE * limit.abs()
 }
 
 /// Reasons a robot description is not usable.
@@ -93,8 +113,13 @@ pub enum RobotError {
     },
     #[error("inertia tensor must be symmetric positive definite")]
     Inertia,
-    #[error("cables {first} and {second} share the base anchor {anchor:?}")]
-    CoincidentAnchors {
+    /// Two cables with the same base anchor and the same attachment: one
+    /// cable given twice (cables may share a base anchor, or an attachment,
+    /// but not both).
+    #[error(
+        "cables {first} and {second} are the same cable (base anchor {anchor:?} and the same platform attachment)"
+    )]
+    DuplicateCable {
         first: usize,
         second: usize,
         anchor: [f64; 3],
@@ -142,8 +167,8 @@ impl Robot {
         }
         for (i, a) in cables.iter().enumerate() {
             for (j, b) in cables.iter().enumerate().skip(i + 1) {
-                if (a.base_m - b.base_m).norm() < 1e-9 {
-                    return Err(RobotError::CoincidentAnchors {
+                if (a.base_m - b.base_m).norm() < 1e-9 && (a.attach_m - b.attach_m).norm() < 1e-9 {
+                    return Err(RobotError::DuplicateCable {
                         first: i + 1,
                         second: j + 1,
                         anchor: [a.base_m.x, a.base_m.y, a.base_m.z],
@@ -167,7 +192,28 @@ impl Robot {
             cables,
             gravity_mps2,
             max_tension_n,
+            cable_max_tension_n: [f64::INFINITY; MAX_CABLES],
         })
+    }
+
+    /// Upper tension limit of cable `j` (0-based): the smaller of the
+    /// robot's [`Robot::max_tension_n`] and the cable's own limit.
+    #[inline]
+    pub fn tension_limit_n(&self, j: usize) -> f64 {
+        self.max_tension_n.min(self.cable_max_tension_n[j])
+    }
+
+    /// Give each cable its winch's tension rating (`winches[j]` drives
+    /// cable `j`), so the distribution keeps within it.
+    pub fn set_winch_limits(&mut self, winches: &[crate::winch::WinchModel]) {
+        for (j, w) in winches.iter().enumerate().take(self.cables.len()) {
+            self.cable_max_tension_n[j] = w.max_tension_n;
+        }
+    }
+
+    /// Whether any cable has an upper tension limit.
+    pub fn has_tension_limit(&self) -> bool {
+        (0..self.cables.len()).any(|j| self.tension_limit_n(j).is_finite())
     }
 
     /// Unit vector of gravity ("down").
@@ -342,15 +388,60 @@ mod tests {
             new(1.0, good.cables[..2].to_vec()),
             Err(RobotError::CableCount { .. })
         ));
+        // A point mass's cables all attach at the centre: a shared base
+        // anchor makes the same cable twice.
         let mut dup = good.cables.clone();
         dup[2].base_m = dup[0].base_m;
         assert!(matches!(
             new(1.0, dup),
-            Err(RobotError::CoincidentAnchors {
+            Err(RobotError::DuplicateCable {
                 first: 1,
                 second: 3,
                 ..
             })
         ));
+    }
+
+    /// Cables may share a base anchor (NIST RoboCrane pairs them) when
+    /// their attachments differ; the same base and attachment twice is refused.
+    #[test]
+    fn shared_anchor_with_different_attachments_is_accepted() {
+        let mut cables = Robot::laval_6dof(0.0).cables;
+        cables[1].base_m = cables[0].base_m;
+        let rigid = |cables: Vec<Cable>| {
+            Robot::new(
+                PlatformKind::Rigid,
+                1.0,
+                Matrix3::identity(),
+                cables,
+                Robot::default_gravity(PlatformKind::Rigid),
+                f64::INFINITY,
+            )
+        };
+        assert!(rigid(cables.clone()).is_ok());
+        cables[1].attach_m = cables[0].attach_m;
+        let err = rigid(cables).unwrap_err();
+        assert!(
+            matches!(
+                err,
+                RobotError::DuplicateCable {
+                    first: 1,
+                    second: 2,
+                    ..
+                }
+            ),
+            "{err:?}"
+        );
+        assert!(err.to_string().contains("cables 1 and 2"), "{err}");
+    }
+
+    #[test]
+    fn limits_compare_relative_to_the_limit() {
+        assert!(within_upper(720.000000000012, 720.0));
+        assert!(!within_upper(720.001, 720.0));
+        assert!(within_upper(1e300, f64::INFINITY));
+        assert!(within_lower(-0.0, 0.0));
+        assert!(!within_lower(-1e-12, 0.0));
+        assert!(within_lower(0.999_999_999_5, 1.0));
     }
 }

@@ -20,7 +20,7 @@ use crate::dynamics::tensions;
 use crate::feasibility::{Verification, VerifyOptions, verify};
 use crate::kinematics::cable_kinematics;
 use crate::motion::Seconds;
-use crate::robot::Robot;
+use crate::robot::{Robot, within_lower, within_upper};
 use crate::trajectory::{Trajectory, Transition};
 use std::f64::consts::TAU;
 use std::sync::Arc;
@@ -130,9 +130,10 @@ pub fn screen(robot: &Robot, traj: &dyn Trajectory, samples: usize, min_tension_
         let m = traj.motion(dur * i as f64 / n as f64);
         let kin = cable_kinematics(robot, &m);
         match tensions(robot, &kin, &m) {
-            Ok(t) => t.tension_n[..t.n]
-                .iter()
-                .all(|&f| f >= min_tension_n && f <= robot.max_tension_n),
+            Ok(t) => (0..t.n).all(|j| {
+                within_lower(t.tension_n[j], min_tension_n)
+                    && within_upper(t.tension_n[j], robot.tension_limit_n(j))
+            }),
             Err(_) => false,
         }
     };

@@ -126,13 +126,14 @@ impl RobotDoc {
             .map(|w| w.iter().map(WinchDoc::to_model).collect())
     }
 
+    /// The robot, its cables limited by their winches' tension ratings.
     pub fn to_robot(&self) -> Result<Robot, RobotError> {
         let kind = match self.platform.as_str() {
             "point_mass" => PlatformKind::PointMass,
             "planar" => PlatformKind::Planar,
             _ => PlatformKind::Rigid,
         };
-        Robot::new(
+        let mut robot = Robot::new(
             kind,
             self.mass_kg,
             Matrix3::from_fn(|a, b| self.inertia_kgm2[a][b]),
@@ -145,7 +146,9 @@ impl RobotDoc {
                 .collect(),
             vec3(&self.gravity_mps2),
             self.max_tension_n.unwrap_or(f64::INFINITY),
-        )
+        )?;
+        robot.set_winch_limits(&self.winch_models().unwrap_or_default());
+        Ok(robot)
     }
 }
 

@@ -544,7 +544,7 @@ pub fn plan(spec: &Spec, p: &PointToPointSpec, spec_file: &str) -> Result<Planne
     let mut problems = planned.problems.clone();
     let mut leg_ok = Vec::with_capacity(planned.legs.len());
     for (i, (leg, check)) in planned.legs.iter().zip(&v.segments).enumerate() {
-        let ok = check.min_tension.value_n >= leg.min_tension_n;
+        let ok = cspr_core::robot::within_lower(check.min_tension.value_n, leg.min_tension_n);
         if !ok {
             problems.push(format!(
                 "leg {} (point {} → {}): minimum tension {:.4} N (cable {} at t = {:.4} s) is below its margin {:.4} N",

@@ -113,16 +113,16 @@ pub fn problems(v: &Verification) -> Vec<String> {
             s.t_s, s.position_m, s.pivot_ratio
         ));
     }
-    if v.min_tension.value_n < v.min_tension_limit_n {
+    if !cspr_core::robot::within_lower(v.min_tension.value_n, v.min_tension_limit_n) {
         out.push(format!(
             "cable {} tension {:.4} N at t = {:.4} s is below the minimum {:.4} N",
             v.min_tension.cable, v.min_tension.value_n, v.min_tension.t_s, v.min_tension_limit_n
         ));
     }
-    if v.max_tension.value_n > v.max_tension_limit_n {
+    if let Some(o) = v.over_limit {
         out.push(format!(
-            "cable {} tension {:.4} N at t = {:.4} s exceeds the maximum {:.4} N",
-            v.max_tension.cable, v.max_tension.value_n, v.max_tension.t_s, v.max_tension_limit_n
+            "cable {} tension {:.4} N at t = {:.4} s exceeds its maximum {:.4} N",
+            o.tension.cable, o.tension.value_n, o.tension.t_s, o.limit_n
         ));
     }
     out

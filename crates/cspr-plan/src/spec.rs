@@ -823,10 +823,11 @@ fn custom_robot(raw: RawRobot, path: &str) -> Result<Robot, SpecError> {
         max_t.unwrap_or(f64::INFINITY),
     )
     .map_err(|e| match e {
-        RobotError::CoincidentAnchors { first, second, .. } => SpecError {
-            path: format!("{cpath}[{}].base", second - 1),
+        RobotError::DuplicateCable { first, second, .. } => SpecError {
+            path: format!("{cpath}[{}]", second - 1),
             message: format!(
-                "cables {first} and {second} share the same base anchor; move one of them"
+                "cables {first} and {second} are the same cable (same `base` and same `attach`); \
+                 remove one, or move its base anchor or its attachment (cables may share one of the two)"
             ),
         },
         RobotError::Inertia => SpecError {
@@ -938,15 +939,17 @@ fn robot(v: &Value) -> Result<RobotAndWinches, SpecError> {
         }
         Value::Object(map) if map.contains_key("preset") => {
             let raw: RawPreset = from_value(v, "robot")?;
-            let robot = preset(&raw.preset, &raw, "robot")?;
+            let mut robot = preset(&raw.preset, &raw, "robot")?;
             let w = winches(raw.winches.as_deref(), robot.cables.len(), "robot")?;
+            robot.set_winch_limits(w.as_deref().unwrap_or(&[]));
             Ok((raw.preset.clone(), robot, w))
         }
         Value::Object(_) => {
             let mut raw: RawRobot = from_value(v, "robot")?;
             let raw_winches = raw.winches.take();
-            let robot = custom_robot(raw, "robot")?;
+            let mut robot = custom_robot(raw, "robot")?;
             let w = winches(raw_winches.as_deref(), robot.cables.len(), "robot")?;
+            robot.set_winch_limits(w.as_deref().unwrap_or(&[]));
             Ok(("custom".into(), robot, w))
         }
         _ => err(
@@ -1381,9 +1384,13 @@ fn target(
         position_m: position,
         orientation,
     };
+    // Robots with as many cables as degrees of freedom hang from their
+    // anchors (feasibility::height_rule_applies); redundant ones, fully
+    // constrained frames included, are judged by their tensions alone.
+    let suspended = cspr_core::feasibility::height_rule_applies(robot);
     for (j, c) in robot.cables.iter().enumerate() {
         let rho = position + orientation * c.attach_m - c.base_m;
-        if rho.dot(&robot.down()) <= 0.0 {
+        if suspended && rho.dot(&robot.down()) <= 0.0 {
             return err(
                 join(path, "position"),
                 format!(

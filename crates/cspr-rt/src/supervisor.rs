@@ -282,13 +282,18 @@ pub fn verify_with_winches(
                 "cable {} reaches its anchor's height at t = {:.3} s",
                 a.cable, a.t_s
             )
-        } else if v.min_tension.value_n < v.min_tension_limit_n {
+        } else if !cspr_core::robot::within_lower(v.min_tension.value_n, v.min_tension_limit_n) {
             format!(
                 "cable {} tension {:.4} N at t = {:.3} s is below the minimum {:.4} N",
                 v.min_tension.cable,
                 v.min_tension.value_n,
                 v.min_tension.t_s,
                 v.min_tension_limit_n
+            )
+        } else if let Some(o) = v.over_limit {
+            format!(
+                "cable {} tension {:.4} N at t = {:.3} s is above its maximum {:.4} N",
+                o.tension.cable, o.tension.value_n, o.tension.t_s, o.limit_n
             )
         } else {
             format!(
