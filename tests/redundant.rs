@@ -1,11 +1,17 @@
 //! Redundantly actuated robots (more cables than degrees of freedom; beyond
 //! the thesis), through the public API:
 //! - forward simulation: a 4-cable point mass, a 4-cable planar body and an
-//!   8-cable rigid body driven by the max-margin tensions follow the plan;
+//!   8-cable rigid body driven by the continuous tensions follow the plan;
 //! - inverse dynamics reproduces the wrench (property test, all three kinds);
-//! - the max-margin distribution is no worse than any other: not than the
+//! - the distribution lies in its range wherever one exists: along the
 //!   equivalent springs `k_j ρ_j(t)` of a natural motion, which are an exact
 //!   distribution (the guarantee argument of Sec. 2.3.2 for redundant robots);
+//! - continuity along every shipped redundant example (no step between
+//!   samples larger than a small multiple of its neighbours');
+//! - per-winch (per-cable) upper limits honoured, and reported when impossible;
+//! - a fully constrained frame (anchors above and below, IPAnema-like) and a
+//!   robot with paired anchors (RoboCrane-like) plan; the frame's platform
+//!   follows its plan in forward simulation;
 //! - equivalent springs: with anchors in one plane `Σ k_j = −m g / z_s`;
 //! - verification: the minimum tension found by the adaptive scan agrees
 //!   with dense brute-force sampling despite the distribution's kinks;
@@ -44,7 +50,7 @@ fn planar4() -> Robot {
 }
 
 /// The natural circle of the example: ω from the equivalent springs of the
-/// max-margin distribution at the centre.
+/// equilibrium distribution at the centre.
 fn natural_circle(robot: &Robot, radius_m: f64) -> Periodic {
     let center = Vector3::new(0.0, 0.0, -1.5);
     let springs = at_equilibrium(robot, &Pose::at(center)).unwrap();
@@ -109,10 +115,10 @@ fn eight_cable_rigid_body_follows_tumbling_motion() {
 /// The equivalent springs of the equilibrium distribution, kept constant,
 /// give the exact tensions `k_j ρ_j(t)` of the natural motion (the linear
 /// system of Sec. 2.3.2 holds for any equilibrium distribution of a point
-/// mass), all positive; the max-margin distribution's smallest tension is
-/// never below theirs.
+/// mass), all positive: a distribution in the range exists at every
+/// instant, so the continuous one lies in it (never below the lower limit).
 #[test]
-fn max_margin_is_no_worse_than_the_natural_springs() {
+fn distribution_is_in_range_along_the_natural_springs_motion() {
     let robot = skycam([0.0, 0.2, 0.0, -0.1]);
     let traj = natural_circle(&robot, 1.3);
     let springs = at_equilibrium(&robot, &Pose::at(traj.center_m)).unwrap();
@@ -129,9 +135,10 @@ fn max_margin_is_no_worse_than_the_natural_springs() {
         let spring_min = spring_f.iter().copied().fold(f64::INFINITY, f64::min);
         assert!(spring_min > 0.0);
         assert!(
-            ten.min().1 >= spring_min - 1e-9,
-            "{} < {spring_min}",
-            ten.min().1
+            ten.min().1 >= robot.min_tension_n,
+            "{} < {}",
+            ten.min().1,
+            robot.min_tension_n
         );
     }
 }
@@ -153,7 +160,7 @@ fn anchors_in_one_plane_keep_the_thesis_frequency() {
 }
 
 /// Min tension of the adaptive verification against brute force at 100 kHz
-/// (the max-margin tensions have kinks where the active cables change).
+/// (the tensions have kinks where a cable reaches or leaves a limit).
 #[test]
 fn verification_minimum_matches_dense_sampling() {
     let robot = skycam([0.0, 0.2, 0.0, -0.1]);
@@ -266,7 +273,7 @@ fn eight_cable_symmetry_plane_is_verified_like_dense_sampling() {
     );
 }
 
-/// A finite upper limit shapes the distribution: where the max-margin
+/// A finite upper limit shapes the distribution: where the unlimited
 /// tensions would exceed it but a distribution within it exists, the
 /// tensions respect it.
 #[test]
@@ -278,7 +285,7 @@ fn upper_limit_is_respected_where_possible() {
     robot.max_tension_n = 0.9 * top;
     let (kin, ten) = inverse_dynamics(&robot, &Motion::rest(p)).unwrap();
     assert!(ten.max().1 <= robot.max_tension_n + 1e-9, "{:?}", ten);
-    assert!(ten.min().1 <= free.min().1 + 1e-9);
+    assert!(ten.min().1 >= 0.0, "{:?}", ten);
     let (force, _) = cable_wrench(&kin, &ten.tension_n);
     assert!((force + robot.gravity_mps2 * robot.mass_kg).norm() < 1e-9);
 }
@@ -352,4 +359,150 @@ proptest! {
             }
         }
     }
+}
+
+/// Every shipped example with more cables than degrees of freedom, planned.
+fn redundant_examples() -> Vec<(String, cspr_plan::spec::Spec, cspr_plan::resolve::Planned)> {
+    let dir = concat!(env!("CARGO_MANIFEST_DIR"), "/examples");
+    let mut out = Vec::new();
+    let mut paths: Vec<_> = std::fs::read_dir(dir)
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.extension().is_some_and(|e| e == "json"))
+        .collect();
+    paths.sort();
+    for path in paths {
+        let v: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(&path).unwrap()).unwrap();
+        let spec = cspr_plan::spec::validate(&v).unwrap();
+        if spec.robot.cables.len() == spec.robot.kind.dof() {
+            continue;
+        }
+        let name = path.file_name().unwrap().to_string_lossy().into_owned();
+        let planned = cspr_plan::resolve::plan(&spec, &name).unwrap();
+        assert!(planned.feasible, "{name}");
+        out.push((name, spec, planned));
+    }
+    out
+}
+
+/// The tensions along every shipped redundant example, sampled at 1 kHz,
+/// never step by more than a small multiple of the neighbouring steps (the
+/// max-margin LP stepped by 100× its usual rate where its vertex switched):
+/// the motion is smooth between segment joins, so a tension's change per
+/// sample varies slowly, and at a kink it lies between its neighbours'.
+#[test]
+fn tensions_are_continuous_along_every_redundant_example() {
+    let examples = redundant_examples();
+    assert!(examples.len() >= 5, "{} redundant examples", examples.len());
+    for (name, spec, planned) in &examples {
+        let traj = planned.plan.trajectory.build();
+        let robot = &spec.robot;
+        let n = robot.cables.len();
+        let dt = 1e-3;
+        let steps = ((traj.duration_s() / dt) as usize).min(20_000);
+        let f: Vec<[f64; MAX_CABLES]> = (0..=steps)
+            .map(|i| {
+                inverse_dynamics(robot, &traj.motion(i as f64 * dt))
+                    .unwrap()
+                    .1
+                    .tension_n
+            })
+            .collect();
+        let joins: Vec<f64> = traj.segments().iter().map(|s| s.start_s).collect();
+        let scale = f
+            .iter()
+            .flat_map(|x| x[..n].iter())
+            .fold(0.0f64, |s, v| s.max(v.abs()));
+        for j in 0..n {
+            let step = |k: usize| (f[k + 1][j] - f[k][j]).abs();
+            for k in 1..steps - 1 {
+                let t = k as f64 * dt;
+                if joins.iter().any(|&s| (s - t).abs() < 3.0 * dt) {
+                    continue;
+                }
+                let near = step(k - 1).max(step(k + 1));
+                assert!(
+                    step(k) <= 3.0 * near + 1e-7 * scale,
+                    "{name}: cable {} steps {:.3e} N at t = {t:.3} s, neighbours {near:.3e} N",
+                    j + 1,
+                    step(k)
+                );
+            }
+        }
+    }
+}
+
+/// Per-cable limits (each winch's rating) bound the distribution where a
+/// distribution within them exists, and verification names the cable
+/// where none does.
+#[test]
+fn per_cable_limits_are_honoured() {
+    let mut robot = rigid8();
+    let traj = Periodic {
+        center_m: Vector3::new(0.0, 0.0, -1.2),
+        cos_m: Vector3::new(0.3, 0.0, 0.0),
+        sin_m: Vector3::new(0.0, 0.2, 0.1),
+        omega_rps: 2.0,
+        cycles: 1.0,
+        orientation: UnitQuaternion::identity(),
+    };
+    let peak = |robot: &Robot, j: usize| {
+        (0..=400)
+            .map(|i| {
+                let m = traj.motion(traj.duration_s() * i as f64 / 400.0);
+                inverse_dynamics(robot, &m).unwrap().1.tension_n[j]
+            })
+            .fold(f64::NEG_INFINITY, f64::max)
+    };
+    let free = peak(&robot, 2);
+    robot.cable_max_tension_n[2] = 0.8 * free;
+    let opts = VerifyOptions {
+        sample_rate_hz: 200.0,
+        min_tension_n: 0.0,
+    };
+    let v = verify(&robot, &traj, &opts, |s| {
+        let f = s.tensions.unwrap().tension_n;
+        assert!(f[2] <= robot.cable_max_tension_n[2] * (1.0 + 1e-9), "{f:?}");
+        assert!(f[..8].iter().all(|&x| x >= 0.0), "{f:?}");
+    });
+    assert!(v.feasible, "{:?}", v.over_limit);
+    assert!(v.max_tension.value_n > robot.cable_max_tension_n[2]);
+    // A limit below what the platform's weight needs: refused, naming the cable.
+    robot.cable_max_tension_n[2] = 1e-3;
+    robot.cable_max_tension_n[3] = 1e-3;
+    robot.cable_max_tension_n[4] = 1e-3;
+    let v = verify(&robot, &traj, &opts, |_| {});
+    assert!(!v.feasible);
+    let over = v.over_limit.expect("over the limit");
+    assert!((3..=5).contains(&over.tension.cable), "{over:?}");
+    assert!((over.limit_n - 1e-3).abs() < 1e-15);
+}
+
+/// A fully constrained frame (IPAnema-like: anchors above and below the
+/// platform, crossed cables) is accepted, plans its example, and its
+/// platform follows the plan under the planned tensions.
+#[test]
+fn fully_constrained_frame_follows_its_plan() {
+    let path = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/examples/8cable-ipanema-frame.json"
+    );
+    let v: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap();
+    let spec = cspr_plan::spec::validate(&v).unwrap();
+    let robot = &spec.robot;
+    assert!(
+        robot.cables.iter().any(|c| c.base_m.z < 2.0)
+            && robot.cables.iter().any(|c| c.base_m.z > 4.0)
+    );
+    let planned = cspr_plan::resolve::plan(&spec, "8cable-ipanema-frame.json").unwrap();
+    assert!(planned.feasible);
+    let traj = planned.plan.trajectory.build();
+    let t_end = traj.duration_s().min(2.0);
+    let (e_pos, e_rot) = track(robot, traj.as_ref(), t_end, 5e-4);
+    assert!(
+        e_pos < 1e-6 && e_rot < 1e-6,
+        "errors {e_pos} m, {e_rot} rad"
+    );
 }

@@ -157,7 +157,7 @@ fn redundant_robot_plans_with_max_margin_tensions() {
         .code(0);
     let stdout = String::from_utf8_lossy(&assert.get_output().stdout).to_string();
     assert!(
-        stdout.contains("4 cables, 1 kg; 1 redundant, max-margin tensions"),
+        stdout.contains("4 cables, 1 kg; 1 redundant, tensions closest to mid-range"),
         "{stdout}"
     );
     let plan = read_json(&out.join("plan.json"));
@@ -231,12 +231,12 @@ fn bad_inputs_exit_1_naming_file_and_path() {
             json!(1.0),
             json!([{"base": [0.7, 0.0, 0.0]}, {"base": [-0.35, 0.6, 0.0]}, {"base": [0.7, 0.0, 0.0]}]),
         ),
-        "robot.cables[2].base",
+        "`robot.cables[2]`: cables 1 and 3 are the same cable",
     );
-    let nine: Vec<Value> = (0..9)
+    let thirteen: Vec<Value> = (0..13)
         .map(|j| json!({"base": [(j as f64).cos(), (j as f64).sin(), 0.0]}))
         .collect();
-    add(custom(json!(1.0), json!(nine)), "robot.cables");
+    add(custom(json!(1.0), json!(thirteen)), "robot.cables");
     let mut v = base();
     v["trajectory"]["sin"] = json!([0.0, 0.0, 1.5]);
     add(v, "trajectory");

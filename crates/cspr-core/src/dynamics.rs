@@ -195,13 +195,41 @@ pub fn balanced_rows(kind: PlatformKind) -> &'static [usize] {
     }
 }
 
-/// The redundant case `n > m`: the max-margin distribution of
-/// [`crate::tension_distribution`] with the robot's upper limit; returns the
-/// tensions and the pivot ratio of the `m × n` structure matrix. Cold and
-/// out of line, so the square path keeps its code layout.
+/// The redundant case `n > m`: the continuous distribution of
+/// [`crate::tension_distribution::closest_to_reference`] in each cable's
+/// range `[robot.min_tension_n, robot.tension_limit_n(j)]` about
+/// [`Robot::reference_tension_n`]; returns the tensions and the pivot ratio
+/// of the `m × n` structure matrix. Cold and out of line, so the square
+/// path keeps its code layout.
 #[cold]
 #[inline(never)]
 fn redundant(robot: &Robot, kin: &CableKinematics, wrench: &[f64; 6]) -> ([f64; MAX_CABLES], f64) {
+    let sys = wrench_system(robot, kin, wrench);
+    let ratio = tension_distribution::pivot_ratio(&sys);
+    if !(ratio >= SINGULAR_PIVOT_RATIO) {
+        return ([f64::NAN; MAX_CABLES], ratio);
+    }
+    let (upper, reference) = tension_range(robot);
+    match tension_distribution::closest_to_reference(&sys, robot.min_tension_n, &upper, &reference)
+    {
+        Some(f) => (f, ratio),
+        None => ([f64::NAN; MAX_CABLES], 0.0),
+    }
+}
+
+/// Each cable's upper limit and reference tension.
+fn tension_range(robot: &Robot) -> ([f64; MAX_CABLES], [f64; MAX_CABLES]) {
+    let mut upper = [f64::INFINITY; MAX_CABLES];
+    let mut reference = [0.0; MAX_CABLES];
+    for j in 0..robot.cables.len() {
+        upper[j] = robot.tension_limit_n(j);
+        reference[j] = robot.reference_tension_n(j);
+    }
+    (upper, reference)
+}
+
+/// The balanced rows of `[e_j; e_j × Qa_j]` and of the required wrench.
+fn wrench_system(robot: &Robot, kin: &CableKinematics, wrench: &[f64; 6]) -> WrenchSystem {
     let rows = balanced_rows(robot.kind);
     let mut sys = WrenchSystem::zeros(rows.len(), kin.n);
     for j in 0..kin.n {
@@ -215,22 +243,16 @@ fn redundant(robot: &Robot, kin: &CableKinematics, wrench: &[f64; 6]) -> ([f64; 
     for (i, &r) in rows.iter().enumerate() {
         sys.wrench[i] = wrench[r];
     }
-    let ratio = tension_distribution::pivot_ratio(&sys);
-    if !(ratio >= SINGULAR_PIVOT_RATIO) {
-        return ([f64::NAN; MAX_CABLES], ratio);
-    }
-    match tension_distribution::max_margin(&sys, robot.max_tension_n) {
-        Some(f) => (f, ratio),
-        None => ([f64::NAN; MAX_CABLES], 0.0),
-    }
+    sys
 }
 
 /// Cable tensions that produce `motion` (inverse dynamics, Eqs. 2.5, 3.6, 4.4–4.8).
 ///
 /// With as many cables as degrees of freedom (the thesis' robots) the
 /// solution is unique. With more (`n > m`, beyond the thesis) it is the
-/// max-margin distribution of [`crate::tension_distribution`]: the largest
-/// smallest tension within `robot.max_tension_n`.
+/// continuous distribution of [`crate::tension_distribution`]: the one
+/// closest to the middle of every cable's tension range, inside the range
+/// whenever any distribution is (else the max-margin one).
 #[inline(always)]
 pub fn tensions(
     robot: &Robot,
@@ -291,6 +313,11 @@ pub fn is_statically_feasible(robot: &Robot, pose: &Pose, min_tension_n: f64) ->
 /// [`is_statically_feasible`] for the pose whose cable geometry `kin` is
 /// already known (the structure matrix depends on the pose only, so a
 /// moving sample's kinematics serve its static check too).
+///
+/// Exact for redundant robots too: the distribution lies in its range
+/// exactly when some distribution does, so for `min_tension_n` up to
+/// `robot.min_tension_n` its smallest tension answers; above, the
+/// max-margin LP does.
 #[inline]
 pub fn holds_statically(
     robot: &Robot,
@@ -298,8 +325,17 @@ pub fn holds_statically(
     pose: &Pose,
     min_tension_n: f64,
 ) -> bool {
-    match tensions(robot, kin, &Motion::rest(*pose)) {
-        Ok(t) => t.min().1 >= min_tension_n,
+    let rest = Motion::rest(*pose);
+    match tensions(robot, kin, &rest) {
+        Ok(t) if kin.n == robot.kind.dof() || min_tension_n <= robot.min_tension_n => {
+            crate::robot::within_lower(t.min().1, min_tension_n)
+        }
+        Ok(t) => {
+            let sys = wrench_system(robot, kin, &required_wrench(robot, &rest));
+            let (upper, _) = tension_range(robot);
+            tension_distribution::max_margin(&sys, &upper)
+                .is_some_and(|f| (0..t.n).all(|j| crate::robot::within_lower(f[j], min_tension_n)))
+        }
         Err(_) => false,
     }
 }

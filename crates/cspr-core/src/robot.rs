@@ -16,11 +16,11 @@ use thiserror::Error;
 /// Standard gravity used by the thesis (ω_n = √(9.81/1.2) = 2.8592 rad/s, Sec. 2.3.3).
 pub const THESIS_GRAVITY_MPS2: f64 = 9.81;
 
-/// Largest cable count of any robot: the degrees of freedom plus up to two
-/// redundant cables for a 6-DOF platform (e.g. the common 8-cable designs),
-/// up to five for a 3-DOF one (sizes the per-cable arrays everywhere,
-/// including the real-time frames, `docs/protocol.md`).
-pub const MAX_CABLES: usize = 8;
+/// Largest cable count of any robot: up to six redundant cables for a
+/// 6-DOF platform (8-cable designs such as IPAnema and CoGiRo, SEGESTA's
+/// 10, 12-cable frames), nine for a 3-DOF one (sizes the per-cable arrays
+/// everywhere, including the real-time frames, `docs/protocol.md`).
+pub const MAX_CABLES: usize = 12;
 
 /// The kind of moving platform, which fixes its degrees of freedom and cable count.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -80,6 +80,10 @@ pub struct Robot {
     /// Each cable's own upper limit [N] (its winch's rating; `∞` where only
     /// [`Robot::max_tension_n`] applies): see [`Robot::tension_limit_n`].
     pub cable_max_tension_n: [f64; MAX_CABLES],
+    /// Lower end of every cable's tension range [N] (the spec's
+    /// `min_tension_n`; default 0): the tension distribution of redundant
+    /// robots keeps every cable at or above it where it can.
+    pub min_tension_n: f64,
 }
 
 /// Relative tolerance of every comparison against a tension limit: a
@@ -193,6 +197,7 @@ impl Robot {
             gravity_mps2,
             max_tension_n,
             cable_max_tension_n: [f64::INFINITY; MAX_CABLES],
+            min_tension_n: 0.0,
         })
     }
 
@@ -208,6 +213,19 @@ impl Robot {
     pub fn set_winch_limits(&mut self, winches: &[crate::winch::WinchModel]) {
         for (j, w) in winches.iter().enumerate().take(self.cables.len()) {
             self.cable_max_tension_n[j] = w.max_tension_n;
+        }
+    }
+
+    /// The reference tension of cable `j` the distribution stays closest
+    /// to: the middle of its range `[min_tension_n, tension_limit_n(j)]`, or
+    /// without an upper limit `min_tension_n` plus the platform's weight
+    /// shared equally, `m‖g‖/n`.
+    pub fn reference_tension_n(&self, j: usize) -> f64 {
+        let upper = self.tension_limit_n(j);
+        if upper.is_finite() {
+            0.5 * (self.min_tension_n + upper)
+        } else {
+            self.min_tension_n + self.mass_kg * self.gravity_mps2.norm() / self.cables.len() as f64
         }
     }
 

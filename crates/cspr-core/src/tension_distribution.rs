@@ -3,37 +3,47 @@
 //!
 //! The wrench equation `W f = w` (`W` the `m × n` column-normalised
 //! structure matrix of [`crate::dynamics`]) has the `(n − m)`-dimensional
-//! family of solutions `f = f_p + N λ`. cspr uses one member everywhere
-//! (verification, static workspace, equivalent springs, the real-time
-//! supervisor): the **max-margin** distribution
+//! family of solutions `f = f_p + N λ`. Two questions are answered apart:
 //!
-//! ```text
-//! maximise t   subject to   W f = w,   t ≤ f_j ≤ f_max   (j = 1 … n)
-//! ```
+//! - **Existence** (is there a distribution with every `f_j` in its range
+//!   `[f_min, f_max,j]`?), exactly, by the **max-margin** LP
 //!
-//! so the smallest tension is the best any distribution within the upper
-//! limit can achieve: a pose or motion is feasible (some `f` has every
-//! `f_j ∈ [f_min, f_max]`) exactly when this smallest tension is `≥ f_min`.
-//! Where no `f` with `W f = w` respects `f_max` at all, the upper limit is
-//! dropped (the reported largest tension then exceeds it, which verification
-//! reports). With `f_max = ∞` the problem is bounded whenever every cable
-//! pulls the platform upwards (no positive combination of cable directions
-//! cancels); otherwise (a cable at or above its anchor, which verification
-//! rejects anyway) the tensions are capped at [`UNBOUNDED_CAP_N`].
+//!   ```text
+//!   maximise t   subject to   W f = w,   t ≤ f_j ≤ f_max,j   (j = 1 … n)
+//!   ```
 //!
-//! The optimum is unique at generic poses (a vertex of the feasible set,
-//! `n − m + 1` cables at the minimum or at `f_max`), so tensions are
-//! continuous along a motion with kinks where the set of active cables
-//! changes; they can jump only where the optimal face is not a single point
-//! (e.g. a minimal cable with a zero null-space component), while the
-//! smallest tension itself is always continuous.
+//!   ([`max_margin`]): a distribution exists exactly when its margin `t*`
+//!   reaches `f_min`. Its optimum is a vertex that can switch between
+//!   equally good ones (ties, common by symmetry), so its tensions jump.
+//! - **The tensions** cspr reports, plots, verifies and feeds forward: the
+//!   unique, continuous distribution closest to a reference `r` inside the
+//!   range ([`closest_to_reference`]),
 //!
-//! The LP is solved exactly by a dense two-phase simplex with Bland's rule
-//! (no cycling) on the stack, in the variables `y_j = f_j − t ≥ 0` and
-//! `t = t⁺ − t⁻`: `m` equality rows `W y + (W 1) t = w`, and `n` rows
-//! `y_j + t + s_j = f_max` when the limit is finite.
+//!   ```text
+//!   minimise ½‖f − r‖²   subject to   W f = w,   f_min ≤ f_j ≤ f_max,j,
+//!   ```
+//!
+//!   a strictly convex QP (the minimum-norm distance to the middle of the
+//!   range when `r` is the middle, as in Pott's closed form, with the range
+//!   enforced exactly instead of by clipping). It lies in the range exactly
+//!   when the LP says a distribution exists; where none does, it is the
+//!   max-margin distribution (the least violation of the lower limit).
+//!
+//! Where no `f` respects `f_max` at all, the upper limit is dropped (the
+//! reported largest tension then exceeds it, which verification reports).
+//! Without an upper limit the LP is unbounded where the cables can tension
+//! each other (a positive null vector of `W`: a fully constrained pose);
+//! its margin is then capped at [`UNBOUNDED_CAP_N`], while the QP stays
+//! bounded.
+//!
+//! The LP is solved exactly by a dense two-phase simplex on the stack
+//! (Harris' ratio test, Bland's rule after [`BLAND_AFTER`] iterations), in
+//! the variables `y_j = f_j − t ≥ 0` and `t = t⁺ − t⁻`: `m` equality rows
+//! `W y + (W 1) t = w`, and one row `y_j + t + s_j = f_max,j` per limited
+//! cable. The QP by a primal active-set method started from the LP's
+//! solution, after the unconstrained minimiser (most poses) is tried.
 
-use crate::robot::MAX_CABLES;
+use crate::robot::{MAX_CABLES, within_lower, within_upper};
 
 /// Largest number of balanced wrench rows (the six-DOF platform).
 pub const MAX_ROWS: usize = 6;
@@ -290,17 +300,20 @@ impl Tableau {
     }
 }
 
-/// `max t` s.t. `W f = w`, `t ≤ f ≤ upper` (`upper = ∞`: no upper rows).
-/// `None` if infeasible; `Some(Err(()))` if unbounded.
+/// `max t` s.t. `W f = w`, `t ≤ f_j ≤ upper_j` (one row per finite
+/// `upper_j`). `None` if infeasible; `Some(Err(()))` if unbounded.
 #[allow(clippy::result_unit_err)]
-fn solve_lp(sys: &WrenchSystem, upper: f64) -> Option<Result<[f64; MAX_CABLES], ()>> {
+fn solve_lp(
+    sys: &WrenchSystem,
+    upper: &[f64; MAX_CABLES],
+) -> Option<Result<[f64; MAX_CABLES], ()>> {
     let (m, n) = (sys.m, sys.n);
-    let bounded = upper.is_finite();
-    let rows = m + if bounded { n } else { 0 };
+    let limited = upper[..n].iter().filter(|u| u.is_finite()).count();
+    let rows = m + limited;
     // Column layout.
     let (tp, tm) = (n, n + 1);
-    let slack = |j: usize| n + 2 + j;
-    let art0 = n + 2 + if bounded { n } else { 0 };
+    let slack = |k: usize| n + 2 + k;
+    let art0 = n + 2 + limited;
     let cols = art0 + m;
     let mut t = Tableau {
         rows,
@@ -323,16 +336,14 @@ fn solve_lp(sys: &WrenchSystem, upper: f64) -> Option<Result<[f64; MAX_CABLES], 
         t.b[i] = sign * sys.wrench[i];
         t.basis[i] = art0 + i;
     }
-    if bounded {
-        for j in 0..n {
-            let r = m + j;
-            t.a[r][j] = 1.0;
-            t.a[r][tp] = 1.0;
-            t.a[r][tm] = -1.0;
-            t.a[r][slack(j)] = 1.0;
-            t.b[r] = upper;
-            t.basis[r] = slack(j);
-        }
+    for (k, j) in (0..n).filter(|&j| upper[j].is_finite()).enumerate() {
+        let r = m + k;
+        t.a[r][j] = 1.0;
+        t.a[r][tp] = 1.0;
+        t.a[r][tm] = -1.0;
+        t.a[r][slack(k)] = 1.0;
+        t.b[r] = upper[j];
+        t.basis[r] = slack(k);
     }
     // Phase 1: maximise −Σ artificials.
     let mut c = [0.0; COLS];
@@ -381,25 +392,256 @@ fn solve_lp(sys: &WrenchSystem, upper: f64) -> Option<Result<[f64; MAX_CABLES], 
 }
 
 /// The max-margin tension distribution of `sys` (see the module docs) with
-/// the upper limit `max_tension_n` (`∞` for none). `None` only if `W f = w`
-/// has no solution (a singular `W`; check [`pivot_ratio`] first).
-pub fn max_margin(sys: &WrenchSystem, max_tension_n: f64) -> Option<[f64; MAX_CABLES]> {
+/// the per-cable upper limits `upper_n` (`∞` for none). `None` only if
+/// `W f = w` has no solution (a singular `W`; check [`pivot_ratio`] first).
+pub fn max_margin(sys: &WrenchSystem, upper_n: &[f64; MAX_CABLES]) -> Option<[f64; MAX_CABLES]> {
+    let n = sys.n;
+    let unlimited = [f64::INFINITY; MAX_CABLES];
+    let capped: [f64; MAX_CABLES] = std::array::from_fn(|j| upper_n[j].min(UNBOUNDED_CAP_N));
+    let any_limit = upper_n[..n].iter().any(|u| u.is_finite());
     // Without the upper rows first (a tableau of m rows, not m + n): when its
-    // optimum respects the limit it is also optimal with it.
-    let free = match solve_lp(sys, f64::INFINITY)? {
+    // optimum respects the limits it is also optimal with them.
+    let free = match solve_lp(sys, &unlimited)? {
         Ok(f) => f,
-        Err(()) if max_tension_n.is_finite() => [f64::INFINITY; MAX_CABLES],
-        Err(()) => return solve_lp(sys, UNBOUNDED_CAP_N)?.ok(),
+        Err(()) if any_limit => unlimited,
+        Err(()) => return solve_lp(sys, &capped)?.ok(),
     };
-    if free[..sys.n].iter().all(|&f| f <= max_tension_n) {
+    if (0..n).all(|j| within_upper(free[j], upper_n[j])) {
         return Some(free);
     }
-    match solve_lp(sys, max_tension_n) {
+    match solve_lp(sys, upper_n) {
         Some(Ok(f)) => Some(f),
-        // Infeasible: no f respects the limit; keep the unlimited optimum.
-        _ if free[0].is_finite() => Some(free),
-        _ => solve_lp(sys, UNBOUNDED_CAP_N)?.ok(),
+        // Unbounded along the unlimited cables: cap them.
+        Some(Err(())) => solve_lp(sys, &capped)?.ok(),
+        // Infeasible: no f respects the limits; keep the unlimited optimum.
+        None if free[0].is_finite() => Some(free),
+        None => solve_lp(sys, &[UNBOUNDED_CAP_N; MAX_CABLES])?.ok(),
     }
+}
+
+/// Largest number of active-set iterations of [`closest_in_range`] (each
+/// frees or holds one cable; a generic solve needs a handful).
+const QP_ITERATIONS: usize = 8 * MAX_CABLES;
+/// A step shorter than this (relative to the tensions) is no step.
+const STEP_EPS: f64 = 1e-12;
+/// A multiplier above `−MULT_EPS` (relative) keeps its cable held.
+const MULT_EPS: f64 = 1e-10;
+
+/// Solve `G μ = b` for the symmetric positive definite `k × k` matrix `G`
+/// (Cholesky on the stack); `None` if a pivot is below `1e-12` of the
+/// largest diagonal entry (a rank-deficient `W_F`).
+fn cholesky_solve(
+    k: usize,
+    mut g: [[f64; MAX_ROWS]; MAX_ROWS],
+    mut b: [f64; MAX_ROWS],
+) -> Option<[f64; MAX_ROWS]> {
+    let scale = (0..k).fold(0.0f64, |s, i| s.max(g[i][i]));
+    if !(scale > 0.0) {
+        return None;
+    }
+    for c in 0..k {
+        let mut d = g[c][c];
+        for q in 0..c {
+            d -= g[c][q] * g[c][q];
+        }
+        if !(d > 1e-12 * scale) {
+            return None;
+        }
+        let d = d.sqrt();
+        g[c][c] = d;
+        for r in c + 1..k {
+            let mut s = g[r][c];
+            for q in 0..c {
+                s -= g[r][q] * g[c][q];
+            }
+            g[r][c] = s / d;
+        }
+    }
+    for c in 0..k {
+        let mut s = b[c];
+        for q in 0..c {
+            s -= g[c][q] * b[q];
+        }
+        b[c] = s / g[c][c];
+    }
+    for c in (0..k).rev() {
+        let mut s = b[c];
+        for q in c + 1..k {
+            s -= g[q][c] * b[q];
+        }
+        b[c] = s / g[c][c];
+    }
+    Some(b)
+}
+
+/// The correction `p` that moves the free cables (`held[j] == 0`) of `x`
+/// as close to `r` as `W p = 0` allows, `p_F = d_F − W_Fᵀ μ` with
+/// `W_F W_Fᵀ μ = W_F d_F`, `d = r − x`; and `μ`. `None` if `W_F` has rank
+/// below `m`.
+fn free_step(
+    sys: &WrenchSystem,
+    held: &[i8; MAX_CABLES],
+    r: &[f64; MAX_CABLES],
+    x: &[f64; MAX_CABLES],
+) -> Option<([f64; MAX_CABLES], [f64; MAX_ROWS])> {
+    let (m, n) = (sys.m, sys.n);
+    let mut d = [0.0; MAX_CABLES];
+    for j in 0..n {
+        if held[j] == 0 {
+            d[j] = r[j] - x[j];
+        }
+    }
+    let mut g = [[0.0; MAX_ROWS]; MAX_ROWS];
+    let mut b = [0.0; MAX_ROWS];
+    for i in 0..m {
+        for k in 0..=i {
+            let mut s = 0.0;
+            for j in 0..n {
+                if held[j] == 0 {
+                    s += sys.w[i][j] * sys.w[k][j];
+                }
+            }
+            g[i][k] = s;
+            g[k][i] = s;
+        }
+        b[i] = (0..n).map(|j| sys.w[i][j] * d[j]).sum();
+    }
+    let mu = cholesky_solve(m, g, b)?;
+    let mut p = [0.0; MAX_CABLES];
+    for j in 0..n {
+        if held[j] == 0 {
+            p[j] = d[j] - (0..m).map(|i| sys.w[i][j] * mu[i]).sum::<f64>();
+        }
+    }
+    Some((p, mu))
+}
+
+/// Primal active-set method for `min ½‖f − r‖²` subject to `W f = w`,
+/// `lower ≤ f ≤ upper`, from the feasible `x` (Nocedal and Wright, Alg. 16.3,
+/// with bounds as the inequalities): move the free cables towards `r`
+/// within the null space of `W`, hold a cable at the bound that blocks the
+/// step, and free a held cable whose multiplier has the wrong sign, until
+/// the step vanishes and every multiplier agrees (the KKT point, unique as
+/// the objective is strictly convex). Every iterate is feasible, so the
+/// iteration bound returns a feasible distribution in any case.
+fn closest_in_range(
+    sys: &WrenchSystem,
+    lower: f64,
+    upper: &[f64; MAX_CABLES],
+    r: &[f64; MAX_CABLES],
+    mut x: [f64; MAX_CABLES],
+) -> [f64; MAX_CABLES] {
+    let (m, n) = (sys.m, sys.n);
+    let size = 1.0
+        + r[..n]
+            .iter()
+            .chain(&x[..n])
+            .fold(0.0f64, |s, v| s.max(v.abs()));
+    let mut held = [0i8; MAX_CABLES];
+    for _ in 0..QP_ITERATIONS {
+        let Some((p, mu)) = free_step(sys, &held, r, &x) else {
+            return x;
+        };
+        let step = p[..n].iter().fold(0.0f64, |s, v| s.max(v.abs()));
+        if step <= STEP_EPS * size {
+            // Multipliers of the held bounds: λ_j = ±(x_j − r_j + (Wᵀμ)_j).
+            let mut release: Option<(usize, f64)> = None;
+            for j in 0..n {
+                if held[j] != 0 {
+                    let g = x[j] - r[j] + (0..m).map(|i| sys.w[i][j] * mu[i]).sum::<f64>();
+                    let lambda = if held[j] < 0 { g } else { -g };
+                    if lambda < -MULT_EPS * size && release.is_none_or(|(_, l)| lambda < l) {
+                        release = Some((j, lambda));
+                    }
+                }
+            }
+            match release {
+                Some((j, _)) => held[j] = 0,
+                None => return x,
+            }
+            continue;
+        }
+        let mut alpha = 1.0;
+        let mut block: Option<(usize, i8)> = None;
+        for j in 0..n {
+            if held[j] != 0 {
+                continue;
+            }
+            let to = if p[j] < 0.0 {
+                ((lower - x[j]) / p[j], -1)
+            } else if p[j] > 0.0 && upper[j].is_finite() {
+                ((upper[j] - x[j]) / p[j], 1)
+            } else {
+                continue;
+            };
+            if to.0 < alpha {
+                alpha = to.0.max(0.0);
+                block = Some((j, to.1));
+            }
+        }
+        for j in 0..n {
+            x[j] += alpha * p[j];
+        }
+        if let Some((j, side)) = block {
+            held[j] = side;
+            x[j] = if side < 0 { lower } else { upper[j] };
+        }
+    }
+    x
+}
+
+/// The continuous tension distribution of `sys`: the tensions closest (in
+/// the Euclidean norm) to the reference `r` among those with `W f = w` and
+/// every `f_j` in `[lower, upper_j]`,
+///
+/// ```text
+/// minimise ½ ‖f − r‖²   subject to   W f = w,   lower ≤ f_j ≤ upper_j,
+/// ```
+///
+/// a strictly convex QP, so the distribution is unique and continuous in
+/// the pose and the motion (where the range stays attainable). The
+/// unconstrained minimiser `f₀ = r + Wᵀ(W Wᵀ)⁻¹(w − W r)` answers most poses
+/// at once; otherwise the max-margin LP decides whether any distribution
+/// lies in the range (exactly: its margin reaches `lower` and its tensions
+/// meet `upper`), and starts the active-set method from its solution. Where
+/// none does, the max-margin distribution is returned (it is how close the
+/// robot can come; at the boundary of the attainable set both coincide, so
+/// the choice stays continuous there). `None` only if `W f = w` has no
+/// solution (check [`pivot_ratio`] first).
+pub fn closest_to_reference(
+    sys: &WrenchSystem,
+    lower_n: f64,
+    upper_n: &[f64; MAX_CABLES],
+    reference_n: &[f64; MAX_CABLES],
+) -> Option<[f64; MAX_CABLES]> {
+    let (m, n) = (sys.m, sys.n);
+    // f₀ = r + Wᵀμ with (W Wᵀ) μ = w − W r.
+    let mut g = [[0.0; MAX_ROWS]; MAX_ROWS];
+    let mut b = [0.0; MAX_ROWS];
+    for i in 0..m {
+        for k in 0..=i {
+            let s: f64 = (0..n).map(|j| sys.w[i][j] * sys.w[k][j]).sum();
+            g[i][k] = s;
+            g[k][i] = s;
+        }
+        b[i] = sys.wrench[i] - (0..n).map(|j| sys.w[i][j] * reference_n[j]).sum::<f64>();
+    }
+    let mu = cholesky_solve(m, g, b)?;
+    let mut f0 = [0.0; MAX_CABLES];
+    for j in 0..n {
+        f0[j] = reference_n[j] + (0..m).map(|i| sys.w[i][j] * mu[i]).sum::<f64>();
+    }
+    let in_range = |f: &[f64; MAX_CABLES]| {
+        (0..n).all(|j| within_lower(f[j], lower_n) && within_upper(f[j], upper_n[j]))
+    };
+    if in_range(&f0) {
+        return Some(f0);
+    }
+    let x = max_margin(sys, upper_n)?;
+    if !in_range(&x) {
+        return Some(x);
+    }
+    Some(closest_in_range(sys, lower_n, upper_n, reference_n, x))
 }
 
 #[cfg(test)]
@@ -523,7 +765,7 @@ mod tests {
                     let Some(expect) = brute_force(&sys, upper) else {
                         continue;
                     };
-                    let f = match solve_lp(&sys, upper) {
+                    let f = match solve_lp(&sys, &[upper; MAX_CABLES]) {
                         Some(Ok(f)) => f,
                         // Unbounded (a positive null-space direction): the
                         // vertices do not bound the optimum; only without a limit.
@@ -611,10 +853,11 @@ mod tests {
                 0.05138427694246636,
             ],
         ];
+        let mut sys = WrenchSystem::zeros(6, 8);
+        for (row, given) in sys.w.iter_mut().zip(&w) {
+            row[..8].copy_from_slice(given);
+        }
         let sys = WrenchSystem {
-            m: 6,
-            n: 8,
-            w,
             wrench: [
                 -6.135404074687867,
                 -4.337730605672579e-6,
@@ -623,10 +866,11 @@ mod tests {
                 0.0,
                 0.0,
             ],
+            ..sys
         };
         for upper in [f64::INFINITY, 60.0] {
             let expect = brute_force(&sys, upper).unwrap();
-            let f = max_margin(&sys, upper).unwrap();
+            let f = max_margin(&sys, &[upper; MAX_CABLES]).unwrap();
             let t = f[..8].iter().copied().fold(f64::INFINITY, f64::min);
             assert!(residual(&sys, &f) < 1e-9, "{f:?}");
             assert!(
@@ -644,13 +888,13 @@ mod tests {
         s.w[0][0] = 1.0;
         s.w[0][1] = 1.0;
         s.wrench[0] = 10.0;
-        let f = max_margin(&s, f64::INFINITY).unwrap();
+        let f = max_margin(&s, &[f64::INFINITY; MAX_CABLES]).unwrap();
         assert!((f[0] - 5.0).abs() < 1e-12 && (f[1] - 5.0).abs() < 1e-12);
         // f ≤ 4 is impossible (f₁ + f₂ = 10): the unlimited distribution is kept.
-        let f = max_margin(&s, 4.0).unwrap();
+        let f = max_margin(&s, &[4.0; MAX_CABLES]).unwrap();
         assert!((f[0] - 5.0).abs() < 1e-12 && (f[1] - 5.0).abs() < 1e-12);
         // f ≤ 6 is possible and the max-margin (5, 5) respects it.
-        let f = max_margin(&s, 6.0).unwrap();
+        let f = max_margin(&s, &[6.0; MAX_CABLES]).unwrap();
         assert!((f[0] - 5.0).abs() < 1e-12);
     }
 
@@ -661,7 +905,7 @@ mod tests {
         s.w[0][0] = 1.0;
         s.w[0][1] = -1.0;
         s.wrench[0] = 2.0;
-        let f = max_margin(&s, f64::INFINITY).unwrap();
+        let f = max_margin(&s, &[f64::INFINITY; MAX_CABLES]).unwrap();
         assert!((f[0] - UNBOUNDED_CAP_N).abs() < 1e-6, "{f:?}");
         assert!((f[0] - f[1] - 2.0).abs() < 1e-6);
     }
@@ -674,5 +918,132 @@ mod tests {
         assert!(pivot_ratio(&s) < 1e-12);
         s.w[1][..3].copy_from_slice(&[0.0, 1.0, 0.0]);
         assert!(pivot_ratio(&s) > 0.1);
+    }
+
+    /// Project `v` onto the null space of `W` (`v − Wᵀ(W Wᵀ)⁻¹ W v`).
+    fn null_projection(sys: &WrenchSystem, v: &[f64; MAX_CABLES]) -> [f64; MAX_CABLES] {
+        let mut shifted = *sys;
+        shifted.wrench = [0.0; MAX_ROWS];
+        // The unconstrained closest point to v with W f = 0.
+        let unlimited = [f64::INFINITY; MAX_CABLES];
+        closest_to_reference(&shifted, f64::NEG_INFINITY, &unlimited, v).unwrap()
+    }
+
+    /// The QP's tensions lie in the range exactly when the max-margin LP
+    /// says a distribution exists (random systems of every shape, per-cable
+    /// upper limits), solve `W f = w`, and no feasible move along the null
+    /// space brings them closer to the reference (the optimum, by convexity).
+    #[test]
+    fn closest_distribution_is_in_range_exactly_when_one_exists() {
+        let mut rng = Rng(0x2545_F491_4F6C_DD1D);
+        let (mut exist, mut none) = (0, 0);
+        for &(m, n) in &[(3, 4), (3, 5), (3, 8), (6, 7), (6, 8)] {
+            for case in 0..150 {
+                let sys = random_system(&mut rng, m, n);
+                let lower = if case % 2 == 0 { 0.0 } else { 0.5 };
+                let mut upper = [f64::INFINITY; MAX_CABLES];
+                if case % 3 != 0 {
+                    for u in upper.iter_mut().take(n) {
+                        *u = 3.0 + 3.0 * rng.next().abs();
+                    }
+                }
+                let reference: [f64; MAX_CABLES] = std::array::from_fn(|j| {
+                    if upper[j].is_finite() {
+                        0.5 * (lower + upper[j])
+                    } else {
+                        lower + 2.0
+                    }
+                });
+                let lp = max_margin(&sys, &upper).unwrap();
+                let in_range = |f: &[f64; MAX_CABLES]| {
+                    (0..n).all(|j| within_lower(f[j], lower) && within_upper(f[j], upper[j]))
+                };
+                let exists = in_range(&lp);
+                let f = closest_to_reference(&sys, lower, &upper, &reference).unwrap();
+                assert!(residual(&sys, &f) < 1e-8, "W f ≠ w: {}", residual(&sys, &f));
+                assert_eq!(
+                    in_range(&f),
+                    exists,
+                    "{m}×{n} case {case}: {f:?} vs LP {lp:?}"
+                );
+                if !exists {
+                    none += 1;
+                    continue;
+                }
+                exist += 1;
+                let dist = |g: &[f64; MAX_CABLES]| -> f64 {
+                    (0..n).map(|j| (g[j] - reference[j]).powi(2)).sum()
+                };
+                assert!(dist(&f) <= dist(&lp) + 1e-9);
+                for _ in 0..20 {
+                    let v: [f64; MAX_CABLES] =
+                        std::array::from_fn(|j| if j < n { rng.next() } else { 0.0 });
+                    let d = null_projection(&sys, &v);
+                    for eps in [1e-3, 1e-5] {
+                        let g: [f64; MAX_CABLES] = std::array::from_fn(|j| f[j] + eps * d[j]);
+                        if (0..n).all(|j| g[j] >= lower && g[j] <= upper[j]) {
+                            assert!(
+                                dist(&g) >= dist(&f) - 1e-10,
+                                "{m}×{n} case {case}: a feasible move gets closer"
+                            );
+                        }
+                    }
+                }
+            }
+        }
+        assert!(
+            exist > 100 && none > 100,
+            "{exist} feasible, {none} infeasible"
+        );
+    }
+
+    /// Along a straight path of wrenches the distribution moves by steps
+    /// proportional to the path's (no jumps where the LP's vertex switches).
+    #[test]
+    fn closest_distribution_is_continuous_along_a_path() {
+        let mut rng = Rng(0xD1B5_4A32_D192_ED03);
+        for &(m, n) in &[(3, 5), (6, 8)] {
+            let mut tested = 0;
+            while tested < 5 {
+                let a = random_system(&mut rng, m, n);
+                let mut b = a;
+                for i in 0..m {
+                    b.wrench[i] = 5.0 * rng.next();
+                }
+                let upper = [6.0; MAX_CABLES];
+                let reference = [3.0; MAX_CABLES];
+                let steps = 400;
+                let at = |k: usize| {
+                    let s = k as f64 / steps as f64;
+                    let mut sys = a;
+                    for i in 0..m {
+                        sys.wrench[i] = (1.0 - s) * a.wrench[i] + s * b.wrench[i];
+                    }
+                    closest_to_reference(&sys, 0.0, &upper, &reference).unwrap()
+                };
+                let path: Vec<_> = (0..=steps).map(at).collect();
+                let in_range =
+                    |f: &[f64; MAX_CABLES]| (0..n).all(|j| f[j] >= -1e-9 && f[j] <= 6.0 + 1e-9);
+                if !path.iter().all(in_range) {
+                    continue;
+                }
+                tested += 1;
+                let step = |k: usize| -> f64 {
+                    (0..n)
+                        .map(|j| (path[k + 1][j] - path[k][j]).abs())
+                        .fold(0.0, f64::max)
+                };
+                // Piecewise linear in the path parameter: a step is at most
+                // its neighbours' (a kink lies between their slopes).
+                for k in 1..steps - 1 {
+                    let near = step(k - 1).max(step(k + 1));
+                    assert!(
+                        step(k) <= 2.0 * near + 1e-9,
+                        "{m}×{n}: step {} at {k}, neighbours {near}",
+                        step(k)
+                    );
+                }
+            }
+        }
     }
 }

@@ -25,8 +25,9 @@ use std::ops::Range;
 /// Points kept per time series (the samples are thinned evenly to this).
 pub const MAX_PLOT_POINTS: usize = 2000;
 
-/// Cable colours (Tableau 10), cable `j` (from 0) is `CABLE_COLORS[j]`.
-/// One per cable up to `MAX_CABLES` (grey is skipped: it is the anchors').
+/// Cable colours (Tableau 10, then the light tones of Tableau 20), cable
+/// `j` (from 0) is `CABLE_COLORS[j]`. One per cable up to `MAX_CABLES`
+/// (grey is skipped: it is the anchors').
 pub const CABLE_COLORS: [RGBColor; cspr_core::robot::MAX_CABLES] = [
     RGBColor(31, 119, 180),
     RGBColor(255, 127, 14),
@@ -36,6 +37,10 @@ pub const CABLE_COLORS: [RGBColor; cspr_core::robot::MAX_CABLES] = [
     RGBColor(140, 86, 75),
     RGBColor(227, 119, 194),
     RGBColor(188, 189, 34),
+    RGBColor(23, 190, 207),
+    RGBColor(174, 199, 232),
+    RGBColor(255, 187, 120),
+    RGBColor(152, 223, 138),
 ];
 /// Colours of the x, y, z components.
 const AXIS_COLORS: [RGBColor; 3] = [

@@ -169,7 +169,7 @@ pub fn robot_line(spec: &Spec) -> String {
     let r = &spec.robot;
     let redundancy = r.cables.len() - r.kind.dof();
     let distribution = if redundancy > 0 {
-        format!("; {redundancy} redundant, max-margin tensions")
+        format!("; {redundancy} redundant, tensions closest to mid-range")
     } else {
         String::new()
     };

@@ -122,8 +122,9 @@ pub(crate) struct RawPreset {
 }
 
 /// A robot described in full: at least as many cables as degrees of freedom
-/// (3, 3, 6) and at most 8; more cables than degrees of freedom make it
-/// redundantly actuated (tensions from the max-margin distribution).
+/// (3, 3, 6) and at most 12; more cables than degrees of freedom make it
+/// redundantly actuated (tensions from the continuous distribution closest
+/// to the middle of each cable's range).
 #[derive(Debug, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
 #[schemars(rename = "CustomRobot")]
@@ -131,8 +132,8 @@ pub(crate) struct RawRobot {
     platform: RawPlatform,
     /// One entry per cable, numbered from 1: at least one per degree of
     /// freedom (3 for point masses and planar platforms, 6 for rigid ones),
-    /// at most 8.
-    #[schemars(length(min = 3, max = 8))]
+    /// at most 12.
+    #[schemars(length(min = 3, max = 12))]
     cables: Vec<RawCable>,
     /// Largest admissible cable tension [N] (default unlimited).
     #[serde(default)]
@@ -1504,7 +1505,7 @@ fn point_to_point(
 /// Validate a parsed spec.
 pub fn validate(v: &Value) -> Result<Spec, SpecError> {
     let raw: RawSpec = from_value(v, "")?;
-    let (robot_name, robot, winches) = robot(&raw.robot)?;
+    let (robot_name, mut robot, winches) = robot(&raw.robot)?;
     let sample_rate_hz = raw
         .sample_rate_hz
         .map(|r| positive("sample_rate_hz", r, "Hz"))
@@ -1521,9 +1522,13 @@ pub fn validate(v: &Value) -> Result<Spec, SpecError> {
     if min_tension_n < 0.0 {
         return err("min_tension_n", "must be at least 0 N (cables cannot push)");
     }
-    if min_tension_n >= robot.max_tension_n {
-        return err("min_tension_n", "must be below the robot's `max_tension_n`");
+    if (0..robot.cables.len()).any(|j| min_tension_n >= robot.tension_limit_n(j)) {
+        return err(
+            "min_tension_n",
+            "must be below the robot's `max_tension_n` and every winch's `max_tension_n`",
+        );
     }
+    robot.min_tension_n = min_tension_n;
     let ttype = raw.trajectory.get("type").and_then(Value::as_str);
     let trajectory = match ttype {
         Some("periodic") => {
@@ -1614,15 +1619,15 @@ mod tests {
 
     #[test]
     fn redundant_cable_counts_are_accepted_within_limits() {
-        for n in [3, 4, 8] {
+        for n in [3, 4, 8, 12] {
             assert_eq!(check(point_mass_with(n)).unwrap().robot.cables.len(), n);
         }
         let e = check(point_mass_with(2)).unwrap_err();
         assert_eq!(e.path, "robot.cables");
         assert!(e.message.contains("at least 3"), "{e}");
-        let e = check(point_mass_with(9)).unwrap_err();
+        let e = check(point_mass_with(13)).unwrap_err();
         assert_eq!(e.path, "robot.cables");
-        assert!(e.message.contains("at most 8"), "{e}");
+        assert!(e.message.contains("at most 12"), "{e}");
         // A rigid platform needs six.
         let mut v = point_mass_with(5);
         v["robot"]["platform"] =

@@ -179,12 +179,12 @@ mod schema {
         }
     }
 
-    /// Redundant robots: 4 and 8 cables pass the schema and `validate`; 9
-    /// fail both, at `robot.cables`.
+    /// Redundant robots: 4, 8 and 12 cables pass the schema and `validate`;
+    /// 13 fail both, at `robot.cables`.
     #[test]
     fn cable_counts_agree_with_validate() {
         let v = validator();
-        for (n, ok) in [(4usize, true), (8, true), (9, false)] {
+        for (n, ok) in [(4usize, true), (8, true), (12, true), (13, false)] {
             let cables: Vec<Value> = (0..n)
                 .map(|j| {
                     let a = std::f64::consts::TAU * j as f64 / n as f64;

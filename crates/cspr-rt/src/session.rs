@@ -122,13 +122,15 @@ pub fn from_doc(
     if !doc.verification.verified {
         return Err(Refusal::NotVerified.into());
     }
-    let (robot, winches) = match robot {
+    let (mut robot, winches) = match robot {
         Some(r) => r,
         None => (
             doc.robot.to_robot().map_err(input("at `robot`"))?,
             doc.robot.winch_models(),
         ),
     };
+    // The distribution's lower limit is the plan's (what it was verified with).
+    robot.min_tension_n = doc.min_tension_n;
     let n = robot.cables.len();
     if n != doc.robot.cables.len() {
         return Err(SessionError::Input(format!(

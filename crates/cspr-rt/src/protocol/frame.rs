@@ -21,8 +21,8 @@ pub mod kind {
     pub const STATUS: u8 = 0x81;
 }
 
-/// Largest raw message (an 8-winch setpoint, [`MAX_CABLES`] = 8:
-/// 2 + 4 + 8 + 2 + 8·8 + 2 = 82 bytes; 84 on the wire).
+/// Largest raw message (a 12-winch setpoint, [`MAX_CABLES`] = 12:
+/// 2 + 4 + 8 + 2 + 12·8 + 2 = 114 bytes).
 pub const MAX_RAW: usize = 2 + 4 + 8 + 2 + MAX_CABLES * 8 + 2;
 /// Largest frame on the wire (COBS + delimiter).
 pub const MAX_FRAME: usize = cobs::max_encoded_len(MAX_RAW) + 1;
