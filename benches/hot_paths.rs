@@ -1,7 +1,9 @@
 //! Hot paths of planning: one sample (evaluate + inverse kinematics +
 //! inverse dynamics) for the 3-DOF and 6-DOF prototypes and for redundant
-//! robots (4-cable point mass, 8-cable rigid platform: the max-margin LP),
-//! and whole trajectory verification at 1 kHz.
+//! robots (4-cable point mass, 8-cable rigid platform: the continuous
+//! tension distribution), and whole trajectory verification at 1 kHz,
+//! including the shipped `examples/8cable-rigid-ellipse.json` (its tension
+//! plateaus once made the extremum scan refine every interval).
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use cspr_core::dynamics::inverse_dynamics;
@@ -75,6 +77,24 @@ fn per_sample(c: &mut Criterion) {
     g.finish();
 }
 
+/// The shipped 8-cable example as `cspr plan` verifies it: its robot, its
+/// planned trajectory and its options.
+fn example_8cable() -> (Robot, Box<dyn Trajectory>, VerifyOptions) {
+    let path = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/examples/8cable-rigid-ellipse.json"
+    );
+    let v: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap();
+    let spec = cspr_plan::spec::validate(&v).unwrap();
+    let planned = cspr_plan::plan(&spec, "8cable-rigid-ellipse.json").unwrap();
+    let opts = VerifyOptions {
+        sample_rate_hz: spec.sample_rate_hz,
+        min_tension_n: spec.min_tension_n,
+    };
+    (spec.robot, planned.plan.trajectory.build(), opts)
+}
+
 fn whole_trajectory(c: &mut Criterion) {
     let mut g = c.benchmark_group("verify");
     g.sample_size(20);
@@ -87,6 +107,10 @@ fn whole_trajectory(c: &mut Criterion) {
             b.iter(|| black_box(verify(&robot, &traj, &opts, |_| {}).feasible))
         });
     }
+    let (robot, traj, opts) = example_8cable();
+    g.bench_function("1kHz/8cable-example", |b| {
+        b.iter(|| black_box(verify(&robot, traj.as_ref(), &opts, |_| {}).feasible))
+    });
     g.finish();
 }
 

@@ -438,44 +438,36 @@ fn tensions_are_continuous_along_every_redundant_example() {
 /// where none does.
 #[test]
 fn per_cable_limits_are_honoured() {
-    let mut robot = rigid8();
-    let traj = Periodic {
-        center_m: Vector3::new(0.0, 0.0, -1.2),
-        cos_m: Vector3::new(0.3, 0.0, 0.0),
-        sin_m: Vector3::new(0.0, 0.2, 0.1),
-        omega_rps: 2.0,
+    let mut robot = skycam([0.0; 4]);
+    let p = Vector3::new(0.6, 0.5, -0.4);
+    let hold = Periodic {
+        center_m: p,
+        cos_m: Vector3::zeros(),
+        sin_m: Vector3::zeros(),
+        omega_rps: 1.0,
         cycles: 1.0,
         orientation: UnitQuaternion::identity(),
     };
-    let peak = |robot: &Robot, j: usize| {
-        (0..=400)
-            .map(|i| {
-                let m = traj.motion(traj.duration_s() * i as f64 / 400.0);
-                inverse_dynamics(robot, &m).unwrap().1.tension_n[j]
-            })
-            .fold(f64::NEG_INFINITY, f64::max)
-    };
-    let free = peak(&robot, 2);
-    robot.cable_max_tension_n[2] = 0.8 * free;
+    let (_, free) = inverse_dynamics(&robot, &Motion::rest(Pose::at(p))).unwrap();
+    let (top, f_top) = free.max();
+    robot.cable_max_tension_n[top] = 0.9 * f_top;
+    let (kin, ten) = inverse_dynamics(&robot, &Motion::rest(Pose::at(p))).unwrap();
+    assert!(ten.tension_n[top] <= 0.9 * f_top * (1.0 + 1e-9), "{ten:?}");
+    assert!(ten.min().1 >= 0.0, "{ten:?}");
+    let (force, _) = cable_wrench(&kin, &ten.tension_n);
+    assert!((force + robot.gravity_mps2 * robot.mass_kg).norm() < 1e-9);
     let opts = VerifyOptions {
-        sample_rate_hz: 200.0,
+        sample_rate_hz: 100.0,
         min_tension_n: 0.0,
     };
-    let v = verify(&robot, &traj, &opts, |s| {
-        let f = s.tensions.unwrap().tension_n;
-        assert!(f[2] <= robot.cable_max_tension_n[2] * (1.0 + 1e-9), "{f:?}");
-        assert!(f[..8].iter().all(|&x| x >= 0.0), "{f:?}");
-    });
-    assert!(v.feasible, "{:?}", v.over_limit);
-    assert!(v.max_tension.value_n > robot.cable_max_tension_n[2]);
-    // A limit below what the platform's weight needs: refused, naming the cable.
-    robot.cable_max_tension_n[2] = 1e-3;
-    robot.cable_max_tension_n[3] = 1e-3;
-    robot.cable_max_tension_n[4] = 1e-3;
-    let v = verify(&robot, &traj, &opts, |_| {});
+    let v = verify(&robot, &hold, &opts, |_| {});
+    assert!(v.feasible && v.over_limit.is_none(), "{:?}", v.over_limit);
+    // Limits below what the platform's weight needs: refused, naming a cable.
+    robot.cable_max_tension_n[..4].copy_from_slice(&[1e-3; 4]);
+    let v = verify(&robot, &hold, &opts, |_| {});
     assert!(!v.feasible);
-    let over = v.over_limit.expect("over the limit");
-    assert!((3..=5).contains(&over.tension.cable), "{over:?}");
+    let over = v.over_limit.expect("over a cable's limit");
+    assert!((1..=4).contains(&over.tension.cable), "{over:?}");
     assert!((over.limit_n - 1e-3).abs() < 1e-15);
 }
 

@@ -78,11 +78,16 @@ fn every_example_plans_feasibly_with_documented_outputs() {
                 "tension_n lacks {key}"
             );
         }
+        // Fully constrained frames (`*-frame.json`: anchors above and below
+        // the platform) hold every pose inside the frame at rest: there is
+        // no outside to leave.
+        let frame = ex.to_string_lossy().ends_with("-frame.json");
         assert!(
-            report["static_workspace"]["fraction_outside"]
-                .as_f64()
-                .unwrap()
-                > 0.0,
+            frame
+                || report["static_workspace"]["fraction_outside"]
+                    .as_f64()
+                    .unwrap()
+                    > 0.0,
             "{}: example never leaves the static workspace",
             ex.display()
         );

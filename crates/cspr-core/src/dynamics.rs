@@ -330,14 +330,27 @@ pub fn holds_statically(
         Ok(t) if kin.n == robot.kind.dof() || min_tension_n <= robot.min_tension_n => {
             crate::robot::within_lower(t.min().1, min_tension_n)
         }
-        Ok(t) => {
-            let sys = wrench_system(robot, kin, &required_wrench(robot, &rest));
-            let (upper, _) = tension_range(robot);
-            tension_distribution::max_margin(&sys, &upper)
-                .is_some_and(|f| (0..t.n).all(|j| crate::robot::within_lower(f[j], min_tension_n)))
-        }
+        Ok(_) => static_margin_n(robot, kin, pose)
+            .is_some_and(|t| crate::robot::within_lower(t, min_tension_n)),
         Err(_) => false,
     }
+}
+
+/// The largest smallest tension any distribution holding `pose` at rest
+/// can have within the upper limits (the max-margin LP; the square
+/// solution's smallest tension when `n = m`). `None` if singular.
+pub fn static_margin_n(robot: &Robot, kin: &CableKinematics, pose: &Pose) -> Option<f64> {
+    let rest = Motion::rest(*pose);
+    if kin.n == robot.kind.dof() {
+        return tensions(robot, kin, &rest).ok().map(|t| t.min().1);
+    }
+    let sys = wrench_system(robot, kin, &required_wrench(robot, &rest));
+    if !(tension_distribution::pivot_ratio(&sys) >= SINGULAR_PIVOT_RATIO) {
+        return None;
+    }
+    let (upper, _) = tension_range(robot);
+    let f = tension_distribution::max_margin(&sys, &upper)?;
+    Some(f[..kin.n].iter().copied().fold(f64::INFINITY, f64::min))
 }
 
 /// The wrench `[Σ f_j(−e_j); Σ Qa_j × (−f_j e_j)]` that tensions `f` apply

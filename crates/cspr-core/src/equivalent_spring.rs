@@ -11,17 +11,22 @@
 //!
 //! Redundant robots (more cables than degrees of freedom, beyond the
 //! thesis): the equilibrium stiffnesses are not unique. cspr takes those of
-//! the max-margin distribution ([`crate::tension_distribution`]) at the
+//! the continuous distribution ([`crate::tension_distribution`]) at the
 //! pose. With all anchors in one plane `z = 0` every equilibrium
 //! distribution has `K = −m g / z_s` (the vertical balance), so
-//! `ω_n² = −g/z_s` whatever the choice; with anchors at different heights
-//! `K`, hence `ω_n`, depends on it. The thesis' argument holds for the chosen
-//! distribution unchanged: constant springs `k_j > 0` with `Σ k_j Q a_j = 0`
-//! reproduce the natural motion with tensions `k_j ρ_j(t) > 0`, and the
-//! max-margin tensions used along the motion are never below those; so
-//! [`EquivalentSprings::is_linear`] is evaluated on the chosen `k_j`.
+//! `ω_n² = −g/z_s` whatever the choice; with anchors at different heights,
+//! and in fully constrained frames (cables that pretension each other),
+//! `K`, hence `ω_n`, depends on it. The thesis' argument (Eqs. 2.7–2.13,
+//! 4.24–4.31) holds for the chosen distribution unchanged: constant springs
+//! `k_j > 0` with `Σ k_j Q a_j = 0` reproduce the natural motion with
+//! tensions `k_j ρ_j(t) > 0`, so a distribution with positive tensions
+//! exists along it, and the continuous one (in its range wherever one
+//! exists) is then never below a lower limit of 0 N; so
+//! [`EquivalentSprings::is_linear`] is evaluated on the chosen `k_j`. The
+//! guarantee says nothing about a positive lower limit or binding upper
+//! limits (the verification does).
 
-use crate::dynamics::{Singular, static_tensions};
+use crate::dynamics::{Singular, static_margin_n, static_tensions};
 use crate::motion::Pose;
 use crate::robot::{MAX_CABLES, Robot};
 use nalgebra::Vector3;
@@ -71,8 +76,22 @@ pub enum EquilibriumError {
 }
 
 /// Equivalent springs holding the platform at rest at `pose`.
+///
+/// A redundant robot's distribution may hold a cable at its lower limit
+/// (0 N by default) where distributions with every tension positive exist
+/// (the max-margin margin `t* > 0`): the springs then come from the
+/// distribution with the lower limit raised to `t*/2`, so every `k_j > 0`.
 pub fn at_equilibrium(robot: &Robot, pose: &Pose) -> Result<EquivalentSprings, EquilibriumError> {
-    let (kin, t) = static_tensions(robot, pose)?;
+    let (kin, mut t) = static_tensions(robot, pose)?;
+    if !(t.min().1 > 0.0)
+        && t.n > robot.kind.dof()
+        && let Some(margin) = static_margin_n(robot, &kin, pose)
+        && margin > 0.0
+    {
+        let mut raised = robot.clone();
+        raised.min_tension_n = robot.min_tension_n.max(0.5 * margin);
+        t = static_tensions(&raised, pose)?.1;
+    }
     let (j, fmin) = t.min();
     if !(fmin > 0.0) {
         return Err(EquilibriumError::Slack {

@@ -9,7 +9,7 @@
 //! | cable vectors, lengths, rates | [`kinematics`] | Eqs. 2.5, 4.1 |
 //! | pose from cable lengths | [`forward_kinematics`] | Eqs. 2.5, 4.1 (inverted) |
 //! | inverse dynamics `M k = γ` | [`dynamics`] | Eqs. 2.5, 3.4–3.7, 4.2–4.8 |
-//! | tension distribution of redundant robots (n > m, max-margin LP) | [`tension_distribution`] | beyond the thesis |
+//! | tension distribution of redundant robots (n > m: existence by the max-margin LP, the continuous distribution closest to mid-range by a QP) | [`tension_distribution`] | beyond the thesis |
 //! | equivalent springs, ω_n | [`equivalent_spring`] | Eqs. 2.7–2.17, 4.22–4.31 |
 //! | unit quaternions, modified SLERP, ω = 2Eᵀq̇ | [`quat`] | Eqs. 6.9–6.22, 6.37–6.40, 6.45 |
 //! | basis motions s₁, s₂, recursion | [`basis`] | Eqs. 5.9–5.22, Table 5.1 |

@@ -2,7 +2,9 @@
 //! cable in tension (Sec. 2.3.2: the region where all equivalent stiffnesses
 //! `k_j > 0`, Riechel and Ebert-Uphoff 2004). Used to draw the workspace
 //! that dynamic trajectories leave. For a redundant robot a pose holds when
-//! some distribution does (the max-margin one of [`crate::dynamics::tensions`]).
+//! some distribution does (exactly: [`crate::dynamics::holds_statically`]).
+//! A fully constrained frame may hold every pose inside it: its static
+//! workspace then has no "outside" to leave.
 //!
 //! The region is traced on a plane by rays from an interior point, each ray
 //! cut at the boundary by bisection on [`is_statically_feasible`]. This is

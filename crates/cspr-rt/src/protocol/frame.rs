@@ -292,11 +292,11 @@ mod tests {
     }
 
     #[test]
-    fn eight_cable_setpoint_fits() {
-        assert_eq!((MAX_RAW, MAX_FRAME), (82, 84));
-        let f = frame(&Message::Setpoint(setpoint(8, 7, i32::MAX)));
+    fn twelve_cable_setpoint_fits() {
+        assert_eq!((MAX_RAW, MAX_FRAME), (114, 116));
+        let f = frame(&Message::Setpoint(setpoint(12, 7, i32::MAX)));
         assert!(f.len() <= MAX_FRAME);
-        assert!(matches!(decode(&f[..f.len() - 1]), Ok(Message::Setpoint(sp)) if sp.n == 8));
+        assert!(matches!(decode(&f[..f.len() - 1]), Ok(Message::Setpoint(sp)) if sp.n == 12));
         assert_eq!(*f.last().unwrap(), 0);
         assert!(!f[..f.len() - 1].contains(&0));
     }
