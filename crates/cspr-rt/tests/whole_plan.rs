@@ -148,6 +148,7 @@ macro_rules! examples {
 }
 
 examples! {
+    segesta_frame_10cable => "10cable-segesta-frame.json",
     circle_winches_3dof => "3dof-circle-winches.json",
     elevated_ellipse_3dof => "3dof-elevated-ellipse.json",
     horizontal_circle_3dof => "3dof-horizontal-circle.json",
@@ -162,6 +163,8 @@ examples! {
     constant_orientation_ellipse_6dof => "6dof-constant-orientation-ellipse.json",
     sequence_6dof => "6dof-sequence.json",
     tilt_combined_6dof => "6dof-tilt-combined.json",
+    robocrane_ellipse_6cable => "6cable-robocrane-ellipse.json",
+    ipanema_frame_8cable => "8cable-ipanema-frame.json",
     rigid_ellipse_8cable => "8cable-rigid-ellipse.json",
     planar_circle_rotation => "planar-circle-rotation.json",
     planar_horizontal_rotation => "planar-horizontal-rotation.json",
