@@ -180,6 +180,15 @@ struct RawWinch {
     /// Largest tension the winch holds [N] (default unlimited).
     #[serde(default)]
     max_tension_n: Option<f64>,
+    /// Following-error window: the largest |reported − commanded| cable
+    /// length tolerated [m] (default 0.02; `cspr run --following-window-mm`
+    /// overrides it).
+    #[serde(default)]
+    following_window_m: Option<f64>,
+    /// How long the following window may be exceeded before the run stops
+    /// on a fault [s] (default 0.05; `cspr run --following-time-ms`).
+    #[serde(default)]
+    following_time_s: Option<f64>,
 }
 
 /// The moving platform.
@@ -893,6 +902,20 @@ fn winch(raw: &RawWinch, path: &str) -> Result<WinchModel, SpecError> {
         max_speed_mps: limit("max_speed_mps", raw.max_speed_mps, "m/s")?,
         max_accel_mps2: limit("max_accel_mps2", raw.max_accel_mps2, "m/s²")?,
         max_tension_n: limit("max_tension_n", raw.max_tension_n, "newtons")?,
+        following_window_m: match raw.following_window_m {
+            Some(w) => positive(&join(path, "following_window_m"), w, "metres")?,
+            None => cspr_core::winch::DEFAULT_FOLLOWING_WINDOW_M,
+        },
+        following_time_s: match raw.following_time_s {
+            Some(t) if (0.0..=10.0).contains(&t) => t,
+            Some(t) => {
+                return err(
+                    join(path, "following_time_s"),
+                    format!("must be a time from 0 to 10 s, got {t}"),
+                );
+            }
+            None => cspr_core::winch::DEFAULT_FOLLOWING_TIME_S,
+        },
     })
 }
 
@@ -1676,5 +1699,34 @@ mod tests {
             check(with_winches(json!([both, w, w]))).unwrap_err().path,
             "robot.winches[0]"
         );
+    }
+
+    #[test]
+    fn following_window_has_defaults_and_a_range() {
+        let w = json!({"metres_per_count": 1e-5, "home_length_m": 1.5});
+        let s = check(with_winches(json!([w, w, w]))).unwrap();
+        let w0 = s.winches.unwrap()[0];
+        assert_eq!(
+            w0.following_window_m,
+            cspr_core::winch::DEFAULT_FOLLOWING_WINDOW_M
+        );
+        assert_eq!(
+            w0.following_time_s,
+            cspr_core::winch::DEFAULT_FOLLOWING_TIME_S
+        );
+        let mut own = w.clone();
+        own["following_window_m"] = json!(0.005);
+        own["following_time_s"] = json!(0.0);
+        let s = check(with_winches(json!([w, own, w]))).unwrap();
+        let w1 = s.winches.unwrap()[1];
+        assert_eq!((w1.following_window_m, w1.following_time_s), (0.005, 0.0));
+        for (field, v) in [("following_window_m", 0.0), ("following_time_s", 11.0)] {
+            let mut bad = w.clone();
+            bad[field] = json!(v);
+            assert_eq!(
+                check(with_winches(json!([w, w, bad]))).unwrap_err().path,
+                format!("robot.winches[2].{field}")
+            );
+        }
     }
 }

@@ -254,23 +254,23 @@ fn a_plan_runs_to_its_end_on_factory_drives() {
             max_misses: 64,
             miss_window_s: 1e-6,
             ack_timeout_s: 5.0,
+            ..RunConfig::default()
         },
         log: None,
         assume_at_start: false,
         start_tolerance_m: 0.002,
         move_to_start: None,
         stops: StopOptions::default(),
+        following_window_m: None,
+        following_time_s: None,
         realtime: None,
         canopen: None,
         quiet: true,
     };
     let report = session::run(&args).expect("runs");
-    assert_eq!(
-        report.outcome,
-        Outcome::Completed,
-        "{}",
-        report.outcome.describe()
-    );
+    assert_eq!(report.outcome, Outcome::Completed, "{}", report.describe());
+    // Rest confirmed from the drives' position actual values.
+    assert_eq!(report.exit_code(), 0, "{}", report.describe());
     // Every tick was acknowledged by every drive's TPDO (the peer's own
     // record may miss the last frames: its pty drops what it has not read
     // when the host hangs up, which a loaded machine can delay).
