@@ -98,6 +98,9 @@ impl Outcome {
 }
 
 /// Whether the drives confirmed rest after the motion ended.
+// One value per run, after the loop: its size (per-winch state for up to
+// `MAX_CABLES` = 12 winches) costs nothing, and `Copy` keeps it plain.
+#[allow(clippy::large_enum_variant)]
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum Rest {
     /// Every drive reported rest `wait_s` after the motion ended.
