@@ -13,6 +13,9 @@
 //!   closed;
 //! - slcan, drives pre-configured the way docs/protocol.md used to ask
 //!   (TPDO1 on every SYNC, heartbeat 50 ms, switching at once): same.
+//! - serial, misbehaving winch: HELLO "not ready" refused (exit 3); a wrong
+//!   acknowledgement (protocol error, logged) stops the robot, rest not
+//!   confirmed (exit 6); a silent stall is a following error (exit 6).
 //!
 //! Today the start from rest replaces the plan's first seconds (issue 9), so
 //! the alignment asserts a majority of the samples, not all of them.
@@ -357,4 +360,104 @@ fn slcan_drives_configured_as_the_old_doc_asked() {
         assert_eq!(d.state(), peers::cia402::State::OperationEnabled);
     }
     assert_targets_follow_the_plan(&st, &s, &w, "pre-configured");
+}
+
+/// Strict replies and rest confirmation against the independent serial
+/// winch: a winch that answers HELLO "not ready" is refused before moving
+/// (exit 3); a STATUS acknowledging `seq − 1` with the `t_us` of `seq` is a
+/// protocol error, rejected and logged; when it persists the robot stops and,
+/// with no valid reply, rest cannot be confirmed (exit 6); a winch that
+/// stalls silently is a following error and an alarm naming it (exit 6).
+#[test]
+fn serial_peer_not_ready_wrong_ack_and_stall_end_in_their_exit_status() {
+    use peers::serial_winch::{Hello, Trigger};
+    let spec = example("3dof-circle-winches");
+    let dir = tempfile::tempdir().unwrap();
+    let plan = plan(&spec, dir.path());
+    let start = rest_counts(&winches(&spec), [0.0, 0.0, -1.2]);
+    let log = dir.path().join("run.mcap");
+    let events = || -> Vec<Value> {
+        cspr_rt::log::read_log(&log)
+            .unwrap()
+            .into_iter()
+            .filter(|(t, _)| t == "/cspr/events")
+            .map(|(_, v)| v)
+            .collect()
+    };
+    let session = |o: SerialWinchOptions, rate: &str, extra: &[&str]| {
+        let mut peer = peers::serial_winch::start(SerialWinchOptions {
+            initial_counts: start.clone(),
+            ..o
+        });
+        let mut args = vec!["--log", log.to_str().unwrap()];
+        args.extend_from_slice(extra);
+        let out = run(&plan, &format!("serial:{}", peer.path()), rate, &args);
+        peer.stop();
+        out
+    };
+
+    let out = session(
+        SerialWinchOptions {
+            hello: Hello::NotReady,
+            ..Default::default()
+        },
+        "500",
+        &[],
+    );
+    assert_eq!(out.status.code(), Some(3), "{}", text(&out));
+    assert!(
+        text(&out).contains("answered HELLO with fault bits 0x20"),
+        "{}",
+        text(&out)
+    );
+
+    let out = session(
+        SerialWinchOptions {
+            wrong_ack: Some(Trigger::AfterSetpoints(300)),
+            ..Default::default()
+        },
+        // (`run` gives --ack-timeout-ms 5000: the stop comes 5 s later.)
+        "500",
+        &[],
+    );
+    let t = text(&out);
+    assert_eq!(out.status.code(), Some(6), "{t}");
+    assert!(
+        t.contains("replies rejected, the last a STATUS acknowledging setpoint"),
+        "{t}"
+    );
+    let ev = events();
+    let bad = ev
+        .iter()
+        .find(|e| e["event"] == "bad_replies")
+        .expect("logged");
+    assert!(
+        bad["error"]
+            .as_str()
+            .unwrap()
+            .contains("but it was sent with t_us"),
+        "{bad}"
+    );
+    assert!(ev.iter().any(|e| e["event"] == "rest_alarm"));
+
+    let out = session(
+        SerialWinchOptions {
+            stall: Some((1, Trigger::AfterSetpoints(1500))),
+            ..Default::default()
+        },
+        "500",
+        &[],
+    );
+    let t = text(&out);
+    assert_eq!(out.status.code(), Some(6), "{t}");
+    assert!(
+        t.contains("following error: winch 2") && t.contains("rest is NOT confirmed: winch 2 at "),
+        "{t}"
+    );
+    let ev = events();
+    assert!(
+        ev.iter()
+            .any(|e| e["event"] == "following_error" && e["winch"] == 2)
+    );
+    assert!(ev.iter().any(|e| e["event"] == "rest_alarm"));
 }

@@ -126,6 +126,13 @@ pub enum ReplyError {
         last_sent: u32,
         last_acked: u32,
     },
+    /// A STATUS acknowledging `ack_seq` whose `t_us` is not the one sent
+    /// with that setpoint.
+    Echo {
+        ack_seq: u32,
+        t_us: u64,
+        sent_us: u64,
+    },
     /// A message of this type, which the winches never send.
     Unexpected(u8),
 }
@@ -172,6 +179,14 @@ impl fmt::Display for ReplyError {
                     )
                 }
             }
+            ReplyError::Echo {
+                ack_seq,
+                t_us,
+                sent_us,
+            } => write!(
+                f,
+                "a STATUS acknowledging setpoint {ack_seq} with t_us {t_us}, but it was sent with t_us {sent_us}"
+            ),
             ReplyError::Unexpected(t) => {
                 write!(f, "a message of type {t:#04x}, which winches do not send")
             }

@@ -2,9 +2,9 @@
 //! serial line. One SETPOINT frame per tick; the winches answer each with
 //! a STATUS (acknowledged sequence, positions, fault bits).
 //!
-//! Replies are checked strictly: a STATUS for another winch count, or
+//! Replies are checked strictly: a STATUS for another winch count,
 //! acknowledging a setpoint never sent or older than one already
-//! acknowledged, is rejected like a frame failing its CRC (counted in
+//! acknowledged, or echoing another `t_us` than its setpoint's, is rejected like a frame failing its CRC (counted in
 //! [`Feedback::bad_replies`] with the reason in [`Feedback::last_error`]);
 //! when rejections persist no acknowledgement arrives and the supervisor
 //! stops the robot.
@@ -23,10 +23,20 @@ pub struct SerialTransport {
     n: usize,
     reader: FrameReader,
     last_seq: u32,
+    /// `t_us` of the last [`ECHOED`] setpoints sent, by sequence number.
+    sent_us: [u64; ECHOED],
 }
 
+/// Setpoints whose `t_us` echo is checked (older acknowledgements are not).
+const ECHOED: usize = 256;
+
 /// Take in one STATUS when it agrees with what was sent.
-fn apply(s: &Status, fb: &mut Feedback, last_sent: u32) -> Result<(), ReplyError> {
+fn apply(
+    s: &Status,
+    fb: &mut Feedback,
+    last_sent: u32,
+    sent_us: &[u64; ECHOED],
+) -> Result<(), ReplyError> {
     if s.n != fb.n {
         return Err(ReplyError::WinchCount {
             got: s.n,
@@ -38,6 +48,19 @@ fn apply(s: &Status, fb: &mut Feedback, last_sent: u32) -> Result<(), ReplyError
             ack_seq: s.ack_seq,
             last_sent,
             last_acked: fb.ack_seq,
+        });
+    }
+    let sent = if s.ack_seq == 0 {
+        0
+    } else {
+        sent_us[s.ack_seq as usize % ECHOED]
+    };
+    // (HELLO's answer, `ack_seq` 0, carries no setpoint's time.)
+    if s.ack_seq > 0 && last_sent - s.ack_seq < ECHOED as u32 && s.t_us != sent {
+        return Err(ReplyError::Echo {
+            ack_seq: s.ack_seq,
+            t_us: s.t_us,
+            sent_us: sent,
         });
     }
     let n = s.n as usize;
@@ -56,6 +79,7 @@ impl SerialTransport {
             n,
             reader: FrameReader::default(),
             last_seq: 0,
+            sent_us: [0; ECHOED],
         })
     }
 
@@ -63,6 +87,7 @@ impl SerialTransport {
     fn read_into(&mut self, fb: &mut Feedback) -> Result<usize, LinkError> {
         let mut buf = [0u8; 512];
         let last_sent = self.last_seq;
+        let sent_us = &self.sent_us;
         let mut total = 0;
         loop {
             let got = self.port.recv(&mut buf)?;
@@ -72,7 +97,7 @@ impl SerialTransport {
             total += got;
             self.reader.push(&buf[..got], |m| {
                 let r = match m {
-                    Ok(Message::Status(s)) => apply(&s, fb, last_sent),
+                    Ok(Message::Status(s)) => apply(&s, fb, last_sent, sent_us),
                     Ok(Message::Setpoint(_)) => Err(ReplyError::Unexpected(frame::kind::SETPOINT)),
                     Ok(Message::Hello { .. }) => Err(ReplyError::Unexpected(frame::kind::HELLO)),
                     Ok(Message::Bye { .. }) => Err(ReplyError::Unexpected(frame::kind::BYE)),
@@ -145,6 +170,14 @@ impl Transport for SerialTransport {
                 .map_err(|e| StartError(format!("{}: {e}", self.path)))?;
             first_error = first_error.or(fb.last_error);
             if fb.replies > 0 {
+                if let Some((winch, bits)) = fb.first_fault() {
+                    return Err(StartError(format!(
+                        "winch {winch} on {} answered HELLO with fault bits {bits:#04x} \
+                         (0x01 drive fault, 0x20 not ready; docs/protocol.md): clear the fault \
+                         and enable the winches before running",
+                        self.path
+                    )));
+                }
                 return Ok(Some(fb.position));
             }
             std::thread::sleep(Duration::from_millis(2));
@@ -163,6 +196,7 @@ impl Transport for SerialTransport {
         let mut out = [0u8; MAX_FRAME];
         let len = frame::encode(&Message::Setpoint(*sp), &mut out);
         self.last_seq = sp.seq;
+        self.sent_us[sp.seq as usize % ECHOED] = sp.t_us;
         self.port.send(&out[..len])
     }
 
