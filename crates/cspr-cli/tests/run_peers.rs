@@ -16,6 +16,7 @@
 //! - serial, misbehaving winch: HELLO "not ready" refused (exit 3); a wrong
 //!   acknowledgement (protocol error, logged) stops the robot, rest not
 //!   confirmed (exit 6); a silent stall is a following error (exit 6).
+//! - slcan, a drive faulting mid-run: stop, alarm naming it (exit 6).
 //!
 //! Today the start from rest replaces the plan's first seconds (issue 9), so
 //! the alignment asserts a majority of the samples, not all of them.
@@ -460,4 +461,27 @@ fn serial_peer_not_ready_wrong_ack_and_stall_end_in_their_exit_status() {
             .any(|e| e["event"] == "following_error" && e["winch"] == 2)
     );
     assert!(ev.iter().any(|e| e["event"] == "rest_alarm"));
+}
+
+/// A CiA 402 drive (from factory settings) that faults mid-run: the others
+/// are stopped by the stop trajectory; the faulted drive does not follow,
+/// so rest is not confirmed and the alarm names it (exit 6).
+#[test]
+fn slcan_drive_fault_mid_run_is_an_alarm_naming_the_drive() {
+    let BusSession { out, .. } = bus_session(
+        "3dof-circle-winches",
+        |node| DriveOptions {
+            node,
+            fault: (node == 2).then_some(peers::cia402::AfterSyncs(1500)),
+            ..Default::default()
+        },
+        &[],
+    );
+    let t = text(&out);
+    assert_eq!(out.status.code(), Some(6), "{t}");
+    assert!(t.contains("winch 2 reported a fault"), "{t}");
+    assert!(
+        t.contains("rest is NOT confirmed: winch 2 reports a fault"),
+        "{t}"
+    );
 }
