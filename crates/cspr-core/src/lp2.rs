@@ -22,7 +22,7 @@ pub struct HalfPlane {
 }
 
 /// Largest number of half-planes of one programme.
-pub const MAX_ROWS: usize = 96;
+pub const MAX_ROWS: usize = 128;
 
 /// Feasibility slack of a normalised row (`|(a, b)| = 1`), relative to
 /// `1 + |c|`.
