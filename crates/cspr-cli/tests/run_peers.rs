@@ -87,15 +87,39 @@ fn samples(dir: &Path) -> Samples {
 /// Counts at the run's rest pose. docs/protocol.md only says "the plan's
 /// start pose"; the run starts from rest at the periodic motion's centre
 /// (README, "a verified start from rest"), not at trajectory.csv's first
-/// sample. Point mass of the laval-3dof preset: ρ_j = |p − b_j|.
-fn rest_counts(w: &[Winch], center: [f64; 3]) -> Vec<i32> {
-    let robot = cspr_core::robot::Robot::laval_3dof();
-    let p = nalgebra::Vector3::from(center);
-    robot
-        .cables
+/// sample. Point mass: ρ_j = |p − b_j| (the laval-3dof preset's anchors, or
+/// the spec's `cables[j].base`).
+fn rest_counts(spec: &Path, w: &[Winch]) -> Vec<i32> {
+    let v: Value = serde_json::from_str(&std::fs::read_to_string(spec).unwrap()).unwrap();
+    let c = &v["trajectory"]["center"];
+    let p = nalgebra::Vector3::new(
+        c[0].as_f64().unwrap(),
+        c[1].as_f64().unwrap(),
+        c[2].as_f64().unwrap(),
+    );
+    let bases: Vec<nalgebra::Vector3<f64>> = match v["robot"]["cables"].as_array() {
+        Some(cables) => cables
+            .iter()
+            .map(|c| {
+                nalgebra::Vector3::from_iterator(
+                    c["base"]
+                        .as_array()
+                        .unwrap()
+                        .iter()
+                        .map(|x| x.as_f64().unwrap()),
+                )
+            })
+            .collect(),
+        None => {
+            assert_eq!(v["robot"]["preset"], "laval-3dof");
+            let robot = cspr_core::robot::Robot::laval_3dof();
+            robot.cables.iter().map(|c| c.base_m - c.attach_m).collect()
+        }
+    };
+    bases
         .iter()
         .zip(w)
-        .map(|(c, w)| w.counts((p + c.attach_m - c.base_m).norm()).round() as i32)
+        .map(|(b, w)| w.counts((p - b).norm()).round() as i32)
         .collect()
 }
 
@@ -131,16 +155,25 @@ fn run(plan: &Path, transport: &str, rate: &str, extra: &[&str]) -> Output {
         .unwrap()
 }
 
-/// Align the commanded counts (one per tick, at the plan's sample rate)
-/// with the plan's samples: the tick offset at which most samples equal the
-/// plan's lengths to half a count, and how many do there.
+/// Align the commanded counts (one per tick at `rate_hz`) with the plan's
+/// samples taken at the same rate (every k-th row of trajectory.csv): the
+/// tick offset at which most samples equal the plan's lengths to half a
+/// count, how many do there, and how many samples there are.
 fn best_alignment(
     commanded: &[Vec<i32>],
     samples: &[(f64, Vec<f64>)],
     winches: &[Winch],
-) -> (usize, usize) {
+    rate_hz: f64,
+) -> (usize, usize, usize) {
+    let dt = samples[1].0 - samples[0].0;
+    let stride = (1.0 / (rate_hz * dt)).round() as usize;
+    assert!(
+        stride >= 1 && ((1.0 / rate_hz) - stride as f64 * dt).abs() < 1e-9,
+        "tick not on the sample grid"
+    );
     let want: Vec<Vec<f64>> = samples
         .iter()
+        .step_by(stride)
         .map(|(_, l)| {
             (0..winches.len())
                 .map(|j| winches[j].counts(l[j]))
@@ -158,7 +191,7 @@ fn best_alignment(
             best = (offset, matched);
         }
     }
-    best
+    (best.0, best.1, want.len())
 }
 
 #[test]
@@ -168,7 +201,7 @@ fn serial_normal_run_against_the_independent_winch() {
     let plan = plan(&spec, dir.path());
     let w = winches(&spec);
     let s = samples(dir.path());
-    let start = rest_counts(&w, [0.0, 0.0, -1.2]);
+    let start = rest_counts(&spec, &w);
     let mut peer = peers::serial_winch::start(SerialWinchOptions {
         initial_counts: start,
         ..Default::default()
@@ -195,16 +228,15 @@ fn serial_normal_run_against_the_independent_winch() {
         .iter()
         .map(|r| r.setpoint.positions.clone())
         .collect();
-    let (offset, matched) = best_alignment(&commanded, &s, &w);
+    let (offset, matched, total) = best_alignment(&commanded, &s, &w, 500.0);
     eprintln!(
-        "serial: {matched} of {} plan samples commanded to half a count (from tick {offset} of {})",
-        s.len(),
+        "serial: {matched} of {total} plan samples commanded to half a count (from tick {offset} of {})",
         commanded.len()
     );
     // Today the start from rest replaces the plan's first seconds (issue 9,
     // "does not run the plan it verified"): 61 % of the samples. The scale,
     // direction and home of every winch are right wherever the plan runs.
-    assert!(2 * matched > s.len(), "{matched} of {}", s.len());
+    assert!(2 * matched > total, "{matched} of {total}");
 }
 
 type Samples = Vec<(f64, Vec<f64>)>;
@@ -219,18 +251,22 @@ struct BusSession {
 
 /// Plan `spec`, start one drive per cable (`each(node)`, its start at the
 /// rest pose), run `cspr run` over slcan with `extra` flags.
-fn bus_session(spec: &str, each: impl Fn(u8) -> DriveOptions, extra: &[&str]) -> BusSession {
-    let spec = example(spec);
+fn bus_session(
+    spec: &Path,
+    rate: &str,
+    each: impl Fn(u8) -> DriveOptions,
+    extra: &[&str],
+) -> BusSession {
     let dir = tempfile::tempdir().unwrap();
     let plan = plan(&spec, dir.path());
     let w = winches(&spec);
     let samples = samples(dir.path());
-    let start = rest_counts(&w, [0.0, 0.0, -1.2]);
+    let start = rest_counts(&spec, &w);
     let mut bus = peers::slcan::start(BusOptions::drives(w.len() as u8, |node| DriveOptions {
         initial_position: start[node as usize - 1],
         ..each(node)
     }));
-    let out = run(&plan, &format!("slcan:{}", bus.path()), "500", extra);
+    let out = run(&plan, &format!("slcan:{}", bus.path()), rate, extra);
     bus.stop();
     BusSession {
         out,
@@ -248,7 +284,8 @@ fn slcan_drives_from_factory_settings_are_configured_and_run() {
         samples: s,
         winches: w,
     } = bus_session(
-        "3dof-circle-winches",
+        &example("3dof-circle-winches"),
+        "500",
         |node| DriveOptions {
             node,
             syncs_per_transition: 3,
@@ -292,7 +329,7 @@ fn slcan_drives_from_factory_settings_are_configured_and_run() {
         );
         assert_eq!(d.state(), peers::cia402::State::OperationEnabled);
     }
-    assert_targets_follow_the_plan(&st, &s, &w, "factory");
+    assert_targets_follow_the_plan(&st, &s, &w, 500.0, "factory");
     // The adapter was closed at the end.
     assert_eq!(st.record.commands.last().map(|c| c.1.as_str()), Some("C"));
 }
@@ -300,7 +337,13 @@ fn slcan_drives_from_factory_settings_are_configured_and_run() {
 /// One target per SYNC in *Operation enabled*, the same count on every
 /// node, equal to the plan's lengths (see [`best_alignment`]); each drive
 /// ends at its last target.
-fn assert_targets_follow_the_plan(st: &peers::slcan::Bus, s: &Samples, w: &[Winch], label: &str) {
+fn assert_targets_follow_the_plan(
+    st: &peers::slcan::Bus,
+    s: &Samples,
+    w: &[Winch],
+    rate_hz: f64,
+    label: &str,
+) {
     let targets: Vec<Vec<i32>> = st
         .drives
         .iter()
@@ -311,12 +354,11 @@ fn assert_targets_follow_the_plan(st: &peers::slcan::Bus, s: &Samples, w: &[Winc
     let commanded: Vec<Vec<i32>> = (0..n)
         .map(|k| targets.iter().map(|t| t[k]).collect())
         .collect();
-    let (offset, matched) = best_alignment(&commanded, s, w);
+    let (offset, matched, total) = best_alignment(&commanded, s, w, rate_hz);
     eprintln!(
-        "slcan ({label}): {matched} of {} plan samples to half a count (from SYNC {offset} of {n})",
-        s.len()
+        "slcan ({label}): {matched} of {total} plan samples to half a count (from SYNC {offset} of {n})"
     );
-    assert!(2 * matched > s.len(), "{matched} of {}", s.len());
+    assert!(2 * matched > total, "{matched} of {total}");
     for (d, t) in st.drives.iter().zip(&targets) {
         let end = *t.last().unwrap();
         assert!(
@@ -336,7 +378,8 @@ fn slcan_drives_configured_as_the_old_doc_asked() {
         samples: s,
         winches: w,
     } = bus_session(
-        "3dof-circle-winches",
+        &example("3dof-circle-winches"),
+        "500",
         |node| DriveOptions {
             node,
             factory: Factory::CsprDoc { heartbeat_ms: 50 },
@@ -356,5 +399,90 @@ fn slcan_drives_configured_as_the_old_doc_asked() {
         );
         assert_eq!(d.state(), peers::cia402::State::OperationEnabled);
     }
-    assert_targets_follow_the_plan(&st, &s, &w, "pre-configured");
+    assert_targets_follow_the_plan(&st, &s, &w, 500.0, "pre-configured");
+}
+
+/// An 8-cable point mass (the largest network: 8 nodes) on a small circle,
+/// with the 3-cable example's winch model.
+fn eight_cable_spec(dir: &Path) -> PathBuf {
+    let winch = serde_json::json!({"drum_radius_m": 0.05, "counts_per_rev": 4096, "gear_ratio": 10,
+        "direction": 1, "home_length_m": 2.0, "max_speed_mps": 3.0, "max_accel_mps2": 30.0});
+    let cables: Vec<Value> = (0..8)
+        .map(|j| {
+            let a = std::f64::consts::FRAC_PI_4 * f64::from(j);
+            serde_json::json!({"base": [a.cos(), a.sin(), 0.0]})
+        })
+        .collect();
+    let spec = serde_json::json!({
+        "robot": {"platform": {"type": "point_mass", "mass_kg": 1.0}, "cables": cables,
+                  "winches": vec![winch; 8]},
+        "trajectory": {"type": "periodic", "center": [0.0, 0.0, -1.2],
+                       "circle": {"radius_m": 0.3}, "cycles": 1},
+        "min_tension_n": 0.1});
+    let file = dir.join("eight.json");
+    std::fs::write(&file, spec.to_string()).unwrap();
+    file
+}
+
+/// The bus budget, measured on the bus by the peer (its own frame-bit
+/// count, CiA 301 frames with worst-case stuffing): eight factory drives at
+/// 250 Hz run, and what one tick put on the bus fits the budget the master
+/// claims (60 % of the cycle at 1 Mbit/s); the same network at 500 Hz
+/// would need more than that, and the master refuses it before moving.
+#[test]
+fn slcan_bus_budget_of_eight_drives_measured_on_the_bus() {
+    let dir = tempfile::tempdir().unwrap();
+    let spec = eight_cable_spec(dir.path());
+    let drive = |node| DriveOptions {
+        node,
+        syncs_per_transition: 2,
+        ..Default::default()
+    };
+    let BusSession {
+        out,
+        bus,
+        samples: s,
+        winches: w,
+    } = bus_session(&spec, "250", drive, &[]);
+    let st = bus.state();
+    assert_eq!(out.status.code(), Some(0), "{}", text(&out));
+    assert_targets_follow_the_plan(&st, &s, &w, 250.0, "8 drives, 250 Hz");
+    // Bits of every frame from the first enabled SYNC to the last, per SYNC.
+    let frames = &st.record.frames;
+    let first = st
+        .drives
+        .iter()
+        .map(|d| {
+            d.record
+                .states
+                .iter()
+                .find(|x| x.1 == peers::cia402::State::OperationEnabled)
+                .unwrap()
+                .0
+        })
+        .max()
+        .unwrap();
+    let run: Vec<_> = frames.iter().filter(|f| f.0 > first).collect();
+    let syncs = run
+        .iter()
+        .filter(|f| f.2.id == 0x80 && f.2.len == 0)
+        .count();
+    let bits: u32 = run.iter().map(|f| f.2.bits_worst_case()).sum();
+    let per_tick = f64::from(bits) / syncs as f64;
+    let load = |rate_hz: f64| per_tick * rate_hz / 1e6;
+    eprintln!(
+        "8 drives: {per_tick:.0} bits per tick: {:.0} % of 4 ms, {:.0} % of 2 ms",
+        100.0 * load(250.0),
+        100.0 * load(500.0)
+    );
+    assert!(load(250.0) <= 0.6, "{per_tick} bits per tick at 250 Hz");
+    assert!(load(500.0) > 0.6);
+    drop(st);
+    let BusSession { out, bus, .. } = bus_session(&spec, "500", drive, &[]);
+    assert_ne!(out.status.code(), Some(0), "{}", text(&out));
+    eprintln!("500 Hz: exit {:?}: {}", out.status.code(), text(&out));
+    assert!(
+        bus.state().record.host_syncs == 0,
+        "refused before the bus was used"
+    );
 }
