@@ -12,7 +12,10 @@
 //!   run completes, the targets equal the plan's lengths, the adapter is
 //!   closed;
 //! - slcan, drives pre-configured the way docs/protocol.md used to ask
-//!   (TPDO1 on every SYNC, heartbeat 50 ms, switching at once): same.
+//!   (TPDO1 on every SYNC, heartbeat 50 ms, switching at once): same;
+//! - the bus budget measured on the bus by the peer: eight drives at 250 Hz
+//!   fit the master's 60 % and run; at 500 Hz they would not, and the
+//!   master refuses before touching the bus.
 //!
 //! Today the start from rest replaces the plan's first seconds (issue 9), so
 //! the alignment asserts a majority of the samples, not all of them.
@@ -258,10 +261,10 @@ fn bus_session(
     extra: &[&str],
 ) -> BusSession {
     let dir = tempfile::tempdir().unwrap();
-    let plan = plan(&spec, dir.path());
-    let w = winches(&spec);
+    let plan = plan(spec, dir.path());
+    let w = winches(spec);
     let samples = samples(dir.path());
-    let start = rest_counts(&spec, &w);
+    let start = rest_counts(spec, &w);
     let mut bus = peers::slcan::start(BusOptions::drives(w.len() as u8, |node| DriveOptions {
         initial_position: start[node as usize - 1],
         ..each(node)
