@@ -3,9 +3,9 @@
 //! not from cspr's own encoders):
 //!
 //! - serial: a normal run completes; every setpoint arrives once, in order,
-//!   the last FINAL, then BYE; the commanded counts equal the plan's
+//!   the last FINAL, then BYE; the commanded counts contain the plan's
 //!   `trajectory.csv` lengths to half a count (through the doc's winch
-//!   model) wherever the run follows the plan;
+//!   model), sample for sample, between a lead-in and a lead-out;
 //! - slcan, drives from factory settings (CiA 402 predefined PDOs,
 //!   event-driven TPDOs, heartbeat 0, three SYNCs per state change): the
 //!   master configures them by SDO without an abort before enabling, the
@@ -16,9 +16,6 @@
 //! - the bus budget measured on the bus by the peer: eight drives at 250 Hz
 //!   fit the master's 60 % and run; at 500 Hz they would not, and the
 //!   master refuses before touching the bus.
-//!
-//! Today the start from rest replaces the plan's first seconds (issue 9), so
-//! the alignment asserts a majority of the samples, not all of them.
 
 #[path = "../../cspr-rt/tests/peers/mod.rs"]
 mod peers;
@@ -159,9 +156,10 @@ fn run(plan: &Path, transport: &str, rate: &str, extra: &[&str]) -> Output {
 }
 
 /// Align the commanded counts (one per tick at `rate_hz`) with the plan's
-/// samples taken at the same rate (every k-th row of trajectory.csv): the
-/// tick offset at which most samples equal the plan's lengths to half a
-/// count, how many do there, and how many samples there are.
+/// samples at the same rate (every k-th row of trajectory.csv, from any of
+/// the k phases; a last row at the plan's exact end, off the grid, is left
+/// out): the tick offset at which most samples equal the plan's lengths to
+/// half a count, how many do there, and how many samples there are.
 fn best_alignment(
     commanded: &[Vec<i32>],
     samples: &[(f64, Vec<f64>)],
@@ -174,27 +172,30 @@ fn best_alignment(
         stride >= 1 && ((1.0 / rate_hz) - stride as f64 * dt).abs() < 1e-9,
         "tick not on the sample grid"
     );
-    let want: Vec<Vec<f64>> = samples
-        .iter()
-        .step_by(stride)
-        .map(|(_, l)| {
-            (0..winches.len())
-                .map(|j| winches[j].counts(l[j]))
-                .collect()
-        })
-        .collect();
-    let mut best = (0, 0);
-    for offset in 0..commanded.len() {
-        let matched = want
-            .iter()
-            .zip(&commanded[offset..])
-            .filter(|(w, c)| (0..w.len()).all(|j| (f64::from(c[j]) - w[j]).abs() <= 0.5 + 1e-6))
-            .count();
-        if matched > best.1 {
-            best = (offset, matched);
+    let on_grid = |i: usize| (samples[i].0 - samples[0].0 - i as f64 * dt).abs() < 1e-7;
+    let mut best = (0, 0, 1);
+    for phase in 0..stride {
+        let want: Vec<Vec<f64>> = (phase..samples.len())
+            .step_by(stride)
+            .filter(|&i| on_grid(i))
+            .map(|i| {
+                (0..winches.len())
+                    .map(|j| winches[j].counts(samples[i].1[j]))
+                    .collect()
+            })
+            .collect();
+        for offset in 0..commanded.len() {
+            let matched = want
+                .iter()
+                .zip(&commanded[offset..])
+                .filter(|(w, c)| (0..w.len()).all(|j| (f64::from(c[j]) - w[j]).abs() <= 0.5 + 1e-6))
+                .count();
+            if matched > best.1 {
+                best = (offset, matched, want.len());
+            }
         }
     }
-    (best.0, best.1, want.len())
+    best
 }
 
 #[test]
@@ -236,10 +237,10 @@ fn serial_normal_run_against_the_independent_winch() {
         "serial: {matched} of {total} plan samples commanded to half a count (from tick {offset} of {})",
         commanded.len()
     );
-    // Today the start from rest replaces the plan's first seconds (issue 9,
-    // "does not run the plan it verified"): 61 % of the samples. The scale,
-    // direction and home of every winch are right wherever the plan runs.
-    assert!(2 * matched > total, "{matched} of {total}");
+    // The whole plan, sample for sample, after a lead-in from rest and
+    // before a lead-out to rest.
+    assert_eq!(matched, total);
+    assert!(offset > 0 && commanded.len() > offset + total);
 }
 
 type Samples = Vec<(f64, Vec<f64>)>;
@@ -361,7 +362,8 @@ fn assert_targets_follow_the_plan(
     eprintln!(
         "slcan ({label}): {matched} of {total} plan samples to half a count (from SYNC {offset} of {n})"
     );
-    assert!(2 * matched > total, "{matched} of {total}");
+    assert_eq!(matched, total, "the whole plan, sample for sample");
+    assert!(offset > 0 && n > offset + total, "a lead-in and a lead-out");
     for (d, t) in st.drives.iter().zip(&targets) {
         let end = *t.last().unwrap();
         assert!(
