@@ -78,11 +78,16 @@ fn every_example_plans_feasibly_with_documented_outputs() {
                 "tension_n lacks {key}"
             );
         }
+        // Fully constrained frames (`*-frame.json`: anchors above and below
+        // the platform) hold every pose inside the frame at rest: there is
+        // no outside to leave.
+        let frame = ex.to_string_lossy().ends_with("-frame.json");
         assert!(
-            report["static_workspace"]["fraction_outside"]
-                .as_f64()
-                .unwrap()
-                > 0.0,
+            frame
+                || report["static_workspace"]["fraction_outside"]
+                    .as_f64()
+                    .unwrap()
+                    > 0.0,
             "{}: example never leaves the static workspace",
             ex.display()
         );
@@ -157,7 +162,7 @@ fn redundant_robot_plans_with_max_margin_tensions() {
         .code(0);
     let stdout = String::from_utf8_lossy(&assert.get_output().stdout).to_string();
     assert!(
-        stdout.contains("4 cables, 1 kg; 1 redundant, max-margin tensions"),
+        stdout.contains("4 cables, 1 kg; 1 redundant, tensions closest to mid-range"),
         "{stdout}"
     );
     let plan = read_json(&out.join("plan.json"));

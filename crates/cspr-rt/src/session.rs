@@ -134,13 +134,15 @@ pub fn from_doc(
     if let Some(m) = cspr_plan::limits::samples_error(doc.duration_s, doc.sample_rate_hz) {
         return Err(SessionError::Input(format!("at `duration_s`: {m}")));
     }
-    let (robot, winches) = match robot {
+    let (mut robot, winches) = match robot {
         Some(r) => r,
         None => (
             doc.robot.to_robot().map_err(input("at `robot`"))?,
             doc.robot.winch_models(),
         ),
     };
+    // The distribution's lower limit is the plan's (what it was verified with).
+    robot.min_tension_n = doc.min_tension_n;
     let n = robot.cables.len();
     if n != doc.robot.cables.len() {
         return Err(SessionError::Input(format!(

@@ -21,8 +21,8 @@ pub mod kind {
     pub const STATUS: u8 = 0x81;
 }
 
-/// Largest raw message (an 8-winch setpoint, [`MAX_CABLES`] = 8:
-/// 2 + 4 + 8 + 2 + 8·8 + 2 = 82 bytes; 84 on the wire).
+/// Largest raw message (a 12-winch setpoint, [`MAX_CABLES`] = 12:
+/// 2 + 4 + 8 + 2 + 12·8 + 2 = 114 bytes).
 pub const MAX_RAW: usize = 2 + 4 + 8 + 2 + MAX_CABLES * 8 + 2;
 /// Largest frame on the wire (COBS + delimiter).
 pub const MAX_FRAME: usize = cobs::max_encoded_len(MAX_RAW) + 1;
@@ -292,11 +292,11 @@ mod tests {
     }
 
     #[test]
-    fn eight_cable_setpoint_fits() {
-        assert_eq!((MAX_RAW, MAX_FRAME), (82, 84));
-        let f = frame(&Message::Setpoint(setpoint(8, 7, i32::MAX)));
+    fn twelve_cable_setpoint_fits() {
+        assert_eq!((MAX_RAW, MAX_FRAME), (114, 116));
+        let f = frame(&Message::Setpoint(setpoint(12, 7, i32::MAX)));
         assert!(f.len() <= MAX_FRAME);
-        assert!(matches!(decode(&f[..f.len() - 1]), Ok(Message::Setpoint(sp)) if sp.n == 8));
+        assert!(matches!(decode(&f[..f.len() - 1]), Ok(Message::Setpoint(sp)) if sp.n == 12));
         assert_eq!(*f.last().unwrap(), 0);
         assert!(!f[..f.len() - 1].contains(&0));
     }
