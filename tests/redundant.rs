@@ -23,10 +23,7 @@ use proptest::prelude::*;
 
 /// A planar body (Ch. 3 plane, `x` down) hanging from four anchors.
 fn planar4() -> Robot {
-    let cable = |b: f64, a: f64| Cable {
-        base_m: Vector3::new(0.0, b, 0.0),
-        attach_m: Vector3::new(0.0, a, 0.0),
-    };
+    let cable = |b: f64, a: f64| Cable::new(Vector3::new(0.0, b, 0.0), Vector3::new(0.0, a, 0.0));
     Robot::new(
         PlatformKind::Planar,
         1.0,

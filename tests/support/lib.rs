@@ -94,9 +94,11 @@ impl Trajectory for TumblingMotion {
 pub fn skycam(heights: [f64; 4]) -> Robot {
     let corners = [[1.0, 1.0], [-1.0, 1.0], [-1.0, -1.0], [1.0, -1.0]];
     let cables = (0..4)
-        .map(|j| Cable {
-            base_m: Vector3::new(corners[j][0], corners[j][1], heights[j]),
-            attach_m: Vector3::zeros(),
+        .map(|j| {
+            Cable::new(
+                Vector3::new(corners[j][0], corners[j][1], heights[j]),
+                Vector3::zeros(),
+            )
         })
         .collect();
     Robot::new(
@@ -117,10 +119,10 @@ pub fn rigid8() -> Robot {
         .map(|j| {
             let b = std::f64::consts::FRAC_PI_4 * j as f64 + std::f64::consts::PI / 8.0;
             let corner = [[0.1, 0.1], [-0.1, 0.1], [-0.1, -0.1], [0.1, -0.1]][j.div_ceil(2) % 4];
-            Cable {
-                base_m: Vector3::new(b.cos(), b.sin(), 0.0),
-                attach_m: Vector3::new(corner[0], corner[1], 0.05 * (j % 2) as f64),
-            }
+            Cable::new(
+                Vector3::new(b.cos(), b.sin(), 0.0),
+                Vector3::new(corner[0], corner[1], 0.05 * (j % 2) as f64),
+            )
         })
         .collect();
     Robot::new(

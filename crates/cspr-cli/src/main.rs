@@ -338,7 +338,8 @@ fn read_spec(path: &Path) -> anyhow::Result<spec::Spec> {
     let text = std::fs::read_to_string(path)
         .with_context(|| format!("reading spec {}", path.display()))?;
     let value = spec::parse_json(&text).with_context(|| format!("spec {}", path.display()))?;
-    spec::validate(&value).with_context(|| format!("spec {}", path.display()))
+    let dir = path.parent().unwrap_or(Path::new("."));
+    spec::validate_in(&value, dir).with_context(|| format!("spec {}", path.display()))
 }
 
 fn run_plan(spec_path: &Path, out: &Path, quiet: bool) -> Result<bool, Failure> {

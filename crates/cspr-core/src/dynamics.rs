@@ -45,7 +45,7 @@ impl Tensions {
     pub fn stiffness_npm(&self, kin: &CableKinematics) -> [f64; MAX_CABLES] {
         let mut k = [0.0; MAX_CABLES];
         for j in 0..self.n {
-            k[j] = self.tension_n[j] / kin.length_m[j];
+            k[j] = self.tension_n[j] / kin.free_length_m[j];
         }
         k
     }

@@ -2,6 +2,9 @@
 //! the inverse of `ρ_j = |p + Q a_j − b_j|` (Eq. 4.1; 2.5 with `a_j = 0`).
 //! Used to find where the robot is from the winches' reported positions.
 //!
+//! - Cables over pulleys ([`crate::pulley`]): the length is the wound
+//!   length and `e_j` the free segment's direction, which is still the
+//!   length's gradient, so the same Jacobian rows serve (Newton always).
 //! - Point mass: trilateration of the three spheres `|p − b_j| = ρ_j`; of
 //!   the two mirror solutions the one below the anchors (along gravity) is
 //!   the suspended robot.
@@ -68,7 +71,8 @@ pub fn forward_kinematics(robot: &Robot, lengths_m: &[f64], guess: &Pose) -> Res
         });
     }
     match robot.kind {
-        PlatformKind::PointMass if n == 3 => trilaterate(robot, lengths_m),
+        // Trilateration needs spheres about fixed points; pulleys move them.
+        PlatformKind::PointMass if n == 3 && !robot.has_pulleys() => trilaterate(robot, lengths_m),
         _ => newton(robot, lengths_m, guess),
     }
 }
@@ -132,6 +136,10 @@ fn newton(robot: &Robot, lengths_m: &[f64], guess: &Pose) -> Result<Pose, FkErro
                 jac[(j, k)] = row[c];
             }
             rhs[j] = lengths_m[j] - kin.length_m[j];
+            if !rhs[j].is_finite() {
+                // A pose where a pulley's geometry does not exist.
+                return Err(FkError::Singular { iteration });
+            }
             residual = f64::max(residual, rhs[j].abs());
         }
         if residual <= TOLERANCE_M {
@@ -181,6 +189,7 @@ fn newton(robot: &Robot, lengths_m: &[f64], guess: &Pose) -> Result<Pose, FkErro
 mod tests {
     use super::*;
     use crate::quat;
+    use approx::assert_relative_eq;
 
     fn lengths(robot: &Robot, pose: &Pose) -> Vec<f64> {
         let kin = cable_kinematics(robot, &Motion::rest(*pose));
@@ -235,10 +244,7 @@ mod tests {
         ];
         let cables = anchors
             .iter()
-            .map(|b| Cable {
-                base_m: Vector3::from(*b),
-                attach_m: Vector3::zeros(),
-            })
+            .map(|b| Cable::new(Vector3::from(*b), Vector3::zeros()))
             .collect();
         let robot = Robot::new(
             PlatformKind::PointMass,
@@ -261,6 +267,33 @@ mod tests {
         off[3] += 0.05;
         let e = forward_kinematics(&robot, &off, &guess);
         assert!(matches!(e, Err(FkError::Inconsistent { .. })), "{e:?}");
+    }
+
+    /// Over pulleys the lengths are the wound lengths; Newton recovers the
+    /// pose from them (CAROCA's pulley set, a tilted pose), and a point
+    /// mass on three pulleys is not trilaterated from the entry points.
+    #[test]
+    fn pulleys_round_trip() {
+        let robot = crate::kinematics::tests::caroca_pulleys();
+        let truth = Pose {
+            position_m: Vector3::new(0.4, -0.3, 1.3),
+            orientation: crate::quat::axis_angle(&Vector3::new(0.2, 1.0, 0.3).normalize(), 0.15),
+        };
+        let l = lengths(&robot, &truth);
+        let got = forward_kinematics(&robot, &l, &Pose::at(Vector3::new(0.0, 0.0, 1.0))).unwrap();
+        assert_relative_eq!(got.position_m, truth.position_m, epsilon = 1e-9);
+        assert!(got.orientation.angle_to(&truth.orientation) < 1e-9);
+        let mut point = Robot::laval_3dof();
+        for c in &mut point.cables {
+            c.pulley = Some(crate::robot::Pulley {
+                axis: Vector3::z(),
+                radius_m: 0.03,
+            });
+        }
+        let truth = Pose::at(Vector3::new(0.1, -0.05, -1.0));
+        let l = lengths(&point, &truth);
+        let got = forward_kinematics(&point, &l, &Pose::at(Vector3::new(0.0, 0.0, -1.2))).unwrap();
+        assert_relative_eq!(got.position_m, truth.position_m, epsilon = 1e-9);
     }
 
     #[test]

@@ -7,6 +7,7 @@
 //! | robot geometry, presets | [`robot`] | Tables 2.1, 4.1, Fig. 3.4 |
 //! | pose and rates | [`motion`] | Sec. 1.5 |
 //! | cable vectors, lengths, rates | [`kinematics`] | Eqs. 2.5, 4.1 |
+//! | swivelling base pulleys: exit point, direction, wound length and rates | [`pulley`] | beyond the thesis (CASPR, WireX model) |
 //! | pose from cable lengths | [`forward_kinematics`] | Eqs. 2.5, 4.1 (inverted) |
 //! | inverse dynamics `M k = γ` | [`dynamics`] | Eqs. 2.5, 3.4–3.7, 4.2–4.8 |
 //! | tension distribution of redundant robots (n > m, max-margin LP) | [`tension_distribution`] | beyond the thesis |
@@ -33,6 +34,7 @@ pub mod feasibility;
 pub mod forward_kinematics;
 pub mod kinematics;
 pub mod motion;
+pub mod pulley;
 pub mod quat;
 pub mod region;
 pub mod robot;

@@ -385,7 +385,7 @@ mod tests {
         for j in 0..3 {
             assert_relative_eq!(
                 d[j] / d[3],
-                t.tension_n[j] / kin.length_m[j],
+                t.tension_n[j] / kin.free_length_m[j],
                 epsilon = 1e-12
             );
         }

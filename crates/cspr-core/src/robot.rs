@@ -55,13 +55,45 @@ impl PlatformKind {
 }
 
 /// One cable: base anchor `b_j` in the fixed frame and platform attachment
-/// `a_j` in the moving frame (from the centre of mass).
+/// `a_j` in the moving frame (from the centre of mass), optionally fed over
+/// a swivelling pulley at the base.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Cable {
-    /// Base anchor (cable exit point of the spool) `b_j`, fixed frame [m].
+    /// Base anchor `b_j`, fixed frame [m]: the cable's exit point of the
+    /// spool, or with a [`Pulley`] the point `D_j` where the cable enters
+    /// the pulley (on the swivel axis).
     pub base_m: Vector3<f64>,
     /// Attachment point `a_j` on the platform, moving frame [m].
     pub attach_m: Vector3<f64>,
+    /// The swivelling pulley the cable runs over, if any
+    /// ([`crate::pulley`]; `None`: the cable leaves from `b_j` itself).
+    pub pulley: Option<Pulley>,
+}
+
+impl Cable {
+    /// A cable leaving from the point `base_m` (no pulley).
+    pub fn new(base_m: Vector3<f64>, attach_m: Vector3<f64>) -> Cable {
+        Cable {
+            base_m,
+            attach_m,
+            pulley: None,
+        }
+    }
+}
+
+/// A swivelling base pulley (CASPR's `base_rotating_pulley`, WireX's pulley
+/// model): the cable comes from the winch along the swivel axis `u`, enters
+/// the pulley at the cable's `base_m` and wraps around a pulley of radius
+/// `r` that turns about `u` to face the platform (equations in
+/// [`crate::pulley`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Pulley {
+    /// Unit swivel axis `u`, the direction the cable travels as it enters
+    /// the pulley (fixed frame; `[0, 0, 1]` for a pulley on top of a post
+    /// fed from below).
+    pub axis: Vector3<f64>,
+    /// Pulley radius `r` [m] (to the cable's centre line).
+    pub radius_m: f64,
 }
 
 /// A cable-suspended parallel robot.
@@ -105,6 +137,11 @@ pub enum RobotError {
     Gravity,
     #[error("max tension must be positive, got {max_tension_n} N")]
     MaxTension { max_tension_n: f64 },
+    #[error(
+        "the pulley of cable {cable} needs a finite positive radius and a non-zero swivel axis \
+         (planar robots: in the plane z = 0)"
+    )]
+    Pulley { cable: usize },
 }
 
 impl Robot {
@@ -154,6 +191,21 @@ impl Robot {
                 return Err(RobotError::OffPlane { cable: i + 1 });
             }
         }
+        let mut cables = cables;
+        for (i, c) in cables.iter_mut().enumerate() {
+            if let Some(p) = &mut c.pulley {
+                let n = p.axis.norm();
+                if !(p.radius_m.is_finite()
+                    && p.radius_m > 0.0
+                    && n.is_finite()
+                    && n > 0.0
+                    && (kind != PlatformKind::Planar || p.axis.z == 0.0))
+                {
+                    return Err(RobotError::Pulley { cable: i + 1 });
+                }
+                p.axis /= n;
+            }
+        }
         if !(gravity_mps2.iter().all(|g| g.is_finite()) && gravity_mps2.norm() > 0.0) {
             return Err(RobotError::Gravity);
         }
@@ -168,6 +220,11 @@ impl Robot {
             gravity_mps2,
             max_tension_n,
         })
+    }
+
+    /// Whether any cable runs over a pulley.
+    pub fn has_pulleys(&self) -> bool {
+        self.cables.iter().any(|c| c.pulley.is_some())
     }
 
     /// Unit vector of gravity ("down").
@@ -191,10 +248,10 @@ impl Robot {
         let cables = (0..3)
             .map(|j| {
                 let th = 2.0 * PI * j as f64 / 3.0;
-                Cable {
-                    base_m: Vector3::new(r * th.cos(), r * th.sin(), 0.0),
-                    attach_m: Vector3::zeros(),
-                }
+                Cable::new(
+                    Vector3::new(r * th.cos(), r * th.sin(), 0.0),
+                    Vector3::zeros(),
+                )
             })
             .collect();
         Robot::new(
@@ -220,10 +277,10 @@ impl Robot {
             .map(|j| {
                 let bb = j as f64 * PI / 3.0 + PI / 6.0;
                 let ba = -2.0 * j as f64 * PI / 3.0 + PI / 2.0;
-                Cable {
-                    base_m: Vector3::new(big_r * bb.cos(), big_r * bb.sin(), 0.0),
-                    attach_m: Vector3::new(r * ba.cos(), r * ba.sin(), d_m),
-                }
+                Cable::new(
+                    Vector3::new(big_r * bb.cos(), big_r * bb.sin(), 0.0),
+                    Vector3::new(r * ba.cos(), r * ba.sin(), d_m),
+                )
             })
             .collect();
         let ixx = m * r * r / 4.0;
@@ -253,10 +310,8 @@ impl Robot {
     /// so that θ₀ = 1.1844 rad (Sec. 3.4.2) is reproduced.
     pub fn laval_planar(l_m: f64) -> Robot {
         let (l1, l2, m) = (l_m / 4.0, l_m / 2.0, 1.0);
-        let cable = |b: f64, a: f64| Cable {
-            base_m: Vector3::new(0.0, b, 0.0),
-            attach_m: Vector3::new(0.0, a, 0.0),
-        };
+        let cable =
+            |b: f64, a: f64| Cable::new(Vector3::new(0.0, b, 0.0), Vector3::new(0.0, a, 0.0));
         Robot::new(
             PlatformKind::Planar,
             m,

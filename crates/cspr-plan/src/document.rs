@@ -4,7 +4,7 @@
 
 use cspr_core::blend::Blend;
 use cspr_core::motion::Pose;
-use cspr_core::robot::{Cable, PlatformKind, Robot, RobotError};
+use cspr_core::robot::{Cable, PlatformKind, Pulley, Robot, RobotError};
 use cspr_core::trajectory::pendulum::PendulumStart;
 use cspr_core::trajectory::{
     Leg, Periodic, Piece, Piecewise, PlanarPendulum, PointToPoint, Rest, TiltPeriodic, Trajectory,
@@ -81,6 +81,16 @@ impl WinchDoc {
 pub struct CableDoc {
     pub base: [f64; 3],
     pub attach: [f64; 3],
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub pulley: Option<PulleyDoc>,
+}
+
+/// A cable's swivelling pulley in a [`CableDoc`].
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PulleyDoc {
+    pub axis: [f64; 3],
+    pub radius_m: f64,
 }
 
 fn arr(v: &Vector3<f64>) -> [f64; 3] {
@@ -107,6 +117,10 @@ impl RobotDoc {
                 .map(|c| CableDoc {
                     base: arr(&c.base_m),
                     attach: arr(&c.attach_m),
+                    pulley: c.pulley.map(|p| PulleyDoc {
+                        axis: arr(&p.axis),
+                        radius_m: p.radius_m,
+                    }),
                 })
                 .collect(),
             winches: None,
@@ -141,6 +155,10 @@ impl RobotDoc {
                 .map(|c| Cable {
                     base_m: vec3(&c.base),
                     attach_m: vec3(&c.attach),
+                    pulley: c.pulley.as_ref().map(|p| Pulley {
+                        axis: vec3(&p.axis),
+                        radius_m: p.radius_m,
+                    }),
                 })
                 .collect(),
             vec3(&self.gravity_mps2),

@@ -38,4 +38,4 @@ pub mod view;
 
 pub use document::PlanDoc;
 pub use resolve::{Planned, plan};
-pub use spec::{Spec, SpecError, parse_json, validate};
+pub use spec::{Spec, SpecError, parse_json, validate, validate_in};

@@ -63,7 +63,14 @@ pub(crate) fn robot(g: &mut SchemaGenerator) -> Schema {
         "else": {
             "if": {"type": "object", "required": ["preset"]},
             "then": preset,
-            "else": custom,
+            "else": {
+                "if": {"type": "object", "required": ["file"]},
+                "then": {"type": "object", "additionalProperties": false,
+                    "properties": {"file": {"type": "string",
+                        "description": "a robot file (the robot object, e.g. written by `cspr import`), relative to the spec's folder"}},
+                    "required": ["file"]},
+                "else": custom,
+            },
         },
     })
 }

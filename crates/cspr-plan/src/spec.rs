@@ -3,7 +3,7 @@
 //! every error naming its JSON path and the fix.
 
 use cspr_core::blend::Blend;
-use cspr_core::robot::{Cable, MAX_CABLES, PlatformKind, Robot, RobotError};
+use cspr_core::robot::{Cable, MAX_CABLES, PlatformKind, Pulley, Robot, RobotError};
 use cspr_core::trajectory::pendulum::PendulumStart;
 use cspr_core::winch::WinchModel;
 use cspr_core::{Pose, quat};
@@ -210,6 +210,24 @@ struct RawCable {
     #[serde(default)]
     #[schemars(length(min = 2, max = 3))]
     attach: Option<Vec<f64>>,
+    /// A swivelling pulley at the base: the cable enters it at `base`,
+    /// travelling along `axis`, and leaves it towards the platform.
+    #[serde(default)]
+    pulley: Option<RawPulley>,
+}
+
+/// A cable's swivelling base pulley (CASPR `base_rotating_pulley`, WireX).
+#[derive(Debug, Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields)]
+#[schemars(rename = "Pulley")]
+struct RawPulley {
+    /// Swivel axis, the direction the cable travels as it enters the pulley
+    /// at `base` (fixed frame; normalised), e.g. `[0, 0, 1]` for a pulley on
+    /// top of a post fed from below.
+    #[schemars(length(min = 2, max = 3))]
+    axis: Vec<f64>,
+    /// Pulley radius to the cable's centre line [m].
+    radius_m: f64,
 }
 
 /// `p(t) = p_s + c cos ωt + s sin ωt` (Eq. 2.11); give one shape: `cos`/`sin`, `line`, `circle` or `ellipse`.
@@ -800,7 +818,37 @@ fn custom_robot(raw: RawRobot, path: &str) -> Result<Robot, SpecError> {
             }
             (Some(a), _) => vector(&join(&p, "attach"), a, kind)?,
         };
-        cables.push(Cable { base_m, attach_m });
+        let pulley = match &c.pulley {
+            None => None,
+            Some(raw) => {
+                let pp = join(&p, "pulley");
+                let axis = vector(&join(&pp, "axis"), &raw.axis, kind)?;
+                if axis.norm() == 0.0 {
+                    return err(
+                        join(&pp, "axis"),
+                        "the swivel axis must not be zero; give the direction the cable enters the pulley",
+                    );
+                }
+                if raw.radius_m > 10.0 {
+                    return err(
+                        join(&pp, "radius_m"),
+                        format!(
+                            "a pulley radius of {} m is not plausible; give it in metres (at most 10)",
+                            raw.radius_m
+                        ),
+                    );
+                }
+                Some(Pulley {
+                    axis,
+                    radius_m: positive(&join(&pp, "radius_m"), raw.radius_m, "metres")?,
+                })
+            }
+        };
+        cables.push(Cable {
+            base_m,
+            attach_m,
+            pulley,
+        });
     }
     let g = raw
         .gravity_mps2
@@ -832,6 +880,10 @@ fn custom_robot(raw: RawRobot, path: &str) -> Result<Robot, SpecError> {
         RobotError::Inertia => SpecError {
             path: join(&ppath, "inertia_kgm2"),
             message: "inertia tensor must be symmetric positive definite".into(),
+        },
+        RobotError::Pulley { cable } => SpecError {
+            path: format!("{cpath}[{}].pulley", cable - 1),
+            message: RobotError::Pulley { cable }.to_string(),
         },
         other => SpecError {
             path: path.into(),
@@ -1494,8 +1546,73 @@ fn point_to_point(
         search: search(raw.search.as_ref(), &join(p, "search"))?,
     })
 }
-/// Validate a parsed spec.
+/// Validate a parsed spec; a spec naming a robot file (`"robot": {"file": …}`)
+/// needs [`validate_in`].
 pub fn validate(v: &Value) -> Result<Spec, SpecError> {
+    if robot_file(v).is_some() {
+        return err(
+            "robot.file",
+            "a robot file is resolved against the spec's folder; validate the spec with `validate_in`",
+        );
+    }
+    validate_resolved(v)
+}
+
+/// The robot file a spec names, if `robot` is `{"file": …}`.
+fn robot_file(v: &Value) -> Option<&Value> {
+    v.get("robot")?.as_object()?.get("file")
+}
+
+/// Validate a parsed spec that was read from the folder `dir`: a robot given
+/// as `{"file": "cogiro.json"}` is read from that file (relative to `dir`),
+/// which holds the robot object (as `cspr import` writes it). Errors in the
+/// robot file name it and the path inside it.
+pub fn validate_in(v: &Value, dir: &std::path::Path) -> Result<Spec, SpecError> {
+    let Some(file) = robot_file(v) else {
+        return validate_resolved(v);
+    };
+    let robot = v["robot"].as_object().expect("robot_file found an object");
+    if robot.len() != 1 {
+        return err(
+            "robot",
+            "a robot file stands for the whole robot: give only `file`, and put the other fields in the file",
+        );
+    }
+    let Some(name) = file.as_str() else {
+        return err("robot.file", "expected the robot file's path as a string");
+    };
+    let path = dir.join(name);
+    let text = std::fs::read_to_string(&path).map_err(|e| SpecError {
+        path: "robot.file".into(),
+        message: format!("cannot read robot file {}: {e}", path.display()),
+    })?;
+    let in_file = |e: SpecError| SpecError {
+        path: "robot.file".into(),
+        message: format!("in robot file {}: {e}", path.display()),
+    };
+    let content = parse_json(&text).map_err(in_file)?;
+    if robot_file(&serde_json::json!({ "robot": content })).is_some() {
+        return Err(in_file(SpecError {
+            path: "file".into(),
+            message: "a robot file cannot name another robot file".into(),
+        }));
+    }
+    let mut resolved = v.clone();
+    resolved["robot"] = content;
+    validate_resolved(&resolved).map_err(|e| {
+        if e.path == "robot" || e.path.starts_with("robot.") || e.path.starts_with("robot[") {
+            let inner = e.path.trim_start_matches("robot").trim_start_matches('.');
+            in_file(SpecError {
+                path: inner.to_string(),
+                message: e.message,
+            })
+        } else {
+            e
+        }
+    })
+}
+
+fn validate_resolved(v: &Value) -> Result<Spec, SpecError> {
     let raw: RawSpec = from_value(v, "")?;
     let (robot_name, robot, winches) = robot(&raw.robot)?;
     let sample_rate_hz = raw

@@ -28,7 +28,7 @@ fn examples() -> Vec<PathBuf> {
 fn planned(path: &PathBuf) -> cspr_plan::Planned {
     let text = std::fs::read_to_string(path).unwrap();
     let value = cspr_plan::parse_json(&text).unwrap();
-    let spec = cspr_plan::validate(&value).unwrap();
+    let spec = cspr_plan::validate_in(&value, path.parent().unwrap()).unwrap();
     cspr_plan::plan(&spec, &path.display().to_string()).unwrap()
 }
 
