@@ -91,6 +91,44 @@ enum Command {
     /// Emulate the winches on a pseudo-terminal (cspr serial protocol, or
     /// slcan with CiA 402 drives); prints the pty path for `cspr run`.
     WinchSim(WinchSimCmd),
+    /// Import a robot from another tool's model files and write the spec's
+    /// `robot` object (platform mass and inertia about the centre of mass,
+    /// cables with base, attachment from the centre of mass, pulleys, tension
+    /// limit). Use it in a spec as `"robot": {"file": "robot.json"}`.
+    /// Models cspr cannot represent (several links, spring cables, joints
+    /// other than 6-DOF spatial or 3-DOF translational) are refused naming
+    /// the element.
+    #[command(subcommand)]
+    Import(ImportCmd),
+}
+
+#[derive(Debug, Subcommand)]
+enum ImportCmd {
+    /// A CASPR model (darwinlau/CASPR data/model_config/models): the bodies
+    /// and cables XML files; `base_rotating_pulley` attachments become pulleys.
+    Caspr {
+        /// The `X_bodies.xml` file (one `link_rigid`).
+        #[arg(long)]
+        bodies: PathBuf,
+        /// The `X_cables.xml` file.
+        #[arg(long)]
+        cables: PathBuf,
+        /// The `cable_set` id (default: the file's `default_cable_set`).
+        #[arg(long)]
+        cable_set: Option<String>,
+        /// Write the robot object here (atomically; default: standard output).
+        #[arg(short, long)]
+        out: Option<PathBuf>,
+    },
+    /// A WireX robot file (`.wcrfx`, WireX config/robots); a base `radius`
+    /// becomes a pulley swivelling about the base frame's z axis.
+    Wirex {
+        /// The `.wcrfx` file.
+        file: PathBuf,
+        /// Write the robot object here (atomically; default: standard output).
+        #[arg(short, long)]
+        out: Option<PathBuf>,
+    },
 }
 
 #[derive(Debug, clap::Args)]
@@ -334,6 +372,60 @@ fn run_winch_sim(c: WinchSimCmd) -> Result<bool, Failure> {
     }
 }
 
+fn run_import(c: ImportCmd) -> Result<bool, Failure> {
+    let read = |p: &Path| {
+        std::fs::read_to_string(p)
+            .with_context(|| format!("reading {}", p.display()))
+            .map_err(Failure::Input)
+    };
+    let (imported, out) = match &c {
+        ImportCmd::Caspr {
+            bodies,
+            cables,
+            cable_set,
+            out,
+        } => {
+            let (b, k) = (read(bodies)?, read(cables)?);
+            let imported = cspr_plan::import::caspr(&b, &k, cable_set.as_deref())
+                .with_context(|| {
+                    format!(
+                        "importing CASPR model {} + {}",
+                        bodies.display(),
+                        cables.display()
+                    )
+                })
+                .map_err(Failure::Input)?;
+            (imported, out)
+        }
+        ImportCmd::Wirex { file, out } => {
+            let imported = cspr_plan::import::wirex(&read(file)?)
+                .with_context(|| format!("importing WireX robot {}", file.display()))
+                .map_err(Failure::Input)?;
+            (imported, out)
+        }
+    };
+    let bytes = output::json_bytes(&imported.robot);
+    match out {
+        None => print!("{}", String::from_utf8_lossy(&bytes)),
+        Some(path) => {
+            let dir = path.parent().filter(|d| !d.as_os_str().is_empty());
+            let name = path
+                .file_name()
+                .with_context(|| format!("-o {}: not a file name", path.display()))
+                .map_err(Failure::Input)?
+                .to_string_lossy()
+                .into_owned();
+            output::write_all(dir.unwrap_or(Path::new(".")), &[(name, bytes)])
+                .map_err(Failure::Input)?;
+            eprintln!("wrote {}", path.display());
+        }
+    }
+    for n in &imported.notes {
+        eprintln!("note: {n}");
+    }
+    Ok(true)
+}
+
 fn read_spec(path: &Path) -> anyhow::Result<spec::Spec> {
     let text = std::fs::read_to_string(path)
         .with_context(|| format!("reading spec {}", path.display()))?;
@@ -469,6 +561,7 @@ fn main() -> ExitCode {
         }
         Command::Run(c) => run_run(c),
         Command::WinchSim(c) => run_winch_sim(c),
+        Command::Import(c) => run_import(c),
     };
     match result {
         Ok(true) => ExitCode::SUCCESS,

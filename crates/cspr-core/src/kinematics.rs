@@ -90,13 +90,13 @@ impl CableKinematics {
         &mut self,
         j: usize,
         cable: &Cable,
-        pulley: &crate::robot::Pulley,
         attach: Vector3<f64>,
         qa: Vector3<f64>,
         a_dot: &Vector3<f64>,
         a_ddot: &Vector3<f64>,
     ) {
-        let g = pulley::geometry(pulley, &cable.base_m, &attach);
+        let Some(p) = &cable.pulley else { return };
+        let g = pulley::geometry(p, &cable.base_m, &attach);
         self.attach_world_m[j] = qa;
         self.length_m[j] = g.length_m;
         self.free_length_m[j] = g.free_length_m;
@@ -120,11 +120,10 @@ pub fn cable_kinematics(robot: &Robot, motion: &Motion) -> CableKinematics {
     if robot.kind == PlatformKind::PointMass {
         // No attachment offsets and no rotation: ρ̇ = ṗ, ρ̈ = p̈.
         for (j, cable) in robot.cables.iter().enumerate() {
-            if let Some(p) = &cable.pulley {
+            if cable.pulley.is_some() {
                 out.set_pulley(
                     j,
                     cable,
-                    p,
                     motion.pose.position_m,
                     Vector3::zeros(),
                     &motion.velocity_mps,
@@ -150,9 +149,9 @@ pub fn cable_kinematics(robot: &Robot, motion: &Motion) -> CableKinematics {
             let wqa = w.cross(&qa);
             let rho_dot = motion.velocity_mps + wqa;
             let rho_ddot = motion.acceleration_mps2 + alpha.cross(&qa) + w.cross(&wqa);
-            if let Some(p) = &cable.pulley {
+            if cable.pulley.is_some() {
                 let attach = motion.pose.position_m + qa;
-                out.set_pulley(j, cable, p, attach, qa, &rho_dot, &rho_ddot);
+                out.set_pulley(j, cable, attach, qa, &rho_dot, &rho_ddot);
                 continue;
             }
             out.set(

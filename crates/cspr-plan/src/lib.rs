@@ -22,6 +22,7 @@
 
 pub mod document;
 pub mod foxglove;
+pub mod import;
 pub mod plots;
 pub mod point_to_point;
 pub mod progress;

@@ -1558,6 +1558,11 @@ pub fn validate(v: &Value) -> Result<Spec, SpecError> {
     validate_resolved(v)
 }
 
+/// Check a spec's `robot` value (preset, or robot object) on its own.
+pub fn check_robot(v: &Value) -> Result<(), SpecError> {
+    robot(v).map(|_| ())
+}
+
 /// The robot file a spec names, if `robot` is `{"file": …}`.
 fn robot_file(v: &Value) -> Option<&Value> {
     v.get("robot")?.as_object()?.get("file")
