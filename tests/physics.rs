@@ -5,11 +5,15 @@
 //! - the natural trajectory's tensions are exactly `k_j ρ_j(t)` with the
 //!   equilibrium stiffnesses (the linear-system claim of Sec. 2.3.2);
 //! - property tests: inverse dynamics reproduces the wrench; static poses
-//!   inside the workspace have positive tensions.
+//!   inside the workspace have positive tensions;
+//! - a robot over pulleys follows its plan, its cable directions agree with
+//!   CASPR's construction of the exit point, and its rates integrate to its
+//!   wound lengths.
 
 use approx::assert_relative_eq;
 use cspr_core::dynamics::{cable_wrench, inverse_dynamics, static_tensions};
 use cspr_core::equivalent_spring::at_equilibrium;
+use cspr_core::kinematics::cable_kinematics;
 use cspr_core::robot::MAX_CABLES;
 use cspr_core::sim::{BodyState, rk4_step};
 use cspr_core::trajectory::{Periodic, Trajectory, periodic};
@@ -292,4 +296,84 @@ fn rigid_body_follows_point_to_point_leg_with_large_rotation() {
         e_pos < 1e-6 && e_rot < 1e-6,
         "errors {e_pos} m, {e_rot} rad"
     );
+}
+
+/// A robot over pulleys (the CoGiRo-sized example: robot file imported from
+/// CASPR XML, 8 cables over swivelling pulleys) follows its planned
+/// ellipse when forward-simulated under the planned tensions; the cable
+/// directions the simulation pulls along agree with CASPR's construction of
+/// the pulley exit point (`r_A = r_C + ρ²(r_B − r_C) − ρ√(1 − ρ²) n̂ × (r_B − r_C)`,
+/// independent of cspr's formulas), and the wound lengths' rates integrate
+/// to the lengths.
+#[test]
+fn pulley_robot_follows_its_plan() {
+    let path = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/examples/cogiro-pulleys-ellipse.json"
+    );
+    let v: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap();
+    let spec = cspr_plan::validate_in(&v, std::path::Path::new(path).parent().unwrap()).unwrap();
+    let robot = &spec.robot;
+    assert!(robot.has_pulleys());
+    let cspr_plan::spec::TrajectorySpec::Periodic(p) = &spec.trajectory else {
+        panic!("periodic example")
+    };
+    let springs = at_equilibrium(robot, &p.center_pose()).unwrap();
+    let traj = Periodic {
+        center_m: p.center_m,
+        cos_m: p.cos_m,
+        sin_m: p.sin_m,
+        omega_rps: springs.omega_n_rps,
+        cycles: 1.0,
+        orientation: p.orientation,
+    };
+    let (e_pos, e_rot) = track(robot, &traj, traj.duration_s(), 1e-3);
+    assert!(
+        e_pos < 1e-6 && e_rot < 1e-6,
+        "errors {e_pos} m, {e_rot} rad"
+    );
+    // Directions against CASPR's construction, and ∫ L̇ dt = ΔL (trapezoids).
+    let h = 1e-3;
+    let steps = (traj.duration_s() / h).round() as usize;
+    let k0 = cable_kinematics(robot, &traj.motion(0.0));
+    let mut integral = [0.0; MAX_CABLES];
+    let mut prev = k0;
+    for i in 1..=steps {
+        let m = traj.motion(i as f64 * h);
+        let k = cable_kinematics(robot, &m);
+        for (j, c) in robot.cables.iter().enumerate() {
+            integral[j] += 0.5 * h * (prev.rate_mps[j] + k.rate_mps[j]);
+            if i % 100 == 0 {
+                let pulley = c.pulley.unwrap();
+                let (r_f, v_f, r) = (c.base_m, pulley.axis, pulley.radius_m);
+                let r_b = m.pose.position_m + m.pose.orientation * c.attach_m;
+                let v_fb = r_b - r_f;
+                let n_plane = v_f.cross(&v_fb);
+                let n_unit = n_plane.normalize();
+                let v_fc = n_plane.cross(&v_f);
+                let r_c = r_f + v_fc.normalize() * r;
+                let rho = r / (r_b - r_c).norm();
+                let r_a = r_c + (r_b - r_c) * rho * rho
+                    - n_unit.cross(&(r_b - r_c)) * (rho * (1.0 - rho * rho).sqrt());
+                let e = (r_b - r_a).normalize();
+                assert!(
+                    (e - k.unit[j]).norm() < 1e-9,
+                    "cable {}: {e} vs {}",
+                    j + 1,
+                    k.unit[j]
+                );
+            }
+        }
+        prev = k;
+    }
+    for j in 0..robot.cables.len() {
+        let dl = prev.length_m[j] - k0.length_m[j];
+        assert!(
+            (integral[j] - dl).abs() < 1e-4,
+            "cable {}: {} vs {dl}",
+            j + 1,
+            integral[j]
+        );
+    }
 }

@@ -90,7 +90,13 @@ pub fn at_equilibrium(robot: &Robot, pose: &Pose) -> Result<EquivalentSprings, E
         .map(|c| c.attach_m.norm())
         .fold(0.0, f64::max);
     for (j, cable) in robot.cables.iter().enumerate() {
-        w += cable.base_m * k[j];
+        // A spring's fixed end: the anchor, or over a pulley the exit point
+        // at this pose (which moves as the platform does: no guarantee then).
+        let end = match cable.pulley {
+            None => cable.base_m,
+            Some(_) => pose.position_m + kin.attach_world_m[j] - kin.rho_m(j),
+        };
+        w += end * k[j];
         coupling += kin.attach_world_m[j] * k[j];
     }
     Ok(EquivalentSprings {

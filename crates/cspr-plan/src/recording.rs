@@ -94,7 +94,14 @@ impl Recording {
             self.next_scene_s += 1.0 / SCENE_RATE_HZ;
             self.mcap
                 .log(self.tf, time, &platform_transform(&s.motion.pose, time))?;
-            let scene = robot_scene(&self.robot, &s.kin, tension.as_deref(), &self.scale, time);
+            let scene = robot_scene(
+                &self.robot,
+                &s.motion.pose.position_m,
+                &s.kin,
+                tension.as_deref(),
+                &self.scale,
+                time,
+            );
             self.mcap.log(self.scene, time, &scene)?;
         }
         Ok(())

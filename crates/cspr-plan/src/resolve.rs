@@ -39,10 +39,16 @@ pub struct Guarantee {
 }
 
 pub(crate) fn periodic_guarantee(
+    robot: &cspr_core::Robot,
     p: &PeriodicSpec,
     springs: Option<&EquivalentSprings>,
 ) -> Guarantee {
     let conditions = vec![
+        (
+            "cables leave from fixed anchors (no pulleys: their exit points move, Eq. 2.17 assumes fixed b_j)"
+                .to_string(),
+            !robot.has_pulleys(),
+        ),
         (
             "equilibrium inside the static workspace (all k_j > 0, Eq. 2.17)".to_string(),
             springs.is_some(),

@@ -53,7 +53,7 @@ pub fn resolve_item(
     path: &str,
 ) -> Result<ResolvedPeriodic, SpecError> {
     let (translation, springs) = resolve_periodic(spec, p, path)?;
-    let mut guarantee = periodic_guarantee(p, springs.as_ref());
+    let mut guarantee = periodic_guarantee(&spec.robot, p, springs.as_ref());
     let mut doc = PeriodicDoc::from_periodic(
         &translation,
         p.shape,

@@ -139,6 +139,7 @@ fn axes(length_m: f64) -> Vec<ArrowPrimitive> {
 /// the structure matrix is singular (cables drawn grey).
 pub fn robot_scene(
     robot: &Robot,
+    position_m: &Vector3<f64>,
     kin: &CableKinematics,
     tension_n: Option<&[f64]>,
     scale: &TensionScale,
@@ -148,8 +149,17 @@ pub fn robot_scene(
     let mut line = LinePrimitive::new(LineType::List, Vec::new(), 3.0, SINGULAR);
     for (j, c) in robot.cables.iter().enumerate() {
         let color = tension_n.map_or(SINGULAR, |f| scale.color(f[j]));
-        line.points.push(c.base_m.into());
-        line.points.push((c.base_m + kin.rho_m(j)).into());
+        let attach = position_m + kin.attach_world_m[j];
+        let from = attach - kin.rho_m(j);
+        if c.pulley.is_some() {
+            // Over a pulley: the entry point to the exit point (the chord
+            // of the wrapped arc), then the free segment.
+            line.points.push(c.base_m.into());
+            line.points.push(from.into());
+            line.colors.extend([color, color]);
+        }
+        line.points.push(from.into());
+        line.points.push(attach.into());
         line.colors.extend([color, color]);
     }
     cables.lines.push(line);
@@ -316,7 +326,14 @@ mod tests {
         let kin = cable_kinematics(&robot, &Motion::rest(pose));
         let scale = TensionScale::for_robot(&robot, 0.0);
         let f = [1.0, 2.0, -0.5, 3.0, 4.0, 5.0];
-        let scene = robot_scene(&robot, &kin, Some(&f), &scale, Time::default());
+        let scene = robot_scene(
+            &robot,
+            &pose.position_m,
+            &kin,
+            Some(&f),
+            &scale,
+            Time::default(),
+        );
         let line = &scene.entities[0].lines[0];
         assert_eq!(line.points.len(), 2 * robot.cables.len());
         for (j, c) in robot.cables.iter().enumerate() {

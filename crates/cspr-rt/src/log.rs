@@ -334,6 +334,7 @@ impl LogWriter {
                 .log(*tf, time, &platform_transform(&m.pose, time))?;
             let update = robot_scene(
                 &scene.robot,
+                &m.pose.position_m,
                 &kin,
                 f.as_ref().map(|f| &f.tension_n[..n]),
                 &scene.scale,

@@ -35,8 +35,10 @@ fn csv_lengths(csv: &str, n: usize) -> Vec<(f64, Vec<f64>)> {
 }
 
 fn whole_plan(name: &str) {
-    let text = std::fs::read_to_string(support::example(name)).unwrap();
-    let spec = cspr_plan::spec::validate(&serde_json::from_str(&text).unwrap()).unwrap();
+    let path = support::example(name);
+    let text = std::fs::read_to_string(&path).unwrap();
+    let dir = path.parent().unwrap();
+    let spec = cspr_plan::spec::validate_in(&serde_json::from_str(&text).unwrap(), dir).unwrap();
     let planned = cspr_plan::plan(&spec, name).unwrap();
     assert!(planned.feasible, "{name}: the example plans feasible");
     let loaded = session::from_doc(planned.plan, None).unwrap();
@@ -163,6 +165,7 @@ examples! {
     sequence_6dof => "6dof-sequence.json",
     tilt_combined_6dof => "6dof-tilt-combined.json",
     rigid_ellipse_8cable => "8cable-rigid-ellipse.json",
+    cogiro_pulleys_ellipse => "cogiro-pulleys-ellipse.json",
     planar_circle_rotation => "planar-circle-rotation.json",
     planar_horizontal_rotation => "planar-horizontal-rotation.json",
     planar_pure_rotation => "planar-pure-rotation.json",
