@@ -45,11 +45,6 @@ pub(crate) fn periodic_guarantee(
 ) -> Guarantee {
     let conditions = vec![
         (
-            "cables leave from fixed anchors (no pulleys: their exit points move, Eq. 2.17 assumes fixed b_j)"
-                .to_string(),
-            !robot.has_pulleys(),
-        ),
-        (
             "equilibrium inside the static workspace (all k_j > 0, Eq. 2.17)".to_string(),
             springs.is_some(),
         ),
@@ -61,6 +56,11 @@ pub(crate) fn periodic_guarantee(
         (
             "natural frequency ω = ω_n (no frequency override)".to_string(),
             p.omega_override_rps.is_none(),
+        ),
+        (
+            "cables leave from fixed anchors (no pulleys: their exit points move, Eq. 2.17 assumes fixed b_j)"
+                .to_string(),
+            !robot.has_pulleys(),
         ),
     ];
     Guarantee {
