@@ -47,6 +47,12 @@ pub struct WinchDoc {
     pub max_speed_mps: Option<f64>,
     pub max_accel_mps2: Option<f64>,
     pub max_tension_n: Option<f64>,
+    /// Following-error window [m] (absent: the default).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub following_window_m: Option<f64>,
+    /// Following-error time [s] (absent: the default).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub following_time_s: Option<f64>,
 }
 
 impl WinchDoc {
@@ -59,6 +65,8 @@ impl WinchDoc {
             max_speed_mps: lim(w.max_speed_mps),
             max_accel_mps2: lim(w.max_accel_mps2),
             max_tension_n: lim(w.max_tension_n),
+            following_window_m: Some(w.following_window_m),
+            following_time_s: Some(w.following_time_s),
         }
     }
 
@@ -71,6 +79,12 @@ impl WinchDoc {
             max_speed_mps: lim(self.max_speed_mps),
             max_accel_mps2: lim(self.max_accel_mps2),
             max_tension_n: lim(self.max_tension_n),
+            following_window_m: self
+                .following_window_m
+                .unwrap_or(cspr_core::winch::DEFAULT_FOLLOWING_WINDOW_M),
+            following_time_s: self
+                .following_time_s
+                .unwrap_or(cspr_core::winch::DEFAULT_FOLLOWING_TIME_S),
         }
     }
 }
@@ -140,13 +154,14 @@ impl RobotDoc {
             .map(|w| w.iter().map(WinchDoc::to_model).collect())
     }
 
+    /// The robot, its cables limited by their winches' tension ratings.
     pub fn to_robot(&self) -> Result<Robot, RobotError> {
         let kind = match self.platform.as_str() {
             "point_mass" => PlatformKind::PointMass,
             "planar" => PlatformKind::Planar,
             _ => PlatformKind::Rigid,
         };
-        Robot::new(
+        let mut robot = Robot::new(
             kind,
             self.mass_kg,
             Matrix3::from_fn(|a, b| self.inertia_kgm2[a][b]),
@@ -163,7 +178,9 @@ impl RobotDoc {
                 .collect(),
             vec3(&self.gravity_mps2),
             self.max_tension_n.unwrap_or(f64::INFINITY),
-        )
+        )?;
+        robot.set_winch_limits(&self.winch_models().unwrap_or_default());
+        Ok(robot)
     }
 }
 

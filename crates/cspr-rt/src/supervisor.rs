@@ -42,11 +42,11 @@ use crate::program::{Program, Stop};
 use cspr_core::Pose;
 use cspr_core::blend::Blend;
 use cspr_core::dynamics::is_statically_feasible;
-use cspr_core::feasibility::{Verification, VerifyOptions, verify};
+use cspr_core::feasibility::{self, Verification, VerifyOptions, verify_dynamics};
 use cspr_core::motion::Motion;
 use cspr_core::robot::{MAX_CABLES, Robot};
 use cspr_core::trajectory::{Piece, Piecewise, Trajectory, Transition};
-use cspr_core::transition_search::{SearchOptions, min_duration_of, screen};
+use cspr_core::transition_search::{SearchOptions, min_duration_of};
 use cspr_core::winch::WinchModel;
 use rayon::prelude::*;
 use std::sync::Arc;
@@ -267,7 +267,8 @@ pub fn verify_with_winches(
             worst[k] = Some((e, j + 1, t, v, lim));
         }
     };
-    let v = verify(robot, traj, opts, |s| {
+    // The static-workspace classification is for reports, not needed here.
+    let v = verify_dynamics(robot, traj, opts, |s| {
         for (j, w) in winches.iter().enumerate() {
             note(0, j, s.t_s, s.kin.rate_mps[j].abs(), w.max_speed_mps);
             note(1, j, s.t_s, s.kin.accel_mps2[j].abs(), w.max_accel_mps2);
@@ -315,13 +316,18 @@ pub fn verify_with_winches(
                 "cable {} reaches its anchor's height at t = {:.3} s",
                 a.cable, a.t_s
             )
-        } else if v.min_tension.value_n < v.min_tension_limit_n {
+        } else if !cspr_core::robot::within_lower(v.min_tension.value_n, v.min_tension_limit_n) {
             format!(
                 "cable {} tension {:.4} N at t = {:.3} s is below the minimum {:.4} N",
                 v.min_tension.cable,
                 v.min_tension.value_n,
                 v.min_tension.t_s,
                 v.min_tension_limit_n
+            )
+        } else if let Some(o) = v.over_limit {
+            format!(
+                "cable {} tension {:.4} N at t = {:.3} s is above its maximum {:.4} N",
+                o.tension.cable, o.tension.value_n, o.tension.t_s, o.limit_n
             )
         } else {
             format!(
@@ -374,16 +380,19 @@ fn shortest_transition(
     };
     let on_grid = |t: f64| grid_s.map_or(t, |g| (t / g - 1e-9).ceil() * g);
     let mut t = on_grid(screened.duration_s);
+    let mut first = true;
     // Bounded: 24 lengthenings reach 3.2 × the screened duration (5 % steps).
     for _ in 0..24 {
         if t > max_s * (1.0 + 1e-9) {
             break;
         }
         let tr = transition(t);
-        // At the verification's own sample rate first (no refinement, exits
-        // early): a dip the coarse screen missed costs little.
-        let samples = (t * opts.verify.sample_rate_hz).ceil() as usize;
-        let grow = if !screen(robot, &tr, samples, opts.verify.min_tension_n) {
+        // After a failure, at the verification's own samples first
+        // (coarse to fine, no refinement, exits early): a dip the coarse
+        // screen missed costs little.
+        let retry = !first;
+        first = false;
+        let grow = if retry && !feasibility::screen(robot, &tr, &opts.verify).feasible {
             1.05
         } else {
             match verify_with_winches(robot, winches, &tr, &opts.verify, what) {

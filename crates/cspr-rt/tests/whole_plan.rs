@@ -76,6 +76,8 @@ fn whole_plan(name: &str) {
     let mut sim = support::sim_at(&p, &p.start_counts(), RATE, SimFaults::default());
     let (report, records) = support::run_logged(&p, &cfg, &mut clock, &mut sim, None);
     assert_eq!(report.outcome, Outcome::Completed, "{name}");
+    // The simulated drives confirm rest at the end.
+    assert_eq!(report.exit_code(), 0, "{name}: {}", report.describe());
     let ticks = support::ticks(&records);
 
     // Commanded lengths at rest at both ends.
@@ -150,6 +152,7 @@ macro_rules! examples {
 }
 
 examples! {
+    segesta_frame_10cable => "10cable-segesta-frame.json",
     circle_winches_3dof => "3dof-circle-winches.json",
     elevated_ellipse_3dof => "3dof-elevated-ellipse.json",
     horizontal_circle_3dof => "3dof-horizontal-circle.json",
@@ -164,6 +167,8 @@ examples! {
     constant_orientation_ellipse_6dof => "6dof-constant-orientation-ellipse.json",
     sequence_6dof => "6dof-sequence.json",
     tilt_combined_6dof => "6dof-tilt-combined.json",
+    robocrane_ellipse_6cable => "6cable-robocrane-ellipse.json",
+    ipanema_frame_8cable => "8cable-ipanema-frame.json",
     rigid_ellipse_8cable => "8cable-rigid-ellipse.json",
     cogiro_pulleys_ellipse => "cogiro-pulleys-ellipse.json",
     planar_circle_rotation => "planar-circle-rotation.json",
