@@ -77,7 +77,13 @@ fn factory_drives_are_configured_enabled_and_follow() {
         syncs_per_transition: 3,
         ..Default::default()
     });
-    let mut m = master(&peer, 3);
+    let cfg = CanOpenConfig::from_json(
+        r#"{"following_error_window": 5000, "drives": [{"cable": 3, "following_error_timeout_ms": 20}]}"#,
+        3,
+    )
+    .unwrap();
+    let bus = SlcanBus::open(peer.path(), 115_200).unwrap();
+    let mut m = CanOpenTransport::new(bus, cfg, RATE);
     let p = m.start().expect("start-up").expect("positions");
     assert_eq!(&p[..3], &start);
     {
@@ -90,6 +96,8 @@ fn factory_drives_are_configured_enabled_and_follow() {
             assert_eq!(obj(0x1017, 0), 100, "heartbeat producer");
             assert_eq!(obj(0x6060, 0), 8);
             assert_eq!(obj(0x6061, 0), 8);
+            assert_eq!(obj(0x6065, 0), 5000, "following error window");
+            assert_eq!(obj(0x6066, 0), if node == 3 { 20 } else { 0 });
             // 250 Hz: 4 × 10⁻³ s.
             assert_eq!((obj(0x60C2, 1), obj(0x60C2, 2) as u8 as i8), (4, -3));
             // TPDO3: valid (bit 30 kept as the drive had it), synchronous, statusword + position.

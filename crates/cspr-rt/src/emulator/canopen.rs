@@ -152,17 +152,12 @@ impl CanDrive {
 
     /// Read an object: `(value, length in bytes)` or the abort code.
     fn read(&self, index: u16, sub: u8, drive: &Drive) -> Result<(u32, u8), u32> {
-        let pdo = |table: &[Pdo; 4], base: u16| table[(index - base) as usize];
         match (index, sub) {
             (object::DEVICE_TYPE, 0) => Ok((0x0002_0000 | object::PROFILE_402, 4)),
             (object::ERROR_REGISTER, 0) => Ok((u32::from(self.state == DriveState::Fault), 1)),
             (object::HEARTBEAT_PRODUCER, 0) => Ok((u32::from(self.heartbeat_ms), 2)),
             (0x1400..=0x1403, _) | (0x1800..=0x1803, _) => {
-                let p = if index < 0x1800 {
-                    pdo(&self.rpdo, object::RPDO_COMM)
-                } else {
-                    pdo(&self.tpdo, object::TPDO_COMM)
-                };
+                let p = self.pdo(index);
                 match sub {
                     0 => Ok((2, 1)),
                     object::SUB_COB_ID => Ok((p.cob_id, 4)),
@@ -171,11 +166,7 @@ impl CanDrive {
                 }
             }
             (0x1600..=0x1603, _) | (0x1A00..=0x1A03, _) => {
-                let p = if index < 0x1A00 {
-                    pdo(&self.rpdo, object::RPDO_MAP)
-                } else {
-                    pdo(&self.tpdo, object::TPDO_MAP)
-                };
+                let p = self.pdo(index);
                 match sub {
                     0 => Ok((u32::from(p.count), 1)),
                     1..=8 => Ok((p.entries[sub as usize - 1], 4)),
@@ -199,6 +190,27 @@ impl CanDrive {
         }
     }
 
+    /// The PDO a communication (0x14xx/0x18xx) or mapping (0x16xx/0x1Axx)
+    /// parameter belongs to (the low byte is the PDO number − 1).
+    fn pdo(&self, index: u16) -> &Pdo {
+        let k = usize::from(index & 0x3);
+        if index < 0x1800 {
+            &self.rpdo[k]
+        } else {
+            &self.tpdo[k]
+        }
+    }
+
+    /// [`CanDrive::pdo`], mutable, and whether it is an RPDO.
+    fn pdo_mut(&mut self, index: u16) -> (bool, &mut Pdo) {
+        let k = usize::from(index & 0x3);
+        if index < 0x1800 {
+            (true, &mut self.rpdo[k])
+        } else {
+            (false, &mut self.tpdo[k])
+        }
+    }
+
     /// Write an object (CiA 301 rules for PDO parameters).
     fn write(&mut self, index: u16, sub: u8, value: u32) -> Result<(), u32> {
         match (index, sub) {
@@ -208,18 +220,7 @@ impl CanDrive {
                 Ok(())
             }
             (0x1400..=0x1403, _) | (0x1800..=0x1803, _) => {
-                let rx = index < 0x1800;
-                let k = (index
-                    - if rx {
-                        object::RPDO_COMM
-                    } else {
-                        object::TPDO_COMM
-                    }) as usize;
-                let p = if rx {
-                    &mut self.rpdo[k]
-                } else {
-                    &mut self.tpdo[k]
-                };
+                let (rx, p) = self.pdo_mut(index);
                 match sub {
                     object::SUB_COB_ID => {
                         // A valid PDO's COB-ID may only change by disabling it first.
@@ -245,18 +246,7 @@ impl CanDrive {
                 }
             }
             (0x1600..=0x1603, _) | (0x1A00..=0x1A03, _) => {
-                let rx = index < 0x1A00;
-                let k = (index
-                    - if rx {
-                        object::RPDO_MAP
-                    } else {
-                        object::TPDO_MAP
-                    }) as usize;
-                let p = if rx {
-                    &mut self.rpdo[k]
-                } else {
-                    &mut self.tpdo[k]
-                };
+                let (_, p) = self.pdo_mut(index);
                 if p.valid() {
                     return Err(abort::DEVICE_STATE);
                 }
