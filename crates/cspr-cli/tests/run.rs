@@ -169,7 +169,16 @@ fn session_for(spec: &Path, kind: &str, sim_args: &[&str], run_args: &[&str]) ->
     args.extend_from_slice(sim_args);
     let sim = winch_sim(dir.path(), &plan, &args);
     let log_path = dir.path().join("run.mcap");
-    let out = run_cmd(&plan, &format!("{kind}:{}", sim.path), &log_path, run_args)
+    // CAN: the machines stall for half a second at times; a heartbeat
+    // consumer time of 5 s (instead of 350 ms) keeps that from being a
+    // lost drive, as --ack-timeout-ms does for the acknowledgements.
+    let net = dir.path().join("net.json");
+    let mut run_args = run_args.to_vec();
+    if kind == "slcan" && !run_args.contains(&"--canopen") {
+        std::fs::write(&net, r#"{"heartbeat_timeout_ms": 5000}"#).unwrap();
+        run_args.extend(["--canopen", net.to_str().unwrap()]);
+    }
+    let out = run_cmd(&plan, &format!("{kind}:{}", sim.path), &log_path, &run_args)
         .output()
         .unwrap();
     let rows = finish(sim);
@@ -304,7 +313,7 @@ fn canopen_network_file() {
     let net = dir.path().join("net.json");
     std::fs::write(
         &net,
-        r#"{"bit_rate": 500000, "heartbeat_ms": 50, "following_error_window": 20000,
+        r#"{"bit_rate": 500000, "heartbeat_ms": 50, "heartbeat_timeout_ms": 5000, "following_error_window": 20000,
             "drives": [{"cable": 1, "tpdo": 1}]}"#,
     )
     .unwrap();

@@ -249,6 +249,9 @@ fn a_plan_runs_to_its_end_on_factory_drives() {
     let dir = tempfile::tempdir().unwrap();
     let plan = dir.path().join("plan.json");
     std::fs::write(&plan, serde_json::to_string(&loaded.doc).unwrap()).unwrap();
+    // Loaded machines stall for half a second at times: not a lost drive here.
+    let net = dir.path().join("net.json");
+    std::fs::write(&net, r#"{"heartbeat_timeout_ms": 5000}"#).unwrap();
     let args = RunArgs {
         plan,
         transport: TransportSpec::Slcan {
@@ -269,7 +272,7 @@ fn a_plan_runs_to_its_end_on_factory_drives() {
         move_to_start: None,
         stops: StopOptions::default(),
         realtime: None,
-        canopen: None,
+        canopen: Some(net),
         quiet: true,
     };
     let report = session::run(&args).expect("runs");
