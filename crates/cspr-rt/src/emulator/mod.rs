@@ -4,7 +4,8 @@
 //! PDOs, event-driven transmission, several SYNCs per state change),
 //! models each drive's speed and acceleration limits ([`Drive`]), reports
 //! positions, and injects faults on request: drop the link after N
-//! frames, delay replies, report a drive fault, corrupt a reply.
+//! frames, delay replies, report a drive fault, corrupt a reply, stall a
+//! winch silently, report a wrong winch count.
 
 pub(crate) mod canopen;
 
@@ -40,6 +41,12 @@ pub struct Faults {
     pub fault_after: Option<(u64, usize)>,
     /// Corrupt the reply to this setpoint/SYNC (one flipped byte).
     pub corrupt_at: Option<u64>,
+    /// This winch (from 1) stops moving after this many setpoints/SYNCs,
+    /// silently: no fault bit, it keeps answering with its stuck position.
+    pub stall_after: Option<(u64, usize)>,
+    /// Serial: every STATUS claims this many winches (the positions of the
+    /// first ones; a wrong count, as from a misconfigured controller).
+    pub status_cables: Option<usize>,
 }
 
 /// Emulator settings.
@@ -190,11 +197,25 @@ impl Emulator {
         self.opts.faults.drop_after.is_some_and(|d| self.frames > d)
     }
 
+    /// Whether winch `j` (from 0) is stalled now.
+    fn stalled(&self, j: usize) -> bool {
+        self.opts
+            .faults
+            .stall_after
+            .is_some_and(|(after, cable)| self.frames > after && cable == j + 1)
+    }
+
     fn status(&self, ack_seq: u32, t_us: u64) -> Vec<u8> {
+        let n = self
+            .opts
+            .faults
+            .status_cables
+            .unwrap_or(self.opts.n)
+            .min(MAX_CABLES);
         let mut s = Status {
             ack_seq,
             t_us,
-            n: self.opts.n as u8,
+            n: n as u8,
             position: [0; MAX_CABLES],
             faults: [0; MAX_CABLES],
         };
@@ -262,7 +283,7 @@ impl Emulator {
                         let dt = last_t_us.map_or(0.0, |t| sp.t_us.saturating_sub(t) as f64 * 1e-6);
                         last_t_us = Some(sp.t_us);
                         for j in 0..self.opts.n {
-                            if last_t_us.is_some() && dt > 0.0 {
+                            if last_t_us.is_some() && dt > 0.0 && !self.stalled(j) {
                                 self.drives[j].step(sp.position[j], dt);
                             }
                         }
@@ -359,7 +380,20 @@ impl Emulator {
                         out.clear();
                         if net.on_frame(&f, &self.drives[..n], &mut out) {
                             syncs += 1;
-                            if net.sync_step(&mut self.drives[..n], self.opts.can_period_s) {
+                            // A stalled drive does not move (and raises no bit).
+                            let mut held = [None; MAX_CABLES];
+                            for (j, h) in held.iter_mut().enumerate().take(n) {
+                                *h = self.stalled(j).then_some(Drive {
+                                    velocity: 0.0,
+                                    ..self.drives[j]
+                                });
+                            }
+                            let stepped =
+                                net.sync_step(&mut self.drives[..n], self.opts.can_period_s);
+                            for (d, h) in self.drives.iter_mut().zip(held) {
+                                *d = h.unwrap_or(*d);
+                            }
+                            if stepped {
                                 if self.count_frame() {
                                     return Ok(End::LinkDropped);
                                 }
