@@ -693,10 +693,7 @@ mod tests {
     #[test]
     fn redundant_robots_are_refused() {
         let mut robot = Robot::laval_3dof();
-        let extra = crate::robot::Cable {
-            base_m: Vector3::new(0.3, 0.3, 0.1),
-            attach_m: Vector3::zeros(),
-        };
+        let extra = crate::robot::Cable::new(Vector3::new(0.3, 0.3, 0.1), Vector3::zeros());
         robot.cables.push(extra);
         let line = path(&[[0.0, 0.0, -1.2], [0.1, 0.0, -1.2]], Curve::Spline);
         assert!(matches!(

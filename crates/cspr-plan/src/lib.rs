@@ -25,6 +25,7 @@
 
 pub mod document;
 pub mod foxglove;
+pub mod import;
 pub mod json;
 pub mod limits;
 pub mod path;
@@ -44,4 +45,4 @@ pub mod view;
 
 pub use document::PlanDoc;
 pub use resolve::{Planned, plan};
-pub use spec::{Spec, SpecError, parse_json, parse_json_bytes, validate};
+pub use spec::{Spec, SpecError, parse_json, parse_json_bytes, validate, validate_in};

@@ -32,6 +32,8 @@ impl Range {
 pub const COORDINATE_M: f64 = 1e4;
 /// A length that must be positive (radii, amplitudes, L, drum radius) [m].
 pub const LENGTH: Range = Range::new(1e-6, 1e4, "m");
+/// Pulley radius [m].
+pub const PULLEY_RADIUS: Range = Range::new(1e-4, 10.0, "m");
 /// Platform mass [kg].
 pub const MASS: Range = Range::new(1e-3, 1e6, "kg");
 /// A principal moment of inertia [kg·m²].

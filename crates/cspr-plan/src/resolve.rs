@@ -39,6 +39,7 @@ pub struct Guarantee {
 }
 
 pub(crate) fn periodic_guarantee(
+    robot: &cspr_core::Robot,
     p: &PeriodicSpec,
     springs: Option<&EquivalentSprings>,
 ) -> Guarantee {
@@ -55,6 +56,11 @@ pub(crate) fn periodic_guarantee(
         (
             "natural frequency ω = ω_n (no frequency override)".to_string(),
             p.omega_override_rps.is_none(),
+        ),
+        (
+            "cables leave from fixed anchors (no pulleys: their exit points move, Eq. 2.17 assumes fixed b_j)"
+                .to_string(),
+            !robot.has_pulleys(),
         ),
     ];
     Guarantee {

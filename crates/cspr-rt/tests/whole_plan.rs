@@ -35,8 +35,10 @@ fn csv_lengths(csv: &str, n: usize) -> Vec<(f64, Vec<f64>)> {
 }
 
 fn whole_plan(name: &str) {
-    let text = std::fs::read_to_string(support::example(name)).unwrap();
-    let spec = cspr_plan::spec::validate(&serde_json::from_str(&text).unwrap()).unwrap();
+    let path = support::example(name);
+    let text = std::fs::read_to_string(&path).unwrap();
+    let dir = path.parent().unwrap();
+    let spec = cspr_plan::spec::validate_in(&serde_json::from_str(&text).unwrap(), dir).unwrap();
     let planned = cspr_plan::plan(&spec, name).unwrap();
     assert!(planned.feasible, "{name}: the example plans feasible");
     let loaded = session::from_doc(planned.plan, None).unwrap();
@@ -157,17 +159,20 @@ examples! {
     horizontal_line_3dof => "3dof-horizontal-line.json",
     sequence_3dof => "3dof-sequence.json",
     star_point_to_point_3dof => "3dof-star-point-to-point.json",
+    star_path_3dof => "3dof-star-path.json",
     uneven_anchors_circle_3dof => "3dof-uneven-anchors-circle.json",
     planar_line_4cable => "4cable-planar-line.json",
     point_mass_circle_4cable => "4cable-point-mass-circle.json",
     star_point_to_point_4cable => "4cable-star-point-to-point.json",
     tilts_19_point_6dof => "6dof-19-point-tilts.json",
+    path_19_point_6dof => "6dof-19-point-path.json",
     constant_orientation_ellipse_6dof => "6dof-constant-orientation-ellipse.json",
     sequence_6dof => "6dof-sequence.json",
     tilt_combined_6dof => "6dof-tilt-combined.json",
     robocrane_ellipse_6cable => "6cable-robocrane-ellipse.json",
     ipanema_frame_8cable => "8cable-ipanema-frame.json",
     rigid_ellipse_8cable => "8cable-rigid-ellipse.json",
+    cogiro_pulleys_ellipse => "cogiro-pulleys-ellipse.json",
     planar_circle_rotation => "planar-circle-rotation.json",
     planar_horizontal_rotation => "planar-horizontal-rotation.json",
     planar_pure_rotation => "planar-pure-rotation.json",
