@@ -127,7 +127,8 @@ fn mutated_specs_are_errors_or_plans_never_panics() {
             v["sample_rate_hz"] = json!(25);
             mutate(&mut v, &picks);
             let text = v.to_string();
-            match cspr_plan::parse_json(&text).and_then(|v| cspr_plan::validate(&v)) {
+            let dir = examples[e].0.parent().unwrap();
+            match cspr_plan::parse_json(&text).and_then(|v| cspr_plan::validate_in(&v, dir)) {
                 Err(e) => {
                     prop_assert!(!e.message.is_empty(), "{text}");
                 }

@@ -371,7 +371,7 @@ fn redundant_examples() -> Vec<(String, cspr_plan::spec::Spec, cspr_plan::resolv
     for path in paths {
         let v: serde_json::Value =
             serde_json::from_str(&std::fs::read_to_string(&path).unwrap()).unwrap();
-        let spec = cspr_plan::spec::validate(&v).unwrap();
+        let spec = cspr_plan::spec::validate_in(&v, path.parent().unwrap()).unwrap();
         if spec.robot.cables.len() == spec.robot.kind.dof() {
             continue;
         }
