@@ -155,7 +155,8 @@ fn mutated_plan_documents_are_refused_or_prepared() {
     )
     .unwrap();
     let planned = cspr_plan::plan(&spec, "fuzz.json").unwrap();
-    let doc = serde_json::to_value(planned.plan.clone().sealed()).unwrap();
+    let original = planned.plan.clone().sealed();
+    let doc = serde_json::to_value(&original).unwrap();
     let dir = tempfile_dir();
     let mut runner = TestRunner::new(config(24));
     let picks = prop::collection::vec(
@@ -168,7 +169,13 @@ fn mutated_plan_documents_are_refused_or_prepared() {
             mutate(&mut v, &picks);
             let file = dir.join("plan.json");
             std::fs::write(&file, v.to_string()).unwrap();
-            if v != doc {
+            // An edit that leaves the document's meaning unchanged (say,
+            // removing a `null` optional field) is no edit; any other is refused.
+            let same = serde_json::from_value::<cspr_plan::PlanDoc>(v.clone())
+                .ok()
+                .as_ref()
+                == Some(&original);
+            if !same {
                 prop_assert!(
                     cspr_rt::session::load(&file, None).is_err(),
                     "an edited plan loaded: {v}"
