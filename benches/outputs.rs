@@ -1,15 +1,17 @@
 //! What the viewable outputs cost on top of the verification, for the
 //! 6-DOF ellipse example (7.3 s at 1 kHz, 7300 samples):
 //! - `verify`: the bare verification;
-//! - `verify_and_record`: the same plus `trajectory.csv`, `trajectory.mcap`
-//!   (cable channel per sample, scene at 30 Hz) and the SVG plots;
+//! - `render`: the output stage, the same verification streaming
+//!   `trajectory.csv`, `trajectory.mcap` (cable channel per sample, scene at
+//!   30 Hz) and the plots' series into memory, then the SVG plots;
 //! - `plots`: the three SVGs alone from the recorded series.
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use cspr_core::feasibility::{VerifyOptions, verify};
 use cspr_core::trajectory::Trajectory;
+use cspr_plan::output::{MemoryStore, render};
 use cspr_plan::plots::{Series, plan_plots};
-use cspr_plan::resolve::verify_and_record;
+use cspr_plan::view::View;
 use std::hint::black_box;
 
 fn outputs(c: &mut Criterion) {
@@ -30,13 +32,20 @@ fn outputs(c: &mut Criterion) {
     g.bench_function("verify", |b| {
         b.iter(|| black_box(verify(&spec.robot, &*traj, &opts, |_| {})))
     });
-    g.bench_function("verify_and_record", |b| {
-        b.iter(|| black_box(verify_and_record(&spec, &*traj, Vec::new(), "bench").unwrap()))
+    g.bench_function("render", |b| {
+        b.iter(|| {
+            let prepared = cspr_plan::prepare(&spec).unwrap();
+            let mut store = MemoryStore::default();
+            black_box(render(&spec, "bench", prepared, &mut store).unwrap());
+            black_box(store.into_files())
+        })
     });
     let mut series = Series::new(8000);
     let v = verify(&spec.robot, &*traj, &opts, |s| series.push(s));
+    series.finish();
+    let view = View::new(&spec.robot, &*traj, Vec::new());
     g.bench_function("plots", |b| {
-        b.iter(|| black_box(plan_plots(&series, &spec.robot, &planned.view, &v, "bench").unwrap()))
+        b.iter(|| black_box(plan_plots(&series, &spec.robot, &view, &v, "bench").unwrap()))
     });
     g.finish();
 }

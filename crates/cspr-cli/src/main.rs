@@ -491,7 +491,7 @@ fn run_import(c: ImportCmd) -> Result<bool, Failure> {
                 .map_err(Failure::Input)?
                 .to_string_lossy()
                 .into_owned();
-            output::write_all(dir.unwrap_or(Path::new(".")), &[(name, bytes)])
+            output::write_all(dir.unwrap_or(Path::new(".")), &[(name, bytes)], false)
                 .map_err(Failure::Input)?;
             eprintln!("wrote {}", path.display());
         }
@@ -511,51 +511,38 @@ fn read_spec(path: &Path) -> anyhow::Result<spec::Spec> {
 }
 
 fn run_plan(spec_path: &Path, out: &Path, quiet: bool) -> Result<bool, Failure> {
+    use cspr_plan::output::{RenderError, Staging, render, write_documents};
     let spec = read_spec(spec_path).map_err(Failure::Input)?;
-    let mut planned = cspr_plan::plan(&spec, &spec_path.display().to_string())
-        .with_context(|| format!("spec {}", spec_path.display()))
+    let spec_file = spec_path.display().to_string();
+    let context = || format!("spec {}", spec_path.display());
+    let prepared = cspr_plan::prepare(&spec)
+        .with_context(context)
         .map_err(Failure::Input)?;
-    let from_rest = runnable_from_rest(&planned.plan);
-    if let Some(r) = planned.report.as_object_mut() {
+    // Dropped on any error below: every staged file is removed.
+    let mut staging = Staging::new(out).map_err(|e| Failure::Input(e.into()))?;
+    let failure = |e: RenderError| match e {
+        RenderError::Spec(e) => Failure::Input(anyhow::Error::from(e).context(context())),
+        e => Failure::Input(e.into()),
+    };
+    let mut rendered = render(&spec, &spec_file, prepared, &mut staging).map_err(failure)?;
+    let from_rest = runnable_from_rest(&rendered.plan);
+    if let Some(r) = rendered.report.as_object_mut() {
         r.insert("runnable_from_rest".into(), from_rest.runnable.into());
         r.insert("run_from_rest".into(), from_rest.json);
     }
-    planned.summary.push_str(&from_rest.line);
-    let mut files = vec![
-        (
-            "plan.json".to_string(),
-            output::json_bytes(&planned.plan.clone().sealed()),
-        ),
-        (
-            "report.json".to_string(),
-            output::json_bytes(&planned.report),
-        ),
-        ("trajectory.csv".to_string(), planned.csv.into_bytes()),
-        ("trajectory.mcap".to_string(), planned.mcap),
-    ];
-    files.extend(
-        planned
-            .plots
-            .into_iter()
-            .map(|(n, svg)| (n, svg.into_bytes())),
-    );
-    files.extend(
-        planned
-            .extra_files
-            .into_iter()
-            .map(|(n, text)| (n, text.into_bytes())),
-    );
-    output::write_all(out, &files).map_err(Failure::Input)?;
+    rendered.summary.push_str(&from_rest.line);
+    write_documents(&mut staging, &rendered).map_err(failure)?;
+    let names = staging.commit().map_err(failure)?;
     if !quiet {
         println!("cspr plan {}", spec_path.display());
-        print!("{}", planned.summary);
-        let names: Vec<String> = files
+        print!("{}", rendered.summary);
+        let names: Vec<String> = names
             .iter()
-            .map(|(n, _)| out.join(n).display().to_string())
+            .map(|n| out.join(n).display().to_string())
             .collect();
         println!("wrote       {}", names.join(", "));
     }
-    Ok(planned.feasible)
+    Ok(rendered.feasible)
 }
 
 /// Whether `cspr run` can run a plan from rest to rest: its verified
@@ -609,7 +596,7 @@ fn run_region(
     let result = cspr_plan::region::regions(&spec, &spec_path.display().to_string(), req)
         .with_context(|| format!("spec {}", spec_path.display()))
         .map_err(Failure::Input)?;
-    output::write_all(out, &result.files).map_err(Failure::Input)?;
+    output::write_all(out, &result.files, true).map_err(Failure::Input)?;
     if !quiet {
         print!("{}", result.summary);
         let names: Vec<String> = result

@@ -1,50 +1,27 @@
-//! Writing outputs without leaving anything half-written: every file goes to
-//! a temporary name in the output directory and is renamed into place only
-//! after all of them were written and flushed.
+//! Writing files without leaving anything half-written, through the output
+//! stage's [`Staging`]: every file goes to a temporary name in its
+//! directory and is renamed into place only after all of them were written
+//! and flushed; on any failure the temporaries are removed.
 
-use anyhow::Context;
-use std::io::Write;
+pub use cspr_plan::output::json_bytes;
+use cspr_plan::output::{Staging, put};
 use std::path::Path;
 
-/// Pretty JSON (fields in declaration order) with a trailing newline.
-pub fn json_bytes(v: &impl serde::Serialize) -> Vec<u8> {
-    let mut b = serde_json::to_vec_pretty(v).unwrap_or_default();
-    b.push(b'\n');
-    b
-}
-
-/// Write `files` (name, contents) into `dir` atomically per file: all are
-/// staged first; if any staging fails, the staged files are removed and
-/// nothing in `dir` changes.
-pub fn write_all<N: AsRef<str>>(dir: &Path, files: &[(N, Vec<u8>)]) -> anyhow::Result<()> {
-    std::fs::create_dir_all(dir)
-        .with_context(|| format!("creating output directory {}", dir.display()))?;
-    let pid = std::process::id();
-    let mut staged = Vec::new();
-    let stage = |name: &str, bytes: &[u8]| -> anyhow::Result<std::path::PathBuf> {
-        let tmp = dir.join(format!(".{name}.{pid}.tmp"));
-        let mut f =
-            std::fs::File::create(&tmp).with_context(|| format!("writing {}", tmp.display()))?;
-        f.write_all(bytes)
-            .and_then(|_| f.sync_all())
-            .with_context(|| format!("writing {}", tmp.display()))?;
-        Ok(tmp)
-    };
+/// Write `files` (name, contents) into `dir`, all or nothing. With
+/// `manifest` the folder is an output folder: its manifest lists these
+/// files and the previous run's other files are removed.
+pub fn write_all<N: AsRef<str>>(
+    dir: &Path,
+    files: &[(N, Vec<u8>)],
+    manifest: bool,
+) -> anyhow::Result<Vec<String>> {
+    let mut staging = Staging::new(dir)?;
     for (name, bytes) in files {
-        let name = name.as_ref();
-        match stage(name, bytes) {
-            Ok(tmp) => staged.push((tmp, dir.join(name))),
-            Err(e) => {
-                for (tmp, _) in &staged {
-                    let _ = std::fs::remove_file(tmp);
-                }
-                return Err(e);
-            }
-        }
+        put(&mut staging, name.as_ref(), bytes)?;
     }
-    for (tmp, dest) in &staged {
-        std::fs::rename(tmp, dest)
-            .with_context(|| format!("moving {} into place", dest.display()))?;
-    }
-    Ok(())
+    Ok(if manifest {
+        staging.commit()?
+    } else {
+        staging.commit_files()?
+    })
 }

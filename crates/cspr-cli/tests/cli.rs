@@ -319,3 +319,85 @@ fn schema_prints_the_spec_schema() {
     );
     assert!(schema["properties"]["trajectory"].is_object());
 }
+
+fn listing(dir: &Path) -> Vec<String> {
+    let mut v: Vec<String> = std::fs::read_dir(dir)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    v.sort();
+    v
+}
+
+/// A sequence, then a periodic plan into the same folder: only the second
+/// plan's files remain (issue 12, "outputs mixing runs"), and the
+/// manifest lists exactly them.
+#[test]
+fn a_second_plan_removes_the_first_plans_files() {
+    let ex = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../examples");
+    let out = tempfile::tempdir().unwrap();
+    let plan = |spec: &str| {
+        cspr()
+            .args(["plan", "-q", "-o"])
+            .arg(out.path())
+            .arg(ex.join(spec))
+            .assert()
+            .code(0);
+        listing(out.path())
+    };
+    let first = plan("3dof-sequence.json");
+    assert!(first.iter().any(|f| f == "sweep.svg"), "{first:?}");
+    assert!(first.iter().any(|f| f.starts_with("transition-")));
+    std::fs::write(out.path().join("notes.txt"), "mine").unwrap();
+    let second = plan("3dof-horizontal-line.json");
+    let manifest = std::fs::read_to_string(out.path().join(".cspr-outputs")).unwrap();
+    let mut listed: Vec<String> = manifest
+        .lines()
+        .filter(|l| !l.starts_with('#'))
+        .map(String::from)
+        .chain([".cspr-outputs".to_string(), "notes.txt".to_string()])
+        .collect();
+    listed.sort();
+    assert_eq!(second, listed, "only the second plan's files (and ours)");
+    for f in [
+        "plan.json",
+        "report.json",
+        "trajectory.csv",
+        "trajectory.mcap",
+        "tensions.svg",
+    ] {
+        assert!(second.iter().any(|s| s == f), "{f} missing: {second:?}");
+    }
+    assert!(
+        !second
+            .iter()
+            .any(|f| f == "sweep.svg" || f.starts_with("transition-"))
+    );
+}
+
+/// A plan that fails after its samples were streamed (the platform rises
+/// to an anchor's height, found by the verification) leaves the output
+/// folder as it was: no temporary, no half-written file.
+#[test]
+fn a_plan_failing_after_streaming_leaves_the_folder_untouched() {
+    let mut spec = base();
+    spec["trajectory"]["cos"] = json!([0.0, 0.0, 1.0]);
+    spec["trajectory"]["center"] = json!([0.0, 0.0, -0.6]);
+    spec["trajectory"]["omega_rad_s"] = json!(1.0);
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("up.json");
+    std::fs::write(&path, spec.to_string()).unwrap();
+    let out = dir.path().join("out");
+    std::fs::create_dir(&out).unwrap();
+    std::fs::write(out.join("old.txt"), "before").unwrap();
+    let o = cspr()
+        .args(["plan", "-q", "-o"])
+        .arg(&out)
+        .arg(&path)
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(1), "{stderr}");
+    assert!(stderr.contains("anchor"), "{stderr}");
+    assert_eq!(listing(&out), ["old.txt"]);
+}

@@ -5,8 +5,12 @@
 //! - [`limits`]: the range of every spec number and the limits on a plan's work;
 //! - [`spec`]: the JSON spec, parsed (unknown fields are errors) and
 //!   validated into cspr-core values, errors naming the JSON path;
-//! - [`resolve`]: spec → trajectory (natural frequency, equilibrium
-//!   springs, guarantee) → verification → documents;
+//! - [`resolve`]: spec → the planner of its family → [`family::Prepared`];
+//!   [`plan`] renders it in memory;
+//! - [`family`]: what every planner returns (trajectory, markers, figures,
+//!   documents from the verification), the contract with the output stage;
+//! - [`rotation`]: the periodic family (natural frequency, equilibrium
+//!   springs, rotations, guarantee);
 //! - [`sequence`]: a `sequence` spec → optimised transitions (δ, T) →
 //!   one piecewise trajectory (Ch. 7);
 //! - [`point_to_point`]: planning point-to-point legs, rest and
@@ -14,7 +18,10 @@
 //! - [`path`]: a path through waypoints, time-optimal (TOPP-RA, beyond the thesis);
 //! - [`document`]: `plan.json`, a typed document that rebuilds the verified
 //!   trajectory (used by `cspr run`);
-//! - [`report`]: `report.json`, `trajectory.csv`, the summary;
+//! - [`output`]: the output stage: one verification pass streaming
+//!   `trajectory.csv` and `trajectory.mcap` to staged files, then plots,
+//!   `plan.json`, `report.json` and the summary, the same for every family;
+//! - [`report`]: `report.json`'s common keys, `trajectory.csv` rows, summary lines;
 //! - [`foxglove`]: Foxglove JSON schemas, messages and an MCAP writer (no file IO);
 //! - [`view`]: the overlays every picture shows (path, static workspace, markers);
 //! - [`scene`]: the robot drawn as Foxglove scene entities;
@@ -24,10 +31,12 @@
 //! - [`progress`]: progress of long computations, shown where the program chose.
 
 pub mod document;
+pub mod family;
 pub mod foxglove;
 pub mod import;
 pub mod json;
 pub mod limits;
+pub mod output;
 pub mod path;
 pub mod plots;
 pub mod point_to_point;
@@ -44,5 +53,5 @@ pub mod spec;
 pub mod view;
 
 pub use document::PlanDoc;
-pub use resolve::{Planned, plan};
+pub use resolve::{Planned, plan, prepare};
 pub use spec::{Spec, SpecError, parse_json, parse_json_bytes, validate, validate_in};

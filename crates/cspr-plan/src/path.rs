@@ -10,12 +10,8 @@
 //! what was found, up to `refinements` times, and every attempt is reported.
 
 use crate::document::{PathDoc, PoseDoc, TrajectoryDoc};
-use crate::plots::{SpeedCurves, path_speed_svg};
-use crate::report;
-use crate::resolve::{
-    Guarantee, Planned, Verified, check_below_anchors, display_name, plan_doc, verification_doc,
-    verify_and_record,
-};
+use crate::family::{Documents, Figure, Guarantee, Prepared, check_below_anchors};
+use crate::plots::SpeedCurves;
 use crate::spec::{PathSpec, Spec, SpecError, path_lever_m};
 use crate::view::{Marker, MarkerKind};
 use cspr_core::Trajectory;
@@ -283,10 +279,11 @@ fn speed_curves(spec: &Spec, plan: &PathPlan) -> Result<SpeedCurves, SpecError> 
     })
 }
 
-/// Plan, verify and document a `path` trajectory.
-pub fn plan(spec: &Spec, p: &PathSpec, spec_file: &str) -> Result<Planned, SpecError> {
+/// Plan a `path` trajectory: its time-optimal timing, the waypoints to
+/// mark, its speed curves, and the documents made from the verification.
+pub fn prepare<'a>(spec: &'a Spec, p: &'a PathSpec) -> Result<Prepared<'a>, SpecError> {
     let planned = plan_path(spec, p)?;
-    let timed = &planned.timed;
+    let timed = planned.timed.clone();
     let markers = p
         .waypoints
         .iter()
@@ -299,16 +296,46 @@ pub fn plan(spec: &Spec, p: &PathSpec, spec_file: &str) -> Result<Planned, SpecE
             label: format!("W{}", i + 1),
         })
         .collect();
-    let name = display_name(spec_file);
-    let Verified {
-        verification: mut v,
-        mut outputs,
-    } = verify_and_record(spec, timed, markers, &name)?;
-    check_below_anchors(&v, "lower the waypoints near the anchors")?;
+    let curves = speed_curves(spec, &planned)?;
+    let report_curves = SpeedSummary::of(&curves);
+    Ok(Prepared {
+        trajectory: std::sync::Arc::new(timed),
+        markers,
+        figures: vec![Figure::PathSpeed(curves)],
+        finish: Box::new(move |v| documents(spec, p, &planned, &report_curves, v)),
+    })
+}
+
+/// What the report says about the speed curves.
+#[derive(Debug, Clone, Copy)]
+struct SpeedSummary {
+    peak_speed_mps: f64,
+    fraction_needing_speed: f64,
+}
+
+impl SpeedSummary {
+    fn of(c: &SpeedCurves) -> SpeedSummary {
+        // Where the path can only be passed above a minimum speed.
+        let needs_speed = c.lower.iter().filter(|p| p.1 > 1e-6).count();
+        SpeedSummary {
+            peak_speed_mps: c.profile.iter().map(|p| p.1).fold(0.0, f64::max),
+            fraction_needing_speed: needs_speed as f64 / c.lower.len().max(1) as f64,
+        }
+    }
+}
+
+fn documents(
+    spec: &Spec,
+    p: &PathSpec,
+    planned: &PathPlan,
+    curves: &SpeedSummary,
+    v: &cspr_core::feasibility::Verification,
+) -> Result<Documents, SpecError> {
+    let timed = &planned.timed;
+    check_below_anchors(v, "lower the waypoints near the anchors")?;
     let last = planned.attempts.last().expect("one attempt");
     let winch_ok = last.winch.speed_ratio <= 1.0 && last.winch.accel_ratio <= 1.0;
     let feasible = v.feasible && winch_ok;
-    v.feasible = feasible;
     let mut problems = Vec::new();
     if !last.ok {
         problems.push(format!(
@@ -320,12 +347,6 @@ pub fn plan(spec: &Spec, p: &PathSpec, spec_file: &str) -> Result<Planned, SpecE
             100.0 * last.winch.accel_ratio
         ));
     }
-    let curves = speed_curves(spec, &planned)?;
-    outputs.plots.push((
-        "path_speed.svg".into(),
-        path_speed_svg(&curves, &format!("{name}: path speed and its limits"))
-            .map_err(|e| spec_error("", format!("building the outputs: {e}")))?,
-    ));
     let (curve, blend_radius_m) = match p.curve {
         Curve::Spline => ("spline", None),
         Curve::Blended { radius_m } => ("blend", Some(radius_m)),
@@ -340,30 +361,25 @@ pub fn plan(spec: &Spec, p: &PathSpec, spec_file: &str) -> Result<Planned, SpecE
         grid_m: planned.param.s_m.clone(),
         speed_squared: planned.param.x.clone(),
     };
-    let guarantee = Guarantee {
-        holds: false,
-        conditions: vec![(
-            "time-optimal paths have no analytic tension guarantee; the timing is verified numerically on its exact s(t)".into(),
-            false,
-        )],
-    };
-    let mut report = report::report_json(&v, &guarantee, true);
-    report["path"] = path_report(&planned, &doc, &curves);
-    if let Some(list) = report["problems"].as_array_mut() {
-        list.extend(problems.iter().map(|p| json!(p)));
-    }
-    let summary = summary(spec, &planned, &doc, &v, &guarantee, &problems);
-    let plan = plan_doc(
-        spec,
-        spec_file,
-        timed.duration_s(),
-        TrajectoryDoc::Path(doc),
-        verification_doc(&v, feasible, false),
+    let guarantee = Guarantee::none(
+        "time-optimal paths have no analytic tension guarantee; the timing is verified numerically on its exact s(t)",
     );
-    Ok(Planned::new(plan, report, summary, outputs))
+    let mut report = serde_json::Map::new();
+    report.insert("path".into(), path_report(planned, &doc, curves));
+    let description = description(spec, planned, &doc);
+    Ok(Documents {
+        feasible,
+        guarantee,
+        equilibrium_inside: true,
+        description,
+        problems,
+        report,
+        segments: Vec::new(),
+        trajectory: TrajectoryDoc::Path(doc),
+    })
 }
 
-fn path_report(plan: &PathPlan, doc: &PathDoc, curves: &SpeedCurves) -> Value {
+fn path_report(plan: &PathPlan, doc: &PathDoc, curves: &SpeedSummary) -> Value {
     let timed = &plan.timed;
     let t = timed.grid_times_s();
     let s = &plan.param.s_m;
@@ -377,8 +393,6 @@ fn path_report(plan: &PathPlan, doc: &PathDoc, curves: &SpeedCurves) -> Value {
             })
         })
         .collect();
-    // Where the path can only be passed above a minimum speed.
-    let needs_speed = curves.lower.iter().filter(|p| p.1 > 1e-6).count();
     json!({
         "curve": doc.curve,
         "blend_radius_m": doc.blend_radius_m,
@@ -386,8 +400,8 @@ fn path_report(plan: &PathPlan, doc: &PathDoc, curves: &SpeedCurves) -> Value {
         "grid_points": s.len(),
         "waypoints": plan.path.waypoint_s().iter().enumerate().map(|(i, &sw)| json!({
             "point": i + 1, "s_m": sw, "t_s": timed.time_at(sw)})).collect::<Vec<_>>(),
-        "peak_speed_mps": curves.profile.iter().map(|p| p.1).fold(0.0, f64::max),
-        "fraction_of_grid_needing_speed": needs_speed as f64 / s.len() as f64,
+        "peak_speed_mps": curves.peak_speed_mps,
+        "fraction_of_grid_needing_speed": curves.fraction_needing_speed,
         "active": active,
         "attempts": plan.attempts.iter().map(|a| json!({
             "grid_points": a.grid_points, "tension_margin_n": a.tension_margin_n,
@@ -403,15 +417,10 @@ fn finite_or_null(v: f64) -> Value {
     if v.is_finite() { json!(v) } else { Value::Null }
 }
 
-fn summary(
-    spec: &Spec,
-    plan: &PathPlan,
-    doc: &PathDoc,
-    v: &cspr_core::feasibility::Verification,
-    guarantee: &Guarantee,
-    problems: &[String],
-) -> String {
-    let mut s = report::robot_line(spec);
+/// The summary lines of a path plan: its length and timing, the active
+/// limits, the winches' use.
+fn description(spec: &Spec, plan: &PathPlan, doc: &PathDoc) -> Vec<String> {
+    let mut s = String::new();
     let last = plan.attempts.last().expect("one attempt");
     let _ = writeln!(
         s,
@@ -453,9 +462,5 @@ fn summary(
             last.winch.accel_cable
         );
     }
-    for p in problems {
-        let _ = writeln!(s, "  problem   {p}");
-    }
-    report::verification_lines(&mut s, guarantee, v);
-    s
+    s.lines().map(String::from).collect()
 }

@@ -23,8 +23,10 @@ use plotters::coord::types::RangedCoordf64;
 use plotters::prelude::*;
 use std::ops::Range;
 
-/// Points kept per time series (the samples are thinned evenly to this).
-pub const MAX_PLOT_POINTS: usize = 2000;
+/// Columns of the plotted time series: each column keeps the samples at
+/// which any plotted signal has its minimum or maximum over the column, so
+/// every extremum survives the decimation ([`Series`]).
+pub const PLOT_COLUMNS: usize = 1000;
 
 /// Cable colours (Tableau 10, then the light tones of Tableau 20), cable
 /// `j` (from 0) is `CABLE_COLORS[j]`. One per cable up to `MAX_CABLES`
@@ -91,11 +93,23 @@ fn edge_on_outline(slices: &[Vec<(f64, f64)>]) -> Vec<(f64, f64)> {
 
 type Chart<'a, 'b> = ChartContext<'a, SVGBackend<'b>, Cartesian2d<RangedCoordf64, RangedCoordf64>>;
 
-/// The samples a plot needs, thinned to at most [`MAX_PLOT_POINTS`].
+/// The samples a plot needs, decimated to [`PLOT_COLUMNS`] columns of
+/// time: per column, the samples where any plotted signal (every tension,
+/// every component of position, velocity, acceleration and the angular
+/// rates) reaches its minimum or its maximum over the column, in time
+/// order. A line through the kept samples passes through every column's
+/// extremes, so no peak is lost however long the plan; memory is bounded
+/// by the column count, not the plan length. Call [`Series::finish`]
+/// after the last sample.
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct Series {
-    stride: usize,
+    expected: usize,
     seen: usize,
+    column: Option<usize>,
+    /// The current column's samples (reused; at most a column's worth).
+    buffer: Vec<Kept>,
+    /// Per signal: `(min, index of min, max, index of max)` in `buffer`.
+    extremes: Vec<(f64, usize, f64, usize)>,
     pub t_s: Vec<f64>,
     pub position_m: Vec<Vector3<f64>>,
     pub orientation: Vec<UnitQuaternion<f64>>,
@@ -107,32 +121,122 @@ pub struct Series {
     pub tension_n: Vec<Option<Vec<f64>>>,
 }
 
+/// One sample as a plot keeps it.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Kept {
+    t_s: f64,
+    position_m: Vector3<f64>,
+    orientation: UnitQuaternion<f64>,
+    velocity_mps: Vector3<f64>,
+    acceleration_mps2: Vector3<f64>,
+    angular_velocity_rps: Vector3<f64>,
+    angular_acceleration_rps2: Vector3<f64>,
+    cables: usize,
+    tension_n: Option<[f64; cspr_core::robot::MAX_CABLES]>,
+}
+
+/// Signals whose extremes a column keeps: every tension, then the 15
+/// motion components.
+const SIGNALS: usize = cspr_core::robot::MAX_CABLES + 15;
+
+impl Kept {
+    fn signals(&self) -> [f64; SIGNALS] {
+        let n = cspr_core::robot::MAX_CABLES;
+        let mut out = [f64::NAN; SIGNALS];
+        if let Some(t) = self.tension_n {
+            out[..self.cables].copy_from_slice(&t[..self.cables]);
+        }
+        let motion = [
+            self.position_m,
+            self.velocity_mps,
+            self.acceleration_mps2,
+            self.angular_velocity_rps,
+            self.angular_acceleration_rps2,
+        ];
+        for (i, v) in motion.iter().enumerate() {
+            out[n + 3 * i..n + 3 * i + 3].copy_from_slice(v.as_slice());
+        }
+        out
+    }
+}
+
 impl Series {
-    /// A series for about `expected_samples` samples.
+    /// A series for about `expected_samples` samples (uniform in time).
     pub fn new(expected_samples: usize) -> Series {
         Series {
-            stride: expected_samples.div_ceil(MAX_PLOT_POINTS).max(1),
+            expected: expected_samples.max(1),
             ..Series::default()
         }
     }
 
-    /// Keep `s` if it falls on the stride (pass every sample).
+    /// Take the next sample (pass every sample, in time order).
     pub fn push(&mut self, s: &Sample) {
+        let column = self.seen * PLOT_COLUMNS / self.expected;
         self.seen += 1;
-        if !(self.seen - 1).is_multiple_of(self.stride) {
-            return;
+        if self.column != Some(column) {
+            self.flush();
+            self.column = Some(column);
         }
         let m = &s.motion;
-        self.t_s.push(s.t_s);
-        self.position_m.push(m.pose.position_m);
-        self.orientation.push(m.pose.orientation);
-        self.velocity_mps.push(m.velocity_mps);
-        self.acceleration_mps2.push(m.acceleration_mps2);
-        self.angular_velocity_rps.push(m.angular_velocity_rps);
-        self.angular_acceleration_rps2
-            .push(m.angular_acceleration_rps2);
-        self.tension_n
-            .push(s.tensions.map(|t| t.tension_n[..s.kin.n].to_vec()));
+        let kept = Kept {
+            t_s: s.t_s,
+            position_m: m.pose.position_m,
+            orientation: m.pose.orientation,
+            velocity_mps: m.velocity_mps,
+            acceleration_mps2: m.acceleration_mps2,
+            angular_velocity_rps: m.angular_velocity_rps,
+            angular_acceleration_rps2: m.angular_acceleration_rps2,
+            cables: s.kin.n,
+            tension_n: s.tensions.map(|t| t.tension_n),
+        };
+        let i = self.buffer.len();
+        self.buffer.push(kept);
+        let values = kept.signals();
+        if i == 0 {
+            self.extremes.clear();
+            self.extremes.extend(values.iter().map(|&v| (v, 0, v, 0)));
+            return;
+        }
+        for (e, &v) in self.extremes.iter_mut().zip(&values) {
+            // NaN (singular, or no such cable) never replaces a number.
+            if v < e.0 || (e.0.is_nan() && !v.is_nan()) {
+                (e.0, e.1) = (v, i);
+            }
+            if v > e.2 || (e.2.is_nan() && !v.is_nan()) {
+                (e.2, e.3) = (v, i);
+            }
+        }
+    }
+
+    /// Keep the current column's samples; call after the last sample.
+    pub fn finish(&mut self) {
+        self.flush();
+        self.column = None;
+    }
+
+    fn flush(&mut self) {
+        if self.buffer.is_empty() {
+            return;
+        }
+        // The column's first and last samples keep the lines joined.
+        let mut keep: Vec<usize> = vec![0, self.buffer.len() - 1];
+        keep.extend(self.extremes.iter().flat_map(|e| [e.1, e.3]));
+        keep.sort_unstable();
+        keep.dedup();
+        for i in keep {
+            let k = self.buffer[i];
+            self.t_s.push(k.t_s);
+            self.position_m.push(k.position_m);
+            self.orientation.push(k.orientation);
+            self.velocity_mps.push(k.velocity_mps);
+            self.acceleration_mps2.push(k.acceleration_mps2);
+            self.angular_velocity_rps.push(k.angular_velocity_rps);
+            self.angular_acceleration_rps2
+                .push(k.angular_acceleration_rps2);
+            self.tension_n
+                .push(k.tension_n.map(|t| t[..k.cables].to_vec()));
+        }
+        self.buffer.clear();
     }
 }
 

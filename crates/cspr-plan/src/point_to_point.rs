@@ -11,11 +11,7 @@
 //! verified by `verify` like any other trajectory.
 
 use crate::document::{LegDoc, PointDoc, PointToPointDoc, TrajectoryDoc};
-use crate::report;
-use crate::resolve::{
-    Guarantee, Planned, Verified, check_below_anchors, display_name, plan_doc, verification_doc,
-    verify_and_record,
-};
+use crate::family::{Documents, Guarantee, Prepared, check_below_anchors};
 use crate::spec::{LegTiming, PointSearch, PointToPointSpec, Spec, SpecError, TargetSpec};
 use crate::view::{Marker, MarkerKind};
 use cspr_core::Trajectory;
@@ -29,7 +25,6 @@ use cspr_core::{PlatformKind, Pose, Robot};
 use nalgebra::Vector3;
 use rayon::prelude::*;
 use serde_json::json;
-use std::fmt::Write as _;
 
 /// Where a planned point comes from.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -568,8 +563,9 @@ pub fn plan_legs(robot: &Robot, spec: &PointToPointSpec) -> Result<PointToPointP
     })
 }
 
-/// Plan, verify and document a point-to-point spec (`cspr plan`).
-pub fn plan(spec: &Spec, p: &PointToPointSpec, spec_file: &str) -> Result<Planned, SpecError> {
+/// Plan a point-to-point spec: the legs, their markers, and the documents
+/// made from the verification (each leg checked against its own margin).
+pub fn prepare<'a>(spec: &'a Spec, p: &'a PointToPointSpec) -> Result<Prepared<'a>, SpecError> {
     let robot = &spec.robot;
     let planned = plan_legs(robot, p)?;
     let traj = planned.trajectory();
@@ -588,12 +584,24 @@ pub fn plan(spec: &Spec, p: &PointToPointSpec, spec_file: &str) -> Result<Planne
             label: format!("P{}", i + 1),
         })
         .collect();
-    let Verified {
-        verification: mut v,
-        outputs,
-    } = verify_and_record(spec, &traj, markers, &display_name(spec_file))?;
+    let trajectory = std::sync::Arc::new(traj.clone());
+    Ok(Prepared {
+        trajectory,
+        markers,
+        figures: Vec::new(),
+        finish: Box::new(move |v| documents(robot, p, &planned, &traj, v)),
+    })
+}
+
+fn documents(
+    robot: &Robot,
+    p: &PointToPointSpec,
+    planned: &PointToPointPlan,
+    traj: &PointToPoint,
+    v: &Verification,
+) -> Result<Documents, SpecError> {
     check_below_anchors(
-        &v,
+        v,
         "lower the points near the anchors, or give the legs near them a higher frequency",
     )?;
     let mut problems = planned.problems.clone();
@@ -617,7 +625,6 @@ pub fn plan(spec: &Spec, p: &PointToPointSpec, spec_file: &str) -> Result<Planne
     // The plan's verdict: the verification, each leg's own margin, and
     // every target reached as asked.
     let feasible = v.feasible && leg_ok.iter().all(|&ok| ok) && planned.problems.is_empty();
-    v.feasible = feasible;
     let ends_at_rest = traj.end_accel_mps2().norm() <= 1e-9;
     let doc = PointToPointDoc {
         return_to_rest: p.return_to_rest,
@@ -652,50 +659,56 @@ pub fn plan(spec: &Spec, p: &PointToPointSpec, spec_file: &str) -> Result<Planne
             .collect(),
         problems: problems.clone(),
     };
-    let guarantee = Guarantee {
-        holds: false,
-        conditions: vec![(
-            "point-to-point trajectories have no analytic tension guarantee (Ch. 5–6); every leg is verified numerically".into(),
-            false,
-        )],
-    };
-    let start_inside = is_statically_feasible(robot, &planned.points[0].pose, 0.0);
-    let mut report = report::report_json(&v, &guarantee, start_inside);
-    if let Some(segs) = report["segments"].as_array_mut() {
-        for (i, seg) in segs.iter_mut().enumerate() {
-            let leg = &planned.legs[i];
-            let to = &planned.points[i + 1];
-            seg["from_point"] = json!(i + 1);
-            seg["to_point"] = json!(i + 2);
-            seg["to_origin"] = json!(to.origin.name());
-            seg["omega_rad_s"] = json!(leg.leg.omega_rps);
-            seg["frequency"] = json!(leg.frequency.name());
-            seg["min_tension_limit_n"] = json!(leg.min_tension_n);
-            seg["feasible"] = json!(leg_ok[i]);
-            seg["jerk_max_mps3"] = json!(max_jerk(&leg.leg));
-        }
-    }
-    report["point_to_point"] = json!({
-        "targets": p.targets.len(),
-        "legs": planned.legs.len(),
-        "inserted_points": doc.points.iter().enumerate().filter(|(_, pt)| pt.origin != "target")
-            .map(|(i, pt)| json!({"point": i + 1, "origin": pt.origin, "position": pt.position, "tilt_torsion_rad": pt.tilt_torsion_rad}))
-            .collect::<Vec<_>>(),
-        "ends_at_rest": ends_at_rest,
-        "final_accel_mps2": doc.segments.last().map(|s| s.end_accel_mps2),
-    });
-    if let Some(list) = report["problems"].as_array_mut() {
-        list.extend(problems.iter().map(|p| json!(p)));
-    }
-    let summary = summary(spec, &planned, &doc, &v, &guarantee, &problems);
-    let plan = plan_doc(
-        spec,
-        spec_file,
-        traj.duration_s(),
-        TrajectoryDoc::PointToPoint(doc),
-        verification_doc(&v, feasible, false),
+    let guarantee = Guarantee::none(
+        "point-to-point trajectories have no analytic tension guarantee (Ch. 5–6); every leg is verified numerically",
     );
-    Ok(Planned::new(plan, report, summary, outputs))
+    let segments = planned
+        .legs
+        .iter()
+        .enumerate()
+        .map(|(i, leg)| {
+            let to = &planned.points[i + 1];
+            let seg = json!({
+                "from_point": i + 1,
+                "to_point": i + 2,
+                "to_origin": to.origin.name(),
+                "omega_rad_s": leg.leg.omega_rps,
+                "frequency": leg.frequency.name(),
+                "min_tension_limit_n": leg.min_tension_n,
+                "feasible": leg_ok[i],
+                "jerk_max_mps3": max_jerk(&leg.leg),
+            });
+            match seg {
+                serde_json::Value::Object(m) => m,
+                _ => unreachable!("a JSON object"),
+            }
+        })
+        .collect();
+    let report = json!({
+        "point_to_point": {
+            "targets": p.targets.len(),
+            "legs": planned.legs.len(),
+            "inserted_points": doc.points.iter().enumerate().filter(|(_, pt)| pt.origin != "target")
+                .map(|(i, pt)| json!({"point": i + 1, "origin": pt.origin, "position": pt.position, "tilt_torsion_rad": pt.tilt_torsion_rad}))
+                .collect::<Vec<_>>(),
+            "ends_at_rest": ends_at_rest,
+            "final_accel_mps2": doc.segments.last().map(|s| s.end_accel_mps2),
+        }
+    });
+    let description = description(planned, &doc, v);
+    Ok(Documents {
+        feasible,
+        guarantee,
+        equilibrium_inside: is_statically_feasible(robot, &planned.points[0].pose, 0.0),
+        description,
+        problems,
+        report: match report {
+            serde_json::Value::Object(m) => m,
+            _ => unreachable!("a JSON object"),
+        },
+        segments,
+        trajectory: TrajectoryDoc::PointToPoint(doc),
+    })
 }
 
 /// Largest translational jerk along a leg (sampled every 1/200 of it) [m/s³].
@@ -705,18 +718,10 @@ fn max_jerk(leg: &Leg) -> f64 {
         .fold(0.0, f64::max)
 }
 
-fn summary(
-    spec: &Spec,
-    planned: &PointToPointPlan,
-    doc: &PointToPointDoc,
-    v: &Verification,
-    guarantee: &Guarantee,
-    problems: &[String],
-) -> String {
-    let mut s = report::robot_line(spec);
+/// The summary lines of a point-to-point plan: its points and every leg.
+fn description(planned: &PointToPointPlan, doc: &PointToPointDoc, v: &Verification) -> Vec<String> {
     let inserted = doc.points.iter().filter(|p| p.origin != "target").count();
-    let _ = writeln!(
-        s,
+    let mut s = vec![format!(
         "trajectory  point_to_point, {} points ({} inserted), {} legs, {:.3} s, {}",
         doc.points.len(),
         inserted,
@@ -727,11 +732,10 @@ fn summary(
         } else {
             "ends with non-zero acceleration"
         }
-    );
+    )];
     for (i, (leg, check)) in planned.legs.iter().zip(&v.segments).enumerate() {
         let to = &doc.points[i + 1];
-        let _ = writeln!(
-            s,
+        s.push(format!(
             "  leg {:>2}    {:>2} → {:>2} ({:<12}) ω = {:.4} rad/s ({}), T = {:.3} s, min tension {:.4} N",
             i + 1,
             i + 1,
@@ -741,12 +745,8 @@ fn summary(
             leg.frequency.name(),
             leg.leg.duration_s(),
             check.min_tension.value_n
-        );
+        ));
     }
-    for p in problems {
-        let _ = writeln!(s, "  problem   {p}");
-    }
-    report::verification_lines(&mut s, guarantee, v);
     s
 }
 
@@ -773,7 +773,7 @@ mod tests {
     #[test]
     fn plan_document_round_trips() {
         let spec = example("3dof-star-point-to-point.json");
-        let planned = plan(&spec, p2p(&spec), "star.json").unwrap();
+        let planned = crate::plan(&spec, "star.json").unwrap();
         let text = serde_json::to_string(&planned.plan).unwrap();
         let back: crate::document::PlanDoc = serde_json::from_str(&text).unwrap();
         assert_eq!(back, planned.plan);

@@ -15,7 +15,7 @@ use crate::scene::{TensionScale, base_transform, platform_transform, robot_scene
 use crate::view::View;
 use cspr_core::Robot;
 use cspr_core::feasibility::Sample;
-use std::io::Cursor;
+use std::io::{Seek, Write};
 
 /// Rate of the 3-D scene and the platform transform [Hz]; numeric
 /// channels keep the full sample rate.
@@ -26,10 +26,9 @@ pub const TOPIC_TF: &str = "/tf";
 pub const TOPIC_ROBOT: &str = "/robot";
 pub const TOPIC_WORKSPACE: &str = "/workspace";
 
-/// An MCAP recording being written in memory.
-#[derive(Debug)]
-pub struct Recording {
-    mcap: McapJson<Cursor<Vec<u8>>>,
+/// An MCAP recording being written into `W` (a file, a `Cursor`).
+pub struct Recording<W: Write + Seek> {
+    mcap: McapJson<W>,
     robot: Robot,
     scale: TensionScale,
     cables: Channel,
@@ -40,11 +39,24 @@ pub struct Recording {
     error: Option<McapWriteError>,
 }
 
-impl Recording {
-    /// Start a recording of `robot` with the overlays of `view`; tensions
-    /// below `min_tension_n` count as slack.
-    pub fn start(robot: &Robot, view: &View, min_tension_n: f64) -> Result<Self, McapWriteError> {
-        let mut mcap = McapJson::new(Cursor::new(Vec::new()))?;
+impl<W: Write + Seek> std::fmt::Debug for Recording<W> {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Recording")
+            .field("next_scene_s", &self.next_scene_s)
+            .finish_non_exhaustive()
+    }
+}
+
+impl<W: Write + Seek> Recording<W> {
+    /// Start a recording of `robot` into `out` with the overlays of
+    /// `view`; tensions below `min_tension_n` count as slack.
+    pub fn start(
+        out: W,
+        robot: &Robot,
+        view: &View,
+        min_tension_n: f64,
+    ) -> Result<Self, McapWriteError> {
+        let mut mcap = McapJson::new(out)?;
         let cables = mcap.cable_channel(TOPIC_CABLES)?;
         let tf = mcap.transform_channel(TOPIC_TF)?;
         let scene = mcap.scene_channel(TOPIC_ROBOT)?;
@@ -107,11 +119,11 @@ impl Recording {
         Ok(())
     }
 
-    /// The MCAP file's bytes.
-    pub fn finish(self) -> Result<Vec<u8>, McapWriteError> {
+    /// Write the summary and index; returns the writer.
+    pub fn finish(self) -> Result<W, McapWriteError> {
         if let Some(e) = self.error {
             return Err(e);
         }
-        Ok(self.mcap.finish()?.into_inner())
+        self.mcap.finish()
     }
 }

@@ -1,9 +1,9 @@
-//! The outputs of a verification: `report.json`, `trajectory.csv` and the
-//! human summary.
+//! Renderers of the output stage ([`crate::output`]): `report.json`'s
+//! common keys, `trajectory.csv`'s rows and the summary lines every plan
+//! shares.
 
-use crate::resolve::Guarantee;
+use crate::family::Guarantee;
 use crate::spec::Spec;
-use cspr_core::equivalent_spring::EquivalentSprings;
 use cspr_core::feasibility::{Sample, Verification};
 use serde_json::{Value, json};
 use std::fmt::Write as _;
@@ -126,41 +126,6 @@ pub fn problems(v: &Verification) -> Vec<String> {
         ));
     }
     out
-}
-
-pub fn summary(
-    spec: &Spec,
-    omega_rps: f64,
-    cycles: f64,
-    springs: Option<&EquivalentSprings>,
-    g: &Guarantee,
-    v: &Verification,
-) -> String {
-    let mut s = robot_line(spec);
-    let freq = if springs.is_some() && g.conditions[2].1 {
-        "natural"
-    } else {
-        "override"
-    };
-    let _ = writeln!(
-        s,
-        "trajectory  periodic, ω = {:.4} rad/s ({freq}), {} cycles, {:.3} s",
-        omega_rps, cycles, v.duration_s
-    );
-    if let Some(k) = springs {
-        let ks: Vec<String> = k.stiffness_npm[..k.n]
-            .iter()
-            .map(|x| format!("{x:.4}"))
-            .collect();
-        let _ = writeln!(
-            s,
-            "springs     k = [{}] N/m, ω_n = {:.4} rad/s",
-            ks.join(", "),
-            k.omega_n_rps
-        );
-    }
-    verification_lines(&mut s, g, v);
-    s
 }
 
 /// The first summary line: which robot (and, for a redundant one, which

@@ -6,9 +6,10 @@
 //! reported off, and the numeric verification decides.
 
 use crate::document::{PeriodicDoc, RotationDoc};
-use crate::resolve::{Guarantee, periodic_guarantee, resolve_periodic, springs_doc};
+use crate::document::{SpringsDoc, TrajectoryDoc};
+use crate::family::{Documents, Guarantee, Prepared, check_below_anchors};
 use crate::spec::{PendulumAmplitude, PeriodicSpec, RotationSpec, Spec, SpecError};
-use cspr_core::equivalent_spring::EquivalentSprings;
+use cspr_core::equivalent_spring::{EquilibriumError, EquivalentSprings, at_equilibrium};
 use cspr_core::trajectory::pendulum::{PendulumStart, pendulum_model, planar_angle};
 use cspr_core::trajectory::tilt::{circle_amplitude, thesis_architecture};
 use cspr_core::trajectory::{Periodic, PlanarPendulum, TiltPeriodic, Trajectory};
@@ -214,6 +215,144 @@ pub fn resolve_item(
         doc,
         rotation_report,
         period_s,
+    })
+}
+
+pub(crate) fn periodic_guarantee(
+    robot: &cspr_core::Robot,
+    p: &PeriodicSpec,
+    springs: Option<&EquivalentSprings>,
+) -> Guarantee {
+    let conditions = vec![
+        (
+            "equilibrium inside the static workspace (all k_j > 0, Eq. 2.17)".to_string(),
+            springs.is_some(),
+        ),
+        (
+            "translation decoupled from rotation: Σ k_j Q a_j = 0 (Eqs. 2.10, 4.22–4.23)"
+                .to_string(),
+            springs.is_some_and(EquivalentSprings::is_linear),
+        ),
+        (
+            "natural frequency ω = ω_n (no frequency override)".to_string(),
+            p.omega_override_rps.is_none(),
+        ),
+        (
+            "cables leave from fixed anchors (no pulleys: their exit points move, Eq. 2.17 assumes fixed b_j)"
+                .to_string(),
+            !robot.has_pulleys(),
+        ),
+    ];
+    Guarantee {
+        holds: conditions.iter().all(|c| c.1),
+        conditions,
+    }
+}
+
+pub(crate) fn springs_doc(s: &EquivalentSprings) -> SpringsDoc {
+    SpringsDoc {
+        stiffness_npm: s.stiffness_npm[..s.n].to_vec(),
+        tension_n: s.tension_n[..s.n].to_vec(),
+        total_stiffness_npm: s.total_npm,
+        omega_n_rad_s: s.omega_n_rps,
+        w_n: [s.w_n.x, s.w_n.y, s.w_n.z],
+        coupling_residual: s.coupling,
+    }
+}
+
+/// Resolve the periodic trajectory: the natural frequency from the
+/// equivalent springs at the centre, unless overridden.
+pub(crate) fn resolve_periodic(
+    spec: &Spec,
+    p: &PeriodicSpec,
+    path: &str,
+) -> Result<(Periodic, Option<EquivalentSprings>), SpecError> {
+    let (springs, omega) = match (
+        at_equilibrium(&spec.robot, &p.center_pose()),
+        p.omega_override_rps,
+    ) {
+        (Ok(s), w) => (Some(s), w.unwrap_or(s.omega_n_rps)),
+        // With an explicit frequency the centre need not be an equilibrium;
+        // the guarantee is then off and only the numeric check speaks.
+        (Err(_), Some(w)) => (None, w),
+        (Err(EquilibriumError::Slack { cable, tension_n }), None) => {
+            return Err(SpecError {
+                path: format!("{path}.center"),
+                message: format!(
+                    "the equilibrium is outside the static workspace: cable {cable} would be slack \
+                     (holding it needs {tension_n:.4} N); move the centre inside the anchors' footprint, \
+                     or set `omega_rad_s` to plan a non-natural motion"
+                ),
+            });
+        }
+        (Err(EquilibriumError::Singular(s)), None) => {
+            return Err(SpecError {
+                path: format!("{path}.center"),
+                message: format!(
+                    "the structure matrix is singular at the centre (pivot ratio {:.2e}); move the centre away from the anchors' plane",
+                    s.pivot_ratio
+                ),
+            });
+        }
+    };
+    Ok((
+        Periodic {
+            center_m: p.center_m,
+            cos_m: p.cos_m,
+            sin_m: p.sin_m,
+            omega_rps: omega,
+            cycles: p.cycles,
+            orientation: p.orientation,
+        },
+        springs,
+    ))
+}
+
+/// The periodic family: the item resolved with its rotation, verified as is.
+pub fn prepare<'a>(spec: &'a Spec, p: &'a PeriodicSpec) -> Result<Prepared<'a>, SpecError> {
+    let item = resolve_item(spec, p, "trajectory")?;
+    Ok(Prepared {
+        trajectory: item.trajectory.clone(),
+        markers: Vec::new(),
+        figures: Vec::new(),
+        finish: Box::new(move |v| {
+            check_below_anchors(
+                v,
+                "lower `trajectory.center` or reduce the vertical amplitude",
+            )?;
+            let (traj, springs) = (&item.translation, item.springs.as_ref());
+            let freq = if springs.is_some() && p.omega_override_rps.is_none() {
+                "natural"
+            } else {
+                "override"
+            };
+            let mut description = vec![format!(
+                "trajectory  periodic, ω = {:.4} rad/s ({freq}), {} cycles, {:.3} s",
+                traj.omega_rps, traj.cycles, v.duration_s
+            )];
+            if let Some(k) = springs {
+                let ks: Vec<String> = k.stiffness_npm[..k.n]
+                    .iter()
+                    .map(|x| format!("{x:.4}"))
+                    .collect();
+                description.push(format!(
+                    "springs     k = [{}] N/m, ω_n = {:.4} rad/s",
+                    ks.join(", "),
+                    k.omega_n_rps
+                ));
+            }
+            let mut docs = Documents::new(
+                TrajectoryDoc::Periodic(item.doc.clone()),
+                v,
+                item.guarantee.clone(),
+                description,
+            );
+            docs.equilibrium_inside = springs.is_some();
+            if let Some(r) = &item.rotation_report {
+                docs.report.insert("rotation".into(), r.clone());
+            }
+            Ok(docs)
+        }),
     })
 }
 

@@ -9,12 +9,7 @@
 use crate::document::{
     HoldDoc, MotionRef, PieceDoc, PoseDoc, SequenceDoc, TrajectoryDoc, TransitionDoc,
 };
-use crate::plots::{SweepCurve, sweep_svg};
-use crate::report;
-use crate::resolve::{
-    Guarantee, Planned, Verified, check_below_anchors, display_name, plan_doc, verification_doc,
-    verify_and_record,
-};
+use crate::family::{Documents, Figure, Guarantee, Prepared, TransitionSweep, check_below_anchors};
 use crate::rotation::{ResolvedPeriodic, resolve_item};
 use crate::spec::{SequenceSpec, Spec, SpecError};
 use crate::view::{Marker, MarkerKind};
@@ -22,33 +17,14 @@ use cspr_core::dynamics::static_tensions;
 use cspr_core::feasibility::VerifyOptions;
 use cspr_core::motion::Pose;
 use cspr_core::trajectory::{Piece, Piecewise, Rest, Trajectory, Transition};
-use cspr_core::transition_search::{CurvePoint, SearchOptions, optimise};
+use cspr_core::transition_search::{SearchOptions, optimise};
 use serde_json::json;
 use std::f64::consts::TAU;
-use std::fmt::Write as _;
 use std::sync::Arc;
 
 /// Name of the `(δ, T_min)` curve file of transition `k` (from 1).
 pub fn curve_file(k: usize) -> String {
     format!("transition-{k}-curve.csv")
-}
-
-/// The `(δ, T_min)` curve as CSV (Fig. 7.4 analogue); an empty
-/// `min_duration_s` means no feasible `T` up to the longest searched.
-pub fn curve_csv(curve: &[CurvePoint]) -> String {
-    let mut s = String::from("depart_phase_rad,depart_s,goal_start_s,min_duration_s,monotone\n");
-    for c in curve {
-        let (t, m) = match c.min_duration {
-            Some(d) => (format!("{:.9}", d.duration_s), d.monotone as u8),
-            None => (String::new(), 0),
-        };
-        let _ = writeln!(
-            s,
-            "{:.9},{:.9},{:.9},{t},{m}",
-            c.depart_phase_rad, c.depart_s, c.goal_start_s
-        );
-    }
-    s
 }
 
 fn check_rest(spec: &Spec, pose: &Pose, path: &str, defaulted: &str) -> Result<(), SpecError> {
@@ -81,12 +57,9 @@ fn name(r: MotionRef) -> String {
     }
 }
 
-/// Plan and verify a sequence.
-pub fn plan_sequence(
-    spec: &Spec,
-    seq: &SequenceSpec,
-    spec_file: &str,
-) -> Result<Planned, SpecError> {
+/// Plan a sequence: every transition optimised, the items held until
+/// their departure phases, one piecewise trajectory.
+pub fn prepare<'a>(spec: &'a Spec, seq: &'a SequenceSpec) -> Result<Prepared<'a>, SpecError> {
     let robot = &spec.robot;
     let mut items: Vec<ResolvedPeriodic> = Vec::new();
     let mut item_docs = Vec::new();
@@ -143,7 +116,6 @@ pub fn plan_sequence(
 
     let mut pieces = Vec::new();
     let mut piece_docs = Vec::new();
-    let mut extra_files = Vec::new();
     let mut transitions_report = Vec::new();
     let mut markers = Vec::new();
     let mut sweeps = Vec::new();
@@ -208,16 +180,12 @@ pub fn plan_sequence(
         };
         let big_t = tr.duration_s;
         let file = curve_file(k + 1);
-        extra_files.push((file.clone(), curve_csv(&found.curve)));
         let phase = periods[k].map_or(0.0, |p| (TAU * delta / p).rem_euclid(TAU));
         let vmin = found.verification.min_tension;
-        sweeps.push(SweepCurve {
+        sweeps.push(TransitionSweep {
             label: format!("{} → {}", name(src), name(dst)),
-            points: found
-                .curve
-                .iter()
-                .map(|c| (c.depart_phase_rad, c.min_duration.map(|d| d.duration_s)))
-                .collect(),
+            file: file.clone(),
+            curve: found.curve.clone(),
             chosen: (phase, big_t),
         });
         transitions_report.push(json!({
@@ -269,68 +237,48 @@ pub fn plan_sequence(
         t_global += big_t;
     }
     let traj = Piecewise::new(pieces).expect("a sequence has at least two transitions");
-
-    let Verified {
-        verification: v,
-        mut outputs,
-    } = verify_and_record(spec, &traj, markers, &display_name(spec_file))?;
-    let sweep = sweep_svg(
-        &sweeps,
-        &format!("{}: T_min(δ) per transition", display_name(spec_file)),
-    )
-    .map_err(|e| SpecError {
-        path: String::new(),
-        message: format!("building the outputs: {e}"),
-    })?;
-    outputs.plots.push(("sweep.svg".to_string(), sweep));
-    check_below_anchors(
-        &v,
-        "lower `trajectory.items` centres or reduce their vertical amplitudes",
-    )?;
-    let guarantee = Guarantee {
-        holds: false,
-        conditions: guarantee_conditions,
-    };
-    let plan = plan_doc(
-        spec,
-        spec_file,
-        traj.duration_s(),
-        TrajectoryDoc::Sequence(SequenceDoc {
-            blend: seq.blend.into(),
-            start: PoseDoc::from_pose(&seq.start),
-            end: PoseDoc::from_pose(&seq.end),
-            items: item_docs,
-            pieces: piece_docs,
+    let trajectory_doc = TrajectoryDoc::Sequence(SequenceDoc {
+        blend: seq.blend.into(),
+        start: PoseDoc::from_pose(&seq.start),
+        end: PoseDoc::from_pose(&seq.end),
+        items: item_docs,
+        pieces: piece_docs,
+    });
+    Ok(Prepared {
+        trajectory: Arc::new(traj),
+        markers,
+        figures: vec![Figure::Sweeps(sweeps)],
+        finish: Box::new(move |v| {
+            check_below_anchors(
+                v,
+                "lower `trajectory.items` centres or reduce their vertical amplitudes",
+            )?;
+            let guarantee = Guarantee {
+                holds: false,
+                conditions: guarantee_conditions,
+            };
+            let mut description = vec![format!(
+                "trajectory  sequence: rest → {} periodic item(s) → rest, {} blend, {:.3} s",
+                n,
+                seq.blend.name(),
+                v.duration_s
+            )];
+            for t in &transitions_report {
+                description.push(format!(
+                    "transition  {}: {} → {}, δ phase {:.3} rad, T = {:.4} s, min tension {:.4} N",
+                    t["index"],
+                    t["from"].as_str().unwrap_or_default(),
+                    t["to"].as_str().unwrap_or_default(),
+                    t["depart_phase_rad"].as_f64().unwrap_or_default(),
+                    t["duration_s"].as_f64().unwrap_or_default(),
+                    t["min_tension_n"].as_f64().unwrap_or_default(),
+                ));
+            }
+            let mut docs = Documents::new(trajectory_doc, v, guarantee, description);
+            docs.report
+                .insert("transitions".into(), json!(transitions_report));
+            Ok(docs)
         }),
-        verification_doc(&v, v.feasible, false),
-    );
-    let mut report_value = report::report_json(&v, &guarantee, true);
-    report_value["transitions"] = json!(transitions_report);
-
-    let mut summary = report::robot_line(spec);
-    let _ = writeln!(
-        summary,
-        "trajectory  sequence: rest → {} periodic item(s) → rest, {} blend, {:.3} s",
-        n,
-        seq.blend.name(),
-        v.duration_s
-    );
-    for t in &transitions_report {
-        let _ = writeln!(
-            summary,
-            "transition  {}: {} → {}, δ phase {:.3} rad, T = {:.4} s, min tension {:.4} N",
-            t["index"],
-            t["from"].as_str().unwrap_or_default(),
-            t["to"].as_str().unwrap_or_default(),
-            t["depart_phase_rad"].as_f64().unwrap_or_default(),
-            t["duration_s"].as_f64().unwrap_or_default(),
-            t["min_tension_n"].as_f64().unwrap_or_default(),
-        );
-    }
-    report::verification_lines(&mut summary, &guarantee, &v);
-    Ok(Planned {
-        extra_files,
-        ..Planned::new(plan, report_value, summary, outputs)
     })
 }
 
@@ -357,11 +305,11 @@ mod tests {
         ])
     }
 
-    fn planned(v: Value) -> Result<Planned, SpecError> {
+    fn planned(v: Value) -> Result<crate::Planned, SpecError> {
         plan_sequence_value(&v)
     }
 
-    fn plan_sequence_value(v: &Value) -> Result<Planned, SpecError> {
+    fn plan_sequence_value(v: &Value) -> Result<crate::Planned, SpecError> {
         let s = validate(v)?;
         crate::plan(&s, "test.json")
     }
@@ -389,7 +337,12 @@ mod tests {
             .collect();
         assert_eq!(transitions.len(), 3);
         assert!(transitions.iter().all(|t| t.duration_s > 0.0));
-        assert_eq!(p.extra_files.len(), 3);
+        let curves: Vec<&(String, Vec<u8>)> = p
+            .files
+            .iter()
+            .filter(|f| f.0.starts_with("transition-"))
+            .collect();
+        assert_eq!(curves.len(), 3);
         assert_eq!(p.report["transitions"].as_array().unwrap().len(), 3);
         // The rebuilt trajectory is continuous at every join and starts and ends at rest.
         let traj = back.trajectory.build();
@@ -427,7 +380,8 @@ mod tests {
         assert!(holds[1].duration_s >= 2.0 * period(1) - 1e-9);
         assert!(holds[1].duration_s < 3.0 * period(1));
         // The curve files are CSV with one row per departure phase.
-        assert_eq!(p.extra_files[1].1.lines().count(), 1 + 24);
+        let curve = std::str::from_utf8(p.file(&curve_file(2)).unwrap()).unwrap();
+        assert_eq!(curve.lines().count(), 1 + 24);
     }
 
     #[test]

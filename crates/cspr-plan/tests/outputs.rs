@@ -25,11 +25,20 @@ fn examples() -> Vec<PathBuf> {
     v
 }
 
-fn planned(path: &PathBuf) -> cspr_plan::Planned {
+fn spec_of(path: &PathBuf) -> cspr_plan::Spec {
     let text = std::fs::read_to_string(path).unwrap();
     let value = cspr_plan::parse_json(&text).unwrap();
-    let spec = cspr_plan::validate_in(&value, path.parent().unwrap()).unwrap();
-    cspr_plan::plan(&spec, &path.display().to_string()).unwrap()
+    cspr_plan::validate_in(&value, path.parent().unwrap()).unwrap()
+}
+
+fn planned(path: &PathBuf) -> cspr_plan::Planned {
+    cspr_plan::plan(&spec_of(path), &path.display().to_string()).unwrap()
+}
+
+/// The overlays the outputs of `path`'s plan show.
+fn view_of(path: &PathBuf, p: &cspr_plan::Planned) -> cspr_plan::view::View {
+    let spec = spec_of(path);
+    cspr_plan::view::View::new(&spec.robot, p.plan.trajectory.build().as_ref(), Vec::new())
 }
 
 mod mcap_round_trip {
@@ -43,7 +52,7 @@ mod mcap_round_trip {
             let duration = p.report["duration_s"].as_f64().unwrap();
             let mut counts: BTreeMap<String, usize> = BTreeMap::new();
             let mut validators: BTreeMap<u16, jsonschema::Validator> = BTreeMap::new();
-            for m in mcap::MessageStream::new(&p.mcap).unwrap() {
+            for m in mcap::MessageStream::new(p.file("trajectory.mcap").unwrap()).unwrap() {
                 let m = m.unwrap();
                 let ch = &m.channel;
                 let schema = ch.schema.as_ref().expect("every channel has a schema");
@@ -118,9 +127,10 @@ mod svg {
             let p = planned(&path);
             let name = path.display();
             let plots: BTreeMap<&str, &str> = p
-                .plots
+                .files
                 .iter()
-                .map(|(n, s)| (n.as_str(), s.as_str()))
+                .filter(|(n, _)| n.ends_with(".svg"))
+                .map(|(n, s)| (n.as_str(), std::str::from_utf8(s).unwrap()))
                 .collect();
             let n = p.plan.robot.cables.len();
             let rigid = p.plan.robot.platform != "point_mass";
@@ -147,7 +157,7 @@ mod svg {
             };
             let v = data_lines(plots["path.svg"]);
             assert_eq!(v.get(&hex(0)), Some(&views), "{name}: path {v:?}");
-            let slices = p.view.workspace.len();
+            let slices = view_of(&path, &p).workspace.len();
             assert!(slices >= 1, "{name}: no static workspace slice");
             // Slices drawn as loops in the top view / motion plane (the side
             // view's edge-on outline has only 2 points per slice).

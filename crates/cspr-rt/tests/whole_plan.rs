@@ -41,9 +41,10 @@ fn whole_plan(name: &str) {
     let spec = cspr_plan::spec::validate_in(&serde_json::from_str(&text).unwrap(), dir).unwrap();
     let planned = cspr_plan::plan(&spec, name).unwrap();
     assert!(planned.feasible, "{name}: the example plans feasible");
+    let csv = String::from_utf8(planned.file("trajectory.csv").unwrap().to_vec()).unwrap();
     let loaded = session::from_doc(planned.plan, None).unwrap();
     let n = loaded.robot.cables.len();
-    let samples = csv_lengths(&planned.csv, n);
+    let samples = csv_lengths(&csv, n);
     // The lead-in/lead-out here; the stop table is the runner tests' concern.
     let p = session::prepare(&loaded, &StopOptions::none()).unwrap();
     let (lead_in_s, plan_s) = (p.plan_start_s, p.plan_end_s - p.plan_start_s);
