@@ -26,6 +26,9 @@ pub struct Staging {
     dir: PathBuf,
     /// `(temporary path, final name)` in creation order.
     staged: Vec<(PathBuf, String)>,
+    /// Directories this staging created, deepest first (removed again,
+    /// when empty, if nothing is committed).
+    created: Vec<PathBuf>,
     committed: bool,
 }
 
@@ -69,12 +72,19 @@ fn plain_name(name: &str) -> bool {
 }
 
 impl Staging {
-    /// Stage files into `dir` (created if missing).
+    /// Stage files into `dir` (created if missing, and removed again if
+    /// the staging ends without a commit).
     pub fn new(dir: &Path) -> Result<Staging, RenderError> {
+        let created: Vec<PathBuf> = dir
+            .ancestors()
+            .take_while(|d| !d.as_os_str().is_empty() && !d.exists())
+            .map(Path::to_path_buf)
+            .collect();
         std::fs::create_dir_all(dir).map_err(|e| RenderError::io(dir, "creating", e))?;
         Ok(Staging {
             dir: dir.to_path_buf(),
             staged: Vec::new(),
+            created,
             committed: false,
         })
     }
@@ -186,6 +196,9 @@ impl Drop for Staging {
             for (tmp, _) in &self.staged {
                 let _ = std::fs::remove_file(tmp);
             }
+            for d in &self.created {
+                let _ = std::fs::remove_dir(d);
+            }
         }
     }
 }
@@ -216,6 +229,10 @@ mod tests {
             // dropped without commit: an error somewhere later
         }
         assert!(listing(dir.path()).is_empty(), "{:?}", listing(dir.path()));
+        // A folder the staging made is removed again.
+        let made = dir.path().join("new/out");
+        drop(Staging::new(&made).unwrap());
+        assert!(!dir.path().join("new").exists());
     }
 
     #[test]
