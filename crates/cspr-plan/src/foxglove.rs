@@ -451,10 +451,11 @@ impl<W: Write + Seek> std::fmt::Debug for McapJson<W> {
 }
 
 impl<W: Write + Seek> McapJson<W> {
-    /// Start an MCAP file (profile empty, library `cspr`, chunked, uncompressed).
+    /// Start an MCAP file (profile empty, library `cspr`, chunked, each
+    /// chunk zstd-compressed).
     pub fn new(out: W) -> Result<Self, McapWriteError> {
         let writer = mcap::WriteOptions::new()
-            .compression(None)
+            .compression(Some(mcap::Compression::Zstd))
             .library(concat!("cspr ", env!("CARGO_PKG_VERSION")))
             .create(out)?;
         Ok(McapJson {

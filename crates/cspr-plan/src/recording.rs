@@ -4,14 +4,20 @@
 //! | topic | schema | rate |
 //! |---|---|---|
 //! | `/cables` | `cspr.CableSample`: tensions, lengths, speeds, accelerations, minimum-tension margin | every sample |
-//! | `/tf` | `foxglove.FrameTransform`: `world → base` once, `base → platform` | [`SCENE_RATE_HZ`] |
+//! | `/tf` | `foxglove.FrameTransform`: `world → base` every second of log time ([`STATIC_PERIOD_S`]), `base → platform` | [`SCENE_RATE_HZ`] |
 //! | `/robot` | `foxglove.SceneUpdate`: cables coloured by tension, platform | [`SCENE_RATE_HZ`] |
-//! | `/workspace` | `foxglove.SceneUpdate`: anchors, axes, path, static workspace, markers | once, at t = 0 |
+//! | `/workspace` | `foxglove.SceneUpdate`: anchors, axes, path, static workspace, markers; the tension colour key | once, at t = 0 |
 //!
-//! Log times are the trajectory time (t = 0 at the start).
+//! Log times are the wall-clock time of planning plus the trajectory time
+//! (the trajectory's `t = 0` is when `cspr plan` ran); `/cables.t_s` is the
+//! trajectory time. Chunks are zstd-compressed. The cables' colours span
+//! the plan's own tension range (blue its lowest, red its highest, magenta
+//! below the admissible minimum), shown by the colour key.
 
 use crate::foxglove::{Channel, McapJson, McapWriteError, Time};
-use crate::scene::{TensionScale, base_transform, platform_transform, robot_scene, static_scene};
+use crate::scene::{
+    TensionScale, base_transform, platform_transform, robot_scene, static_scene, tension_key,
+};
 use crate::view::View;
 use cspr_core::Robot;
 use cspr_core::feasibility::Sample;
@@ -20,6 +26,10 @@ use std::io::{Seek, Write};
 /// Rate of the 3-D scene and the platform transform [Hz]; numeric
 /// channels keep the full sample rate.
 pub const SCENE_RATE_HZ: f64 = 30.0;
+
+/// Period of the static `world → base` transform [s]: a viewer that seeks
+/// finds one within every second of log time.
+pub const STATIC_PERIOD_S: f64 = 1.0;
 
 pub const TOPIC_CABLES: &str = "/cables";
 pub const TOPIC_TF: &str = "/tf";
@@ -35,6 +45,9 @@ pub struct Recording<W: Write + Seek> {
     tf: Channel,
     scene: Channel,
     next_scene_s: f64,
+    next_static_s: f64,
+    /// Log time of the trajectory's `t = 0`.
+    epoch: Time,
     /// The first write error (the sample callback cannot return one).
     error: Option<McapWriteError>,
 }
@@ -49,31 +62,39 @@ impl<W: Write + Seek> std::fmt::Debug for Recording<W> {
 
 impl<W: Write + Seek> Recording<W> {
     /// Start a recording of `robot` into `out` with the overlays of
-    /// `view`; tensions below `min_tension_n` count as slack.
+    /// `view`; cables are coloured on `scale`; the trajectory's `t = 0` is
+    /// logged at `epoch`.
     pub fn start(
         out: W,
         robot: &Robot,
         view: &View,
-        min_tension_n: f64,
+        scale: TensionScale,
+        epoch: Time,
     ) -> Result<Self, McapWriteError> {
         let mut mcap = McapJson::new(out)?;
         let cables = mcap.cable_channel(TOPIC_CABLES)?;
         let tf = mcap.transform_channel(TOPIC_TF)?;
         let scene = mcap.scene_channel(TOPIC_ROBOT)?;
         let workspace = mcap.scene_channel(TOPIC_WORKSPACE)?;
-        let t0 = Time::default();
-        mcap.log(tf, t0, &base_transform(robot, t0))?;
-        mcap.log(workspace, t0, &static_scene(robot, view, t0))?;
+        mcap.log(workspace, epoch, &static_scene(robot, view, epoch))?;
+        mcap.log(workspace, epoch, &tension_key(robot, &scale, epoch))?;
         Ok(Recording {
             mcap,
             robot: robot.clone(),
-            scale: TensionScale::for_robot(robot, min_tension_n),
+            scale,
             cables,
             tf,
             scene,
             next_scene_s: 0.0,
+            next_static_s: 0.0,
+            epoch,
             error: None,
         })
+    }
+
+    /// Log time of trajectory time `t_s`.
+    fn time(&self, t_s: f64) -> Time {
+        Time::from_nanos(self.epoch.nanos() + Time::from_seconds(t_s).nanos())
     }
 
     /// Record one verification sample (pass it to `verify`'s `on_sample`).
@@ -86,7 +107,12 @@ impl<W: Write + Seek> Recording<W> {
     }
 
     fn try_record(&mut self, s: &Sample) -> Result<(), McapWriteError> {
-        let time = Time::from_seconds(s.t_s);
+        let time = self.time(s.t_s);
+        if s.t_s + 1e-9 >= self.next_static_s {
+            self.next_static_s += STATIC_PERIOD_S;
+            self.mcap
+                .log(self.tf, time, &base_transform(&self.robot, time))?;
+        }
         let n = s.kin.n;
         let tension = s.tensions.map(|t| t.tension_n[..n].to_vec());
         let min = s.tensions.map(|t| t.min());

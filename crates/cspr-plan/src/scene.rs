@@ -33,15 +33,38 @@ const PLATFORM: Color = Color::rgb(0.55, 0.55, 0.6);
 const SLACK: Color = Color::rgb(1.0, 0.0, 1.0);
 const SINGULAR: Color = Color::rgb(0.5, 0.5, 0.5);
 
-/// How cable tensions map to colours: blue at `min_n`, red at `max_n`,
+/// How cable tensions map to colours: blue at `low_n`, red at `high_n`,
 /// magenta below `min_n` (slack or below the admissible minimum).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct TensionScale {
+    /// The admissible minimum: below it a cable is drawn magenta.
     pub min_n: f64,
-    pub max_n: f64,
+    /// Tension drawn blue.
+    pub low_n: f64,
+    /// Tension drawn red.
+    pub high_n: f64,
 }
 
 impl TensionScale {
+    /// Blue at the lowest tension `lo_n` a plan reaches, red at its highest
+    /// `hi_n`, so the colours spread over what the cables really carry;
+    /// below the admissible `min_tension_n` magenta.
+    pub fn for_range(min_tension_n: f64, lo_n: f64, hi_n: f64) -> TensionScale {
+        if !(lo_n.is_finite() && hi_n.is_finite()) {
+            return TensionScale {
+                min_n: min_tension_n,
+                low_n: min_tension_n,
+                high_n: min_tension_n + 1.0,
+            };
+        }
+        let low_n = lo_n.max(min_tension_n);
+        TensionScale {
+            min_n: min_tension_n,
+            low_n,
+            high_n: hi_n.max(low_n + 1e-6 * (1.0 + low_n.abs())),
+        }
+    }
+
     /// The admissible range of `robot`; without a tension limit the top of
     /// the scale is `2 m |g|` (twice the platform's weight).
     pub fn for_robot(robot: &Robot, min_tension_n: f64) -> TensionScale {
@@ -52,7 +75,8 @@ impl TensionScale {
         };
         TensionScale {
             min_n: min_tension_n,
-            max_n: max_n.max(min_tension_n + 1e-9),
+            low_n: min_tension_n,
+            high_n: max_n.max(min_tension_n + 1e-9),
         }
     }
 
@@ -60,7 +84,7 @@ impl TensionScale {
         if tension_n < self.min_n {
             return SLACK;
         }
-        let r = ((tension_n - self.min_n) / (self.max_n - self.min_n)).clamp(0.0, 1.0);
+        let r = ((tension_n - self.low_n) / (self.high_n - self.low_n)).clamp(0.0, 1.0);
         Color::rgb(
             0.1 + 0.85 * r,
             0.45 * (1.0 - r) + 0.1,
@@ -226,6 +250,68 @@ fn attachment_polygon(robot: &Robot) -> Vec<Vector3<f64>> {
         a.y.atan2(a.x).total_cmp(&b.y.atan2(b.x))
     });
     pts
+}
+
+/// Steps of the colour key's bar.
+const KEY_STEPS: usize = 9;
+
+/// The colour key of the cable tensions: a bar of `KEY_STEPS` spheres
+/// beside the anchors, from the scale's blue (bottom, its lowest tension)
+/// to red (top, its highest), labelled in newtons, and the magenta of a
+/// slack cable.
+pub fn tension_key(robot: &Robot, scale: &TensionScale, time: Time) -> SceneUpdate {
+    let up = -robot.down();
+    let n = robot.cables.len().max(1) as f64;
+    let centroid = robot.cables.iter().map(|c| c.base_m).sum::<Vector3<f64>>() / n;
+    let span = robot
+        .cables
+        .iter()
+        .map(|c| (c.base_m - centroid).norm())
+        .fold(0.0, f64::max)
+        .max(0.5);
+    // Beside the frame, horizontally: the first axis not along gravity.
+    let side = [Vector3::x(), Vector3::y()]
+        .into_iter()
+        .map(|a| a - up * a.dot(&up))
+        .find(|a| a.norm() > 0.5)
+        .map_or(Vector3::x(), |a| a.normalize());
+    let height = 0.8 * span;
+    let foot = centroid + side * 1.4 * span - up * height;
+    let mut key = SceneEntity::new(time, BASE_FRAME, "tension_key");
+    for k in 0..KEY_STEPS {
+        let f = k as f64 / (KEY_STEPS - 1) as f64;
+        let tension = scale.low_n + f * (scale.high_n - scale.low_n);
+        key.spheres.push(SpherePrimitive::new(
+            foot + up * (f * height),
+            0.07 * span,
+            scale.color(tension),
+        ));
+    }
+    let label = |at: Vector3<f64>, text: String| TextPrimitive::label(at, text, 13.0, ANCHOR);
+    let right = side * 0.1 * span;
+    key.texts
+        .push(label(foot + right, format!("{:.3} N", scale.low_n)));
+    key.texts.push(label(
+        foot + up * height + right,
+        format!("{:.3} N", scale.high_n),
+    ));
+    key.texts.push(label(
+        foot + up * (height + 0.15 * span),
+        "cable tension".into(),
+    ));
+    key.spheres.push(SpherePrimitive::new(
+        foot - up * (0.2 * span),
+        0.07 * span,
+        SLACK,
+    ));
+    key.texts.push(label(
+        foot - up * (0.2 * span) + right,
+        format!("below the minimum {:.3} N", scale.min_n),
+    ));
+    SceneUpdate {
+        deletions: Vec::new(),
+        entities: vec![key],
+    }
 }
 
 /// What does not move: anchors, base axes, the planned path, the static

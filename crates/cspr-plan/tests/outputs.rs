@@ -8,7 +8,9 @@
 use cspr_plan::foxglove::{
     CABLE_SAMPLE, FRAME_TRANSFORM, MESSAGE_ENCODING, SCENE_UPDATE, SCHEMA_ENCODING,
 };
-use cspr_plan::recording::{SCENE_RATE_HZ, TOPIC_CABLES, TOPIC_ROBOT, TOPIC_TF, TOPIC_WORKSPACE};
+use cspr_plan::recording::{
+    SCENE_RATE_HZ, STATIC_PERIOD_S, TOPIC_CABLES, TOPIC_ROBOT, TOPIC_TF, TOPIC_WORKSPACE,
+};
 use serde_json::Value;
 use std::collections::BTreeMap;
 use std::path::PathBuf;
@@ -77,11 +79,12 @@ mod mcap_round_trip {
             }
             let scenes = counts[TOPIC_ROBOT];
             assert_eq!(counts[TOPIC_CABLES], samples, "{}", path.display());
-            assert_eq!(counts[TOPIC_WORKSPACE], 1);
-            assert_eq!(
-                counts[TOPIC_TF],
-                scenes + 1,
-                "world→base once, then one per scene"
+            assert_eq!(counts[TOPIC_WORKSPACE], 2, "the scene and the colour key");
+            let statics = (duration / STATIC_PERIOD_S - 1e-9).ceil() as usize;
+            assert!(
+                counts[TOPIC_TF].abs_diff(scenes + statics) <= 1,
+                "world→base every second, then one per scene: {} vs {scenes} + {statics}",
+                counts[TOPIC_TF]
             );
             let expected = (duration * SCENE_RATE_HZ).floor() as usize + 1;
             assert!(
@@ -89,6 +92,76 @@ mod mcap_round_trip {
                 "{scenes} scenes, expected ≈{expected}"
             );
         }
+    }
+
+    /// Issue 12, "Recording": zstd chunks (read back with the mcap crate),
+    /// the static transform within every second of log time (a viewer
+    /// that seeks anywhere finds one), log times from the wall clock at
+    /// planning, and a colour key spanning the plan's tensions.
+    #[test]
+    fn recording_is_compressed_seekable_dated_and_keyed() {
+        let path = PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+            .join("../../examples/3dof-elevated-ellipse.json");
+        let before = std::time::SystemTime::now()
+            .duration_since(std::time::UNIX_EPOCH)
+            .unwrap()
+            .as_nanos() as u64;
+        let p = planned(&path);
+        let bytes = p.file("trajectory.mcap").unwrap();
+        let summary = mcap::Summary::read(bytes).unwrap().expect("a summary");
+        assert!(!summary.chunk_indexes.is_empty());
+        for c in &summary.chunk_indexes {
+            assert_eq!(c.compression, "zstd");
+            assert!(c.compressed_size < c.uncompressed_size / 2, "{c:?}");
+        }
+        let mut statics: Vec<u64> = Vec::new();
+        let mut first = u64::MAX;
+        let mut key = None;
+        for m in mcap::MessageStream::new(bytes).unwrap() {
+            let m = m.unwrap();
+            first = first.min(m.log_time);
+            let msg: Value = serde_json::from_slice(&m.data).unwrap();
+            if m.channel.topic == TOPIC_TF && msg["child_frame_id"] == "base" {
+                statics.push(m.log_time);
+            }
+            if m.channel.topic == TOPIC_WORKSPACE && msg["entities"][0]["id"] == "tension_key" {
+                key = Some(msg);
+            }
+        }
+        assert!(first >= before, "log times from the wall clock at planning");
+        let duration_ns = (p.report["duration_s"].as_f64().unwrap() * 1e9) as u64;
+        // Seek to any second: a world → base transform within it.
+        let mut t = first;
+        while t < first + duration_ns {
+            assert!(
+                statics.iter().any(|&s| s >= t && s < t + 1_000_000_000),
+                "no static transform in [{t}, {t} + 1 s)"
+            );
+            t += 1_000_000_000;
+        }
+        let key = key.expect("a tension colour key");
+        let texts: Vec<String> = key["entities"][0]["texts"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|t| t["text"].as_str().unwrap().to_string())
+            .collect();
+        let (lo, hi) = (
+            p.report["tension_n"]["min"].as_f64().unwrap(),
+            p.report["tension_n"]["max"].as_f64().unwrap(),
+        );
+        let shown = |s: &str| s.trim_end_matches(" N").parse::<f64>().ok();
+        let numbers: Vec<f64> = texts.iter().filter_map(|t| shown(t)).collect();
+        assert_eq!(numbers.len(), 2, "{texts:?}");
+        // The key spans the plan's tensions (sampled: within 2 %).
+        assert!(
+            (numbers[0] - lo).abs() < 0.02 * hi,
+            "{numbers:?} vs {lo}..{hi}"
+        );
+        assert!(
+            (numbers[1] - hi).abs() < 0.02 * hi,
+            "{numbers:?} vs {lo}..{hi}"
+        );
     }
 }
 

@@ -18,12 +18,16 @@ pub use staging::{MANIFEST, Staging};
 
 use crate::document::{PLAN_FORMAT, PlanDoc, RobotDoc, TrajectoryDoc, VerificationDoc};
 use crate::family::{Documents, Figure, Prepared, TransitionSweep};
+use crate::foxglove::Time;
 use crate::plots::{Series, SweepCurve, path_speed_svg, plan_plots, sweep_svg};
 use crate::recording::Recording;
 use crate::report;
+use crate::scene::TensionScale;
 use crate::spec::{Spec, SpecError};
 use crate::view::View;
+use cspr_core::dynamics::tensions;
 use cspr_core::feasibility::{Verification, VerifyOptions, verify};
+use cspr_core::kinematics::cable_kinematics;
 use cspr_core::transition_search::CurvePoint;
 use serde_json::Value;
 use std::fmt::Write as _;
@@ -287,7 +291,8 @@ pub fn render(
         store.create("trajectory.mcap")?,
         &spec.robot,
         &view,
-        spec.min_tension_n,
+        tension_scale(spec, traj.as_ref()),
+        wall_clock(),
     )
     .map_err(|e| RenderError::build(&store.path("trajectory.mcap"), e))?;
     let samples = (duration_s * spec.sample_rate_hz).ceil() as u64 + 1;
@@ -349,6 +354,35 @@ pub fn render(
         summary,
         feasible: docs.feasible,
     })
+}
+
+/// Times sampled for the recording's colour scale.
+const SCALE_SAMPLES: usize = 2000;
+
+/// The recording's colour scale: the plan's tension range, from
+/// [`SCALE_SAMPLES`] evenly spaced instants (before the verification, which
+/// streams the recording; between them a cable may go a little beyond,
+/// and is drawn at the end colour).
+fn tension_scale(spec: &Spec, traj: &dyn cspr_core::Trajectory) -> TensionScale {
+    let robot = &spec.robot;
+    let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
+    for k in 0..=SCALE_SAMPLES {
+        let m = traj.motion(traj.duration_s() * k as f64 / SCALE_SAMPLES as f64);
+        let kin = cable_kinematics(robot, &m);
+        if let Ok(t) = tensions(robot, &kin, &m) {
+            lo = lo.min(t.min().1);
+            hi = hi.max(t.max().1);
+        }
+    }
+    TensionScale::for_range(spec.min_tension_n, lo, hi)
+}
+
+/// Now, as a log time (the recording's `t = 0`).
+fn wall_clock() -> Time {
+    let ns = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map_or(0, |d| d.as_nanos() as u64);
+    Time::from_nanos(ns)
 }
 
 /// `plan.json` (sealed with its digest) and `report.json`.
