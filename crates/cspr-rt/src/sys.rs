@@ -8,7 +8,9 @@
 //! - `sigaction` for SIGINT/SIGTERM (the handler only stores the signal
 //!   number in an atomic);
 //! - `fcntl(O_NONBLOCK)` so transport writes never block the tick;
-//! - raw CAN sockets for SocketCAN (Linux).
+//! - raw CAN sockets for SocketCAN (Linux);
+//! - `getrusage(RUSAGE_CHILDREN)` for the peak memory of child processes
+//!   (the memory tests and benches of `cspr plan`).
 #![allow(unsafe_code)]
 
 use std::io;
@@ -21,6 +23,16 @@ fn check(rc: libc::c_int) -> io::Result<()> {
     } else {
         Ok(())
     }
+}
+
+/// The largest peak resident set size of this process's terminated and
+/// waited-for children [bytes] (`getrusage(RUSAGE_CHILDREN).ru_maxrss`,
+/// which Linux reports in KiB).
+pub fn children_peak_rss_bytes() -> io::Result<u64> {
+    // SAFETY: `getrusage` only writes the `rusage` we pass.
+    let mut usage: libc::rusage = unsafe { std::mem::zeroed() };
+    check(unsafe { libc::getrusage(libc::RUSAGE_CHILDREN, &mut usage) })?;
+    Ok(usage.ru_maxrss.max(0) as u64 * 1024)
 }
 
 /// CLOCK_MONOTONIC in nanoseconds.
