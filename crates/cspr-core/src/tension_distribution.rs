@@ -42,6 +42,18 @@
 //! `W y + (W 1) t = w`, and one row `y_j + t + s_j = f_max,j` per limited
 //! cable. The QP by a primal active-set method started from the LP's
 //! solution, after the unconstrained minimiser (most poses) is tried.
+//!
+//! Two fast paths give the same answers with a proof instead of a search
+//! (tested against the exact paths on random systems):
+//! - the QP's optimum by clipping (`closest_by_clipping`, Pott's
+//!   improved closed form): hold the cables outside the range at their
+//!   bounds and solve again; accepted only where the KKT conditions hold,
+//!   which for a strictly convex QP identify its unique optimum;
+//! - the LP's optimum without upper limits at a guessed vertex
+//!   (`certified_max_margin`): a few compact simplex steps on the
+//!   `m × m` basis of the cables off the margin, accepted only with strictly
+//!   positive duals (a certificate that the optimum is unique, hence the
+//!   simplex's too). Otherwise the dense simplex runs as before.
 
 use crate::robot::{MAX_CABLES, within_lower, within_upper};
 
@@ -99,31 +111,38 @@ impl WrenchSystem {
 /// pivot ratio.
 pub fn pivot_ratio(sys: &WrenchSystem) -> f64 {
     let (m, n) = (sys.m, sys.n);
+    // Columns are swapped in place (not through an index table): the same
+    // pivots in the same search order and the same operations on every
+    // entry, so the same ratio bit for bit, at a fraction of the cost.
     let mut a = sys.w;
-    let mut cols: [usize; MAX_CABLES] = std::array::from_fn(|j| j);
     let (mut pmin, mut pmax) = (f64::INFINITY, 0.0f64);
     for c in 0..m {
         let (mut br, mut bc, mut best) = (c, c, -1.0);
-        for (r, row) in a.iter().enumerate().take(m).skip(c) {
-            for (k, &col) in cols.iter().enumerate().take(n).skip(c) {
-                if row[col].abs() > best {
-                    (br, bc, best) = (r, k, row[col].abs());
+        for r in c..m {
+            for k in c..n {
+                let v = a[r][k].abs();
+                if v > best {
+                    (br, bc, best) = (r, k, v);
                 }
             }
         }
         a.swap(c, br);
-        cols.swap(c, bc);
-        let piv = a[c][cols[c]];
+        if bc != c {
+            for row in a.iter_mut() {
+                row.swap(c, bc);
+            }
+        }
+        let piv = a[c][c];
         pmin = pmin.min(piv.abs());
         pmax = pmax.max(piv.abs());
         if piv == 0.0 {
             return 0.0;
         }
         let pivot_row = a[c];
-        for row in a.iter_mut().take(m).skip(c + 1) {
-            let f = row[cols[c]] / piv;
-            for k in 0..n {
-                row[k] -= f * pivot_row[k];
+        for r in c + 1..m {
+            let f = a[r][c] / piv;
+            for k in 0..MAX_CABLES {
+                a[r][k] -= f * pivot_row[k];
             }
         }
     }
@@ -391,17 +410,322 @@ fn solve_lp(
     Some(Ok(f))
 }
 
+/// LU factors of a square `k × k` matrix by Gaussian elimination with
+/// partial pivoting (`k ≤ MAX_ROWS`), for solving with it and its transpose.
+#[derive(Debug, Clone, Copy)]
+struct Lu {
+    k: usize,
+    /// `U` on and above the diagonal, the multipliers of `L` below.
+    a: [[f64; MAX_ROWS]; MAX_ROWS],
+    /// Row `i` of the factored matrix is row `perm[i]` of the original.
+    perm: [usize; MAX_ROWS],
+    /// `1 / U_ii`.
+    inv_diag: [f64; MAX_ROWS],
+}
+
+impl Lu {
+    /// Factor `a`; `None` if a pivot is below `1e-12` of the largest entry.
+    fn new(k: usize, mut a: [[f64; MAX_ROWS]; MAX_ROWS]) -> Option<Lu> {
+        let mut scale = 0.0f64;
+        for r in 0..k {
+            for q in 0..k {
+                scale = scale.max(a[r][q].abs());
+            }
+        }
+        let mut perm: [usize; MAX_ROWS] = std::array::from_fn(|i| i);
+        let mut inv_diag = [0.0; MAX_ROWS];
+        for c in 0..k {
+            let mut p = c;
+            for r in c + 1..k {
+                if a[r][c].abs() > a[p][c].abs() {
+                    p = r;
+                }
+            }
+            if !(a[p][c].abs() > 1e-12 * scale) {
+                return None;
+            }
+            a.swap(c, p);
+            perm.swap(c, p);
+            let inv = 1.0 / a[c][c];
+            inv_diag[c] = inv;
+            let pivot_row = a[c];
+            for r in c + 1..k {
+                let f = a[r][c] * inv;
+                a[r][c] = f;
+                for q in c + 1..k {
+                    a[r][q] -= f * pivot_row[q];
+                }
+            }
+        }
+        Some(Lu {
+            k,
+            a,
+            perm,
+            inv_diag,
+        })
+    }
+
+    /// `x` with `A x = b`.
+    fn solve(&self, b: &[f64; MAX_ROWS]) -> [f64; MAX_ROWS] {
+        let (k, a) = (self.k, &self.a);
+        let mut x: [f64; MAX_ROWS] =
+            std::array::from_fn(|i| if i < k { b[self.perm[i]] } else { 0.0 });
+        for r in 0..k {
+            for q in 0..r {
+                x[r] -= a[r][q] * x[q];
+            }
+        }
+        for r in (0..k).rev() {
+            for q in r + 1..k {
+                x[r] -= a[r][q] * x[q];
+            }
+            x[r] *= self.inv_diag[r];
+        }
+        x
+    }
+
+    /// `y` with `Aᵀ y = b`.
+    fn solve_transposed(&self, b: &[f64; MAX_ROWS]) -> [f64; MAX_ROWS] {
+        let (k, a) = (self.k, &self.a);
+        // P A = L U, so Aᵀ y = b is Uᵀ Lᵀ (P y) = b.
+        let mut z = *b;
+        for r in 0..k {
+            for q in 0..r {
+                z[r] -= a[q][r] * z[q];
+            }
+            z[r] *= self.inv_diag[r];
+        }
+        for r in (0..k).rev() {
+            for q in r + 1..k {
+                z[r] -= a[q][r] * z[q];
+            }
+        }
+        let mut y = [0.0; MAX_ROWS];
+        for i in 0..k {
+            y[self.perm[i]] = z[i];
+        }
+        y
+    }
+}
+
+/// Smallest dual value `λ_j` (of the `Σλ = 1` normalisation) a cable at
+/// the margin must have for [`certified_max_margin`] to accept its vertex.
+const MARGIN_DUAL_EPS: f64 = 1e-9;
+
+/// The max-margin LP without upper limits (`max t` s.t. `W f = w`,
+/// `f_j ≥ t`) solved at a guessed vertex and accepted only with a
+/// certificate that it is the unique optimum. The guess: the `n + 1 − m`
+/// cables smallest in `hint` are at the margin, `f_j = t` for `j ∈ S`,
+/// which with `W f = w` is the `m × m` system `[W_S 1, W_{∉S}] (t, f_{∉S}) = w`.
+/// It is optimal when the other cables are at least `t` (primal
+/// feasibility) and the dual `ν` of `[W_S 1, W_{∉S}]ᵀ ν = e₁` gives every
+/// cable at the margin a positive `λ_j = W_jᵀν` (dual feasibility,
+/// `Σ_S λ_j = 1`); strictly positive `λ_S` makes the optimum unique, so it
+/// is the simplex's answer too. `None` where the guess is not certified
+/// (the caller solves the LP).
+fn certified_max_margin(sys: &WrenchSystem, hint: &[f64; MAX_CABLES]) -> Option<[f64; MAX_CABLES]> {
+    let (m, n) = (sys.m, sys.n);
+    if n <= m || m == 0 {
+        return None;
+    }
+    // order[..at_margin] is S, the rest B; first guess: the n + 1 − m
+    // smallest entries of the hint.
+    let mut order: [usize; MAX_CABLES] = std::array::from_fn(|j| j);
+    order[..n].sort_unstable_by(|&x, &y| hint[x].total_cmp(&hint[y]).then(x.cmp(&y)));
+    let at_margin = n + 1 - m;
+    let mut vertex = MarginVertex::at(sys, &order, at_margin)?;
+    for _ in 0..CERTIFY_STEPS {
+        let low_b = vertex.lowest_basic(&order, at_margin);
+        let low_s = vertex.lowest_dual(sys, &order, at_margin);
+        match (low_b, low_s) {
+            (None, None) => return Some(vertex.f),
+            // Primal simplex step: the cable at the margin with λ_j < 0
+            // rises, the first basic cable to fall to the margin replaces it.
+            (None, Some(s_pos)) => {
+                let b_pos = vertex.ratio_test(sys, &order, at_margin, order[s_pos])?;
+                order.swap(s_pos, b_pos);
+                vertex = MarginVertex::at(sys, &order, at_margin)?;
+            }
+            // Dual simplex step: the basic cable below the margin joins
+            // it; the cable leaving the margin is the one whose rise lifts
+            // it fastest relative to its dual value (the dual ratio test),
+            // so the duals stay positive.
+            (Some(b_pos), None) => {
+                let s_pos = vertex.dual_ratio_test(sys, &order, at_margin, b_pos)?;
+                order.swap(s_pos, b_pos);
+                vertex = MarginVertex::at(sys, &order, at_margin)?;
+            }
+            // Neither: exchange the two offenders (a guess; the
+            // certificate still decides).
+            (Some(b_pos), Some(s_pos)) => {
+                order.swap(s_pos, b_pos);
+                vertex = MarginVertex::at(sys, &order, at_margin)?;
+            }
+        }
+    }
+    None
+}
+
+/// Steps of [`certified_max_margin`] before it leaves the LP to the simplex.
+const CERTIFY_STEPS: usize = 2 * MAX_CABLES;
+
+/// A vertex of the max-margin LP: the cables `order[..s]` at the margin
+/// `t`, the others basic; its tensions and the dual `ν`.
+#[derive(Debug, Clone, Copy)]
+struct MarginVertex {
+    lu: Lu,
+    f: [f64; MAX_CABLES],
+    /// The margin `t`.
+    f_t: f64,
+    nu: [f64; MAX_ROWS],
+    /// Round-off allowance on `f_j ≥ t`.
+    tol: f64,
+}
+
+impl MarginVertex {
+    fn at(sys: &WrenchSystem, order: &[usize; MAX_CABLES], s: usize) -> Option<MarginVertex> {
+        let (m, n) = (sys.m, sys.n);
+        let mut a = [[0.0; MAX_ROWS]; MAX_ROWS];
+        for i in 0..m {
+            a[i][0] = order[..s].iter().map(|&j| sys.w[i][j]).sum();
+            for (c, &j) in order[s..n].iter().enumerate() {
+                a[i][c + 1] = sys.w[i][j];
+            }
+        }
+        let lu = Lu::new(m, a)?;
+        let x = lu.solve(&sys.wrench);
+        let t = x[0];
+        if !t.is_finite() {
+            return None;
+        }
+        let mut f = [0.0; MAX_CABLES];
+        for &j in &order[..s] {
+            f[j] = t;
+        }
+        for (c, &j) in order[s..n].iter().enumerate() {
+            f[j] = x[c + 1];
+        }
+        let tol = 1e-12 * (1.0 + f[..n].iter().fold(0.0f64, |s, v| s.max(v.abs())));
+        let mut e1 = [0.0; MAX_ROWS];
+        e1[0] = 1.0;
+        let nu = lu.solve_transposed(&e1);
+        Some(MarginVertex {
+            lu,
+            f,
+            f_t: t,
+            nu,
+            tol,
+        })
+    }
+
+    /// Position in `order` of the basic cable furthest below the margin.
+    fn lowest_basic(&self, order: &[usize; MAX_CABLES], s: usize) -> Option<usize> {
+        let n = self.lu.k + s - 1;
+        (s..n)
+            .filter(|&p| self.f[order[p]] < self.f_t - self.tol)
+            .min_by(|&x, &y| self.f[order[x]].total_cmp(&self.f[order[y]]))
+    }
+
+    /// Position in `order` of the cable at the margin with the smallest
+    /// dual value `λ_j = W_jᵀν`, if it is not positive.
+    fn lowest_dual(
+        &self,
+        sys: &WrenchSystem,
+        order: &[usize; MAX_CABLES],
+        s: usize,
+    ) -> Option<usize> {
+        let lambda =
+            |p: usize| -> f64 { (0..sys.m).map(|i| sys.w[i][order[p]] * self.nu[i]).sum() };
+        (0..s)
+            .map(|p| (p, lambda(p)))
+            .filter(|&(_, l)| !(l > MARGIN_DUAL_EPS))
+            .min_by(|x, y| x.1.total_cmp(&y.1))
+            .map(|(p, _)| p)
+    }
+
+    /// The dual ratio test for the basic cable at `order[b]` below the
+    /// margin: raising the margin cable `order[p]` by `σ` changes `f_b − t`
+    /// by `−σ ρᵀW_j` with `ρ = A⁻ᵀ(e_b − e₁)`; among those that lift it
+    /// (`ρᵀW_j < 0`), the position `p` of the smallest `λ_j / |ρᵀW_j|`.
+    fn dual_ratio_test(
+        &self,
+        sys: &WrenchSystem,
+        order: &[usize; MAX_CABLES],
+        s: usize,
+        b: usize,
+    ) -> Option<usize> {
+        let m = sys.m;
+        let mut e = [0.0; MAX_ROWS];
+        e[b - s + 1] = 1.0;
+        e[0] -= 1.0;
+        let rho = self.lu.solve_transposed(&e);
+        let mut best: Option<(usize, f64)> = None;
+        for p in 0..s {
+            let j = order[p];
+            let fall: f64 = (0..m).map(|i| sys.w[i][j] * rho[i]).sum();
+            if fall < -1e-12 {
+                let lambda: f64 = (0..m).map(|i| sys.w[i][j] * self.nu[i]).sum();
+                let ratio = lambda.max(0.0) / -fall;
+                if best.is_none_or(|q| ratio < q.1) {
+                    best = Some((p, ratio));
+                }
+            }
+        }
+        best.map(|q| q.0)
+    }
+
+    /// Raising cable `j` off the margin moves the vertex along
+    /// `x(σ) = x − σ A⁻¹W_j`; the position in `order` of the basic cable
+    /// that reaches the margin first. `None` if none does (unbounded).
+    fn ratio_test(
+        &self,
+        sys: &WrenchSystem,
+        order: &[usize; MAX_CABLES],
+        s: usize,
+        j: usize,
+    ) -> Option<usize> {
+        let (m, n) = (sys.m, sys.n);
+        let col: [f64; MAX_ROWS] = std::array::from_fn(|i| if i < m { sys.w[i][j] } else { 0.0 });
+        let dx = self.lu.solve(&col);
+        let mut best: Option<(usize, f64)> = None;
+        for p in s..n {
+            let fall = dx[p - s + 1] - dx[0];
+            if fall > 1e-12 {
+                let ratio = (self.f[order[p]] - self.f_t).max(0.0) / fall;
+                if best.is_none_or(|b| ratio < b.1) {
+                    best = Some((p, ratio));
+                }
+            }
+        }
+        best.map(|b| b.0)
+    }
+}
+
 /// The max-margin tension distribution of `sys` (see the module docs) with
 /// the per-cable upper limits `upper_n` (`∞` for none). `None` only if
 /// `W f = w` has no solution (a singular `W`; check [`pivot_ratio`] first).
 pub fn max_margin(sys: &WrenchSystem, upper_n: &[f64; MAX_CABLES]) -> Option<[f64; MAX_CABLES]> {
+    // The minimum-norm solution orders the cables for the certified guess.
+    let hint = solve_held(sys, &[0; MAX_CABLES], 0.0, upper_n, &[0.0; MAX_CABLES]).map(|h| h.0);
+    max_margin_from(sys, upper_n, hint.as_ref())
+}
+
+/// [`max_margin`], guessing the optimal vertex from `hint` (a solution of
+/// `W f = w` whose smallest entries are likely the cables at the margin).
+fn max_margin_from(
+    sys: &WrenchSystem,
+    upper_n: &[f64; MAX_CABLES],
+    hint: Option<&[f64; MAX_CABLES]>,
+) -> Option<[f64; MAX_CABLES]> {
     let n = sys.n;
     let unlimited = [f64::INFINITY; MAX_CABLES];
     let capped: [f64; MAX_CABLES] = std::array::from_fn(|j| upper_n[j].min(UNBOUNDED_CAP_N));
     let any_limit = upper_n[..n].iter().any(|u| u.is_finite());
     // Without the upper rows first (a tableau of m rows, not m + n): when its
-    // optimum respects the limits it is also optimal with them.
-    let free = match solve_lp(sys, &unlimited)? {
+    // optimum respects the limits it is also optimal with them. Its optimum
+    // is certified from a guessed vertex where that works (most poses).
+    let certified = hint.and_then(|h| certified_max_margin(sys, h));
+    let free = match certified.map(Ok).or_else(|| solve_lp(sys, &unlimited))? {
         Ok(f) => f,
         Err(()) if any_limit => unlimited,
         Err(()) => return solve_lp(sys, &capped)?.ok(),
@@ -590,6 +914,119 @@ fn closest_in_range(
     x
 }
 
+/// The tensions closest to `r` with the cables of `held` at their bounds
+/// (`−1`: `lower`, `+1`: `upper_j`) and `W f = w`: `f_F = r_F + W_Fᵀν` with
+/// `W_F W_Fᵀ ν = w − W_H f_H − W_F r_F`. Returns `f` and `ν`; `None` if
+/// `W_F` has rank below `m`.
+fn solve_held(
+    sys: &WrenchSystem,
+    held: &[i8; MAX_CABLES],
+    lower: f64,
+    upper: &[f64; MAX_CABLES],
+    r: &[f64; MAX_CABLES],
+) -> Option<([f64; MAX_CABLES], [f64; MAX_ROWS])> {
+    let (m, n) = (sys.m, sys.n);
+    // f_H at its bounds, f_F at r_F before the correction.
+    let mut f = [0.0; MAX_CABLES];
+    // 1 for a free cable, 0 for a held one (a multiplier, so the sums below
+    // have no branch).
+    let mut free = [0.0; MAX_CABLES];
+    for j in 0..n {
+        (f[j], free[j]) = match held[j] {
+            0 => (r[j], 1.0),
+            h if h < 0 => (lower, 0.0),
+            _ => (upper[j], 0.0),
+        };
+    }
+    let mut g = [[0.0; MAX_ROWS]; MAX_ROWS];
+    let mut b = [0.0; MAX_ROWS];
+    for i in 0..m {
+        for k in 0..=i {
+            let s: f64 = (0..n).map(|j| sys.w[i][j] * sys.w[k][j] * free[j]).sum();
+            g[i][k] = s;
+            g[k][i] = s;
+        }
+        b[i] = sys.wrench[i] - (0..n).map(|j| sys.w[i][j] * f[j]).sum::<f64>();
+    }
+    let nu = cholesky_solve(m, g, b)?;
+    for j in 0..n {
+        f[j] += free[j] * (0..m).map(|i| sys.w[i][j] * nu[i]).sum::<f64>();
+    }
+    Some((f, nu))
+}
+
+/// Largest number of clipping rounds of [`closest_by_clipping`].
+const CLIP_ROUNDS: usize = MAX_CABLES;
+
+/// The distribution closest to `r`, found without the LP where that is
+/// quick: from the unconstrained minimiser `f` (its multipliers `ν`), hold
+/// every cable outside its range at the bound it crosses and solve again
+/// (Pott's improved closed form), until the free cables are in range; then
+/// accept the result only if it is the QP's optimum, by the KKT conditions:
+/// every held cable's multiplier `λ_j = f_j − r_j − (Wᵀν)_j` pushes it
+/// into its range (`λ_j ≥ 0` at `lower`, `≤ 0` at `upper_j`, within
+/// [`MULT_EPS`]). The QP being strictly convex, a KKT point is its unique
+/// optimum, so the answer is the one [`closest_in_range`] converges to.
+/// `None` where clipping does not reach it (a cable that should be freed
+/// again, no distribution in the range, a rank-deficient `W_F`): the caller
+/// then takes the exact path through the LP.
+fn closest_by_clipping(
+    sys: &WrenchSystem,
+    lower: f64,
+    upper: &[f64; MAX_CABLES],
+    r: &[f64; MAX_CABLES],
+    mut f: [f64; MAX_CABLES],
+    mut nu: [f64; MAX_ROWS],
+) -> Option<[f64; MAX_CABLES]> {
+    let (m, n) = (sys.m, sys.n);
+    let mut held = [0i8; MAX_CABLES];
+    let mut held_count = 0;
+    for _ in 0..CLIP_ROUNDS {
+        let mut clipped = false;
+        for j in 0..n {
+            if held[j] != 0 {
+                continue;
+            }
+            if !within_lower(f[j], lower) {
+                held[j] = -1;
+            } else if !within_upper(f[j], upper[j]) {
+                held[j] = 1;
+            } else {
+                continue;
+            }
+            clipped = true;
+            held_count += 1;
+        }
+        if !clipped {
+            break;
+        }
+        // At most n − m cables can be held with W f = w still solvable.
+        if held_count > n - m {
+            return None;
+        }
+        (f, nu) = solve_held(sys, &held, lower, upper, r)?;
+    }
+    let in_range =
+        (0..n).all(|j| held[j] != 0 || (within_lower(f[j], lower) && within_upper(f[j], upper[j])));
+    if !in_range {
+        return None;
+    }
+    let size = 1.0
+        + r[..n]
+            .iter()
+            .chain(&f[..n])
+            .fold(0.0f64, |s, v| s.max(v.abs()));
+    let kkt = (0..n).all(|j| {
+        let g = f[j] - r[j] - (0..m).map(|i| sys.w[i][j] * nu[i]).sum::<f64>();
+        match held[j] {
+            0 => true,
+            h if h < 0 => g >= -MULT_EPS * size,
+            _ => g <= MULT_EPS * size,
+        }
+    });
+    kkt.then_some(f)
+}
+
 /// The continuous tension distribution of `sys`: the tensions closest (in
 /// the Euclidean norm) to the reference `r` among those with `W f = w` and
 /// every `f_j` in `[lower, upper_j]`,
@@ -614,30 +1051,36 @@ pub fn closest_to_reference(
     upper_n: &[f64; MAX_CABLES],
     reference_n: &[f64; MAX_CABLES],
 ) -> Option<[f64; MAX_CABLES]> {
-    let (m, n) = (sys.m, sys.n);
-    // f₀ = r + Wᵀμ with (W Wᵀ) μ = w − W r.
-    let mut g = [[0.0; MAX_ROWS]; MAX_ROWS];
-    let mut b = [0.0; MAX_ROWS];
-    for i in 0..m {
-        for k in 0..=i {
-            let s: f64 = (0..n).map(|j| sys.w[i][j] * sys.w[k][j]).sum();
-            g[i][k] = s;
-            g[k][i] = s;
-        }
-        b[i] = sys.wrench[i] - (0..n).map(|j| sys.w[i][j] * reference_n[j]).sum::<f64>();
-    }
-    let mu = cholesky_solve(m, g, b)?;
-    let mut f0 = [0.0; MAX_CABLES];
-    for j in 0..n {
-        f0[j] = reference_n[j] + (0..m).map(|i| sys.w[i][j] * mu[i]).sum::<f64>();
-    }
+    let n = sys.n;
+    // f₀ = r + Wᵀμ with (W Wᵀ) μ = w − W r: nothing held.
+    let (f0, mu) = solve_held(sys, &[0; MAX_CABLES], lower_n, upper_n, reference_n)?;
     let in_range = |f: &[f64; MAX_CABLES]| {
         (0..n).all(|j| within_lower(f[j], lower_n) && within_upper(f[j], upper_n[j]))
     };
     if in_range(&f0) {
         return Some(f0);
     }
-    let x = max_margin(sys, upper_n)?;
+    if let Some(f) = closest_by_clipping(sys, lower_n, upper_n, reference_n, f0, mu) {
+        return Some(f);
+    }
+    closest_through_lp(sys, lower_n, upper_n, reference_n, Some(&f0))
+}
+
+/// The exact path of [`closest_to_reference`]: the max-margin LP decides
+/// whether a distribution lies in the range and starts the active-set
+/// method from its solution (`hint` as for [`max_margin_from`]).
+fn closest_through_lp(
+    sys: &WrenchSystem,
+    lower_n: f64,
+    upper_n: &[f64; MAX_CABLES],
+    reference_n: &[f64; MAX_CABLES],
+    hint: Option<&[f64; MAX_CABLES]>,
+) -> Option<[f64; MAX_CABLES]> {
+    let n = sys.n;
+    let in_range = |f: &[f64; MAX_CABLES]| {
+        (0..n).all(|j| within_lower(f[j], lower_n) && within_upper(f[j], upper_n[j]))
+    };
+    let x = max_margin_from(sys, upper_n, hint)?;
     if !in_range(&x) {
         return Some(x);
     }
@@ -878,6 +1321,149 @@ mod tests {
                 "u = {upper}: {t} vs {expect}: {f:?}"
             );
         }
+    }
+
+    /// The pivot ratio as first written (an index table of columns instead
+    /// of swapping them): the fast version must give the same ratio bit
+    /// for bit.
+    fn pivot_ratio_indexed(sys: &WrenchSystem) -> f64 {
+        let (m, n) = (sys.m, sys.n);
+        let mut a = sys.w;
+        let mut cols: [usize; MAX_CABLES] = std::array::from_fn(|j| j);
+        let (mut pmin, mut pmax) = (f64::INFINITY, 0.0f64);
+        for c in 0..m {
+            let (mut br, mut bc, mut best) = (c, c, -1.0);
+            for (r, row) in a.iter().enumerate().take(m).skip(c) {
+                for (k, &col) in cols.iter().enumerate().take(n).skip(c) {
+                    if row[col].abs() > best {
+                        (br, bc, best) = (r, k, row[col].abs());
+                    }
+                }
+            }
+            a.swap(c, br);
+            cols.swap(c, bc);
+            let piv = a[c][cols[c]];
+            pmin = pmin.min(piv.abs());
+            pmax = pmax.max(piv.abs());
+            if piv == 0.0 {
+                return 0.0;
+            }
+            let pivot_row = a[c];
+            for row in a.iter_mut().take(m).skip(c + 1) {
+                let f = row[cols[c]] / piv;
+                for k in 0..n {
+                    row[k] -= f * pivot_row[k];
+                }
+            }
+        }
+        if pmax > 0.0 { pmin / pmax } else { 0.0 }
+    }
+
+    #[test]
+    fn pivot_ratio_is_the_indexed_one_bit_for_bit() {
+        let mut rng = Rng(0x0123_4567_89AB_CDEF);
+        for &(m, n) in &[(3, 3), (3, 4), (3, 9), (3, 12), (6, 6), (6, 8), (6, 12)] {
+            for case in 0..200 {
+                let mut sys = random_system(&mut rng, m, n);
+                if case % 10 == 0 {
+                    // Rank deficient: one row a multiple of another.
+                    sys.w[1] = sys.w[0].map(|v| 2.0 * v);
+                }
+                let (fast, slow) = (pivot_ratio(&sys), pivot_ratio_indexed(&sys));
+                assert_eq!(fast.to_bits(), slow.to_bits(), "{m}×{n} case {case}");
+            }
+        }
+    }
+
+    /// Where the guessed vertex is certified, it is the simplex's optimum
+    /// (the margin and every tension); and it is certified on most
+    /// systems, so the fast path is in use.
+    #[test]
+    fn certified_max_margin_is_the_simplex_optimum() {
+        let mut rng = Rng(0x5DEE_CE66_D1CE_4E5B);
+        let unlimited = [f64::INFINITY; MAX_CABLES];
+        let (mut certified, mut bounded) = (0, 0);
+        for &(m, n) in &[(3, 4), (3, 5), (3, 8), (3, 12), (6, 7), (6, 8), (6, 12)] {
+            for _ in 0..200 {
+                let sys = random_system(&mut rng, m, n);
+                let Some(Ok(lp)) = solve_lp(&sys, &unlimited) else {
+                    continue;
+                };
+                bounded += 1;
+                let hint = solve_held(&sys, &[0; MAX_CABLES], 0.0, &unlimited, &[0.0; MAX_CABLES])
+                    .unwrap()
+                    .0;
+                let Some(f) = certified_max_margin(&sys, &hint) else {
+                    continue;
+                };
+                certified += 1;
+                for j in 0..n {
+                    assert!(
+                        (f[j] - lp[j]).abs() <= 1e-9 * (1.0 + lp[j].abs()),
+                        "{m}×{n}: cable {j}: {} vs simplex {}",
+                        f[j],
+                        lp[j]
+                    );
+                }
+            }
+        }
+        assert!(
+            certified * 10 >= bounded * 9,
+            "only {certified} of {bounded} certified"
+        );
+    }
+
+    /// Where clipping reaches the QP's optimum, it is the one the exact path
+    /// (max-margin LP by the simplex, then the active-set method) finds.
+    #[test]
+    fn clipped_distribution_is_the_exact_one() {
+        let mut rng = Rng(0x9FB2_1C65_1E98_DF25);
+        let (mut clipped, mut feasible) = (0, 0);
+        for &(m, n) in &[(3, 4), (3, 5), (3, 8), (6, 7), (6, 8), (6, 12)] {
+            for case in 0..300 {
+                let sys = random_system(&mut rng, m, n);
+                let lower = if case % 2 == 0 { 0.0 } else { 0.5 };
+                let mut upper = [f64::INFINITY; MAX_CABLES];
+                if case % 3 != 0 {
+                    for u in upper.iter_mut().take(n) {
+                        *u = 3.0 + 3.0 * rng.next().abs();
+                    }
+                }
+                let reference: [f64; MAX_CABLES] = std::array::from_fn(|j| {
+                    if upper[j].is_finite() {
+                        0.5 * (lower + upper[j])
+                    } else {
+                        lower + 2.0
+                    }
+                });
+                let exact = closest_through_lp(&sys, lower, &upper, &reference, None).unwrap();
+                let in_range = (0..n)
+                    .all(|j| within_lower(exact[j], lower) && within_upper(exact[j], upper[j]));
+                feasible += in_range as usize;
+                let (f0, mu) =
+                    solve_held(&sys, &[0; MAX_CABLES], lower, &upper, &reference).unwrap();
+                let Some(f) = closest_by_clipping(&sys, lower, &upper, &reference, f0, mu) else {
+                    continue;
+                };
+                assert!(
+                    in_range,
+                    "{m}×{n} case {case}: clipping found {f:?}, none exists"
+                );
+                clipped += 1;
+                for j in 0..n {
+                    assert!(
+                        (f[j] - exact[j]).abs() <= 1e-9 * (1.0 + exact[j].abs()),
+                        "{m}×{n} case {case}: cable {j}: {} vs exact {}",
+                        f[j],
+                        exact[j]
+                    );
+                }
+            }
+        }
+        assert!(
+            clipped > 100,
+            "clipping reached the optimum only {clipped} times ({feasible} feasible)"
+        );
     }
 
     /// With an upper limit no distribution can meet, the limit is dropped.
