@@ -1,13 +1,15 @@
 //! Hot paths of planning: one sample (evaluate + inverse kinematics +
-//! inverse dynamics) for the 3-DOF and 6-DOF prototypes and for redundant
+//! inverse dynamics; returned by value, and written in place as
+//! verification does) for the 3-DOF and 6-DOF prototypes and for redundant
 //! robots (4-cable point mass, 8-cable rigid platform: the continuous
 //! tension distribution), and whole trajectory verification at 1 kHz,
 //! including the shipped `examples/8cable-rigid-ellipse.json` (its tension
 //! plateaus once made the extremum scan refine every interval).
 
 use criterion::{Criterion, criterion_group, criterion_main};
-use cspr_core::dynamics::inverse_dynamics;
+use cspr_core::dynamics::{inverse_dynamics, inverse_dynamics_into};
 use cspr_core::feasibility::{VerifyOptions, verify};
+use cspr_core::kinematics::CableKinematics;
 use cspr_core::trajectory::{Periodic, Trajectory, periodic};
 use cspr_core::{Robot, quat};
 use cspr_suite::{rigid8, skycam};
@@ -70,6 +72,22 @@ fn per_sample(c: &mut Criterion) {
                 }
                 black_box(
                     inverse_dynamics(&robot, &traj.motion(black_box(t))).map(|r| r.1.tension_n[0]),
+                )
+            })
+        });
+        // The same work with the kinematics written into one value per
+        // stream, as verification and the runner keep them.
+        let mut kin = CableKinematics::ZERO;
+        let mut t = 0.0;
+        g.bench_function(format!("evaluate+ik+id/in-place/{name}"), |b| {
+            b.iter(|| {
+                t += 1e-3;
+                if t > traj.duration_s() {
+                    t = 0.0;
+                }
+                black_box(
+                    inverse_dynamics_into(&robot, &traj.motion(black_box(t)), &mut kin)
+                        .map(|r| r.tension_n[0]),
                 )
             })
         });

@@ -18,7 +18,7 @@
 //! when `Q = 1`. cspr uses the fixed-frame balance above, and the forward
 //! simulation tests check it.
 
-use crate::kinematics::{CableKinematics, cable_kinematics};
+use crate::kinematics::{CableKinematics, cable_kinematics, cable_kinematics_into};
 use crate::motion::{Motion, Pose};
 use crate::robot::{MAX_CABLES, PlatformKind, Robot};
 use crate::tension_distribution::{self, WrenchSystem};
@@ -282,6 +282,19 @@ pub fn tensions(
         });
     }
     Ok(out)
+}
+
+/// [`inverse_dynamics`] with the kinematics written into `kin` (see
+/// [`crate::kinematics::cable_kinematics_into`]): nothing is moved, which
+/// for the square robots is a good part of a sample's cost.
+#[inline(always)]
+pub fn inverse_dynamics_into(
+    robot: &Robot,
+    motion: &Motion,
+    kin: &mut CableKinematics,
+) -> Result<Tensions, Singular> {
+    cable_kinematics_into(robot, motion, kin);
+    tensions(robot, kin, motion)
 }
 
 /// Kinematics and tensions in one call.

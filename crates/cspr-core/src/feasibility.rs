@@ -12,8 +12,8 @@
 //! The analytic guarantee (where one exists) is reported apart and never
 //! replaces this check.
 
-use crate::dynamics::{Tensions, holds_statically, tensions};
-use crate::kinematics::{CableKinematics, cable_kinematics};
+use crate::dynamics::{Tensions, holds_statically, inverse_dynamics_into};
+use crate::kinematics::CableKinematics;
 use crate::motion::{Motion, Seconds};
 use crate::robot::{MAX_CABLES, Robot, within_lower, within_upper};
 use crate::trajectory::Trajectory;
@@ -130,21 +130,15 @@ const SCAN_DEPTH: u32 = 12;
 /// triggers a bisection.
 const SCAN_TOLERANCE: f64 = 1e-6;
 
-fn evaluate(
-    robot: &Robot,
-    traj: &dyn Trajectory,
-    t: Seconds,
-) -> (Motion, CableKinematics, Option<Tensions>) {
-    let motion = traj.motion(t);
-    let kin = cable_kinematics(robot, &motion);
-    let ten = tensions(robot, &kin, &motion).ok();
-    (motion, kin, ten)
+/// The tensions at `t` (`None` where singular), the kinematics computed in
+/// a scratch value that is not moved.
+fn tensions_at(robot: &Robot, traj: &dyn Trajectory, t: Seconds) -> Option<Tensions> {
+    let mut kin = CableKinematics::ZERO;
+    inverse_dynamics_into(robot, &traj.motion(t), &mut kin).ok()
 }
 
 fn tension_of(robot: &Robot, traj: &dyn Trajectory, t: Seconds, j: usize) -> f64 {
-    evaluate(robot, traj, t)
-        .2
-        .map_or(f64::NAN, |x| x.tension_n[j])
+    tensions_at(robot, traj, t).map_or(f64::NAN, |x| x.tension_n[j])
 }
 
 /// Tensions and their rates at one time: `(t, f, ḟ)`.
@@ -169,7 +163,7 @@ fn node(
     } else {
         t - FD_STEP_S
     };
-    let fh = evaluate(robot, traj, th).2?.tension_n;
+    let fh = tensions_at(robot, traj, th)?.tension_n;
     let mut df = [0.0; MAX_CABLES];
     for j in 0..MAX_CABLES {
         df[j] = (fh[j] - f[j]) / (th - t);
@@ -190,7 +184,7 @@ fn scan(
     out: &mut Vec<Candidate>,
 ) {
     let tm = 0.5 * (a.t + b.t);
-    let Some(fm) = evaluate(robot, traj, tm).2.map(|x| x.tension_n) else {
+    let Some(fm) = tensions_at(robot, traj, tm).map(|x| x.tension_n) else {
         return;
     };
     let h = b.t - a.t;
@@ -350,9 +344,12 @@ pub fn screen_every(
         min_tension_n: f64::INFINITY,
         max_tension_n: f64::NEG_INFINITY,
     };
+    let mut kin = CableKinematics::ZERO;
     for i in coarse_to_fine(steps).filter(|&i| i % stride == 0 || i == steps) {
-        let (_, kin, ten) = evaluate(robot, traj, (i as f64 * dt).min(duration));
-        let Some(ten) = ten else { return out };
+        let motion = traj.motion((i as f64 * dt).min(duration));
+        let Ok(ten) = inverse_dynamics_into(robot, &motion, &mut kin) else {
+            return out;
+        };
         if height_rule && (0..kin.n).any(|j| is_above_anchor(&kin, j, &down)) {
             return out;
         }
@@ -439,15 +436,27 @@ fn verify_classified(
             .unwrap_or(0)
     };
 
+    // One sample value, updated in place (a sample is over a kilobyte).
+    let mut sample = Sample {
+        t_s: 0.0,
+        motion: traj.motion(0.0),
+        kin: CableKinematics::ZERO,
+        tensions: None,
+        outside_static_workspace: false,
+    };
     for i in 0..=steps {
         let t = (i as f64 * dt).min(duration);
-        let (motion, kin, ten) = evaluate(robot, traj, t);
-        let outside_static = classify_static && !holds_statically(robot, &kin, &motion.pose, 0.0);
+        sample.t_s = t;
+        sample.motion = traj.motion(t);
+        let motion = sample.motion;
+        let ten = inverse_dynamics_into(robot, &motion, &mut sample.kin).ok();
+        let kin = &sample.kin;
+        let outside_static = classify_static && !holds_statically(robot, kin, &motion.pose, 0.0);
         outside += outside_static as usize;
         for j in 0..n {
             speed_max = speed_max.max(kin.rate_mps[j].abs());
             accel_max = accel_max.max(kin.accel_mps2[j].abs());
-            if height_rule && above_anchor.is_none() && is_above_anchor(&kin, j, &down) {
+            if height_rule && above_anchor.is_none() && is_above_anchor(kin, j, &down) {
                 let p = motion.pose.position_m;
                 above_anchor = Some(AboveAnchor {
                     t_s: t,
@@ -456,13 +465,9 @@ fn verify_classified(
                 });
             }
         }
-        on_sample(&Sample {
-            t_s: t,
-            motion,
-            kin,
-            tensions: ten,
-            outside_static_workspace: outside_static,
-        });
+        sample.tensions = ten;
+        sample.outside_static_workspace = outside_static;
+        on_sample(&sample);
         let Some(ten) = ten else {
             if singular.is_none() {
                 let p = motion.pose.position_m;
@@ -552,7 +557,7 @@ fn verify_classified(
     // Segment minima also see the exact boundary of each segment.
     for (s, seg) in segments.iter().enumerate() {
         for t in [seg.start_s, (seg.start_s + seg.duration_s).min(duration)] {
-            if let Some(ten) = evaluate(robot, traj, t).2 {
+            if let Some(ten) = tensions_at(robot, traj, t) {
                 let (j, v) = ten.min();
                 if v < seg_min[s].value_n {
                     seg_min[s] = Extremum {

@@ -45,7 +45,7 @@ impl CableKinematics {
     }
 
     /// All entries zero (a constant, so filling a fresh value costs no copies).
-    const ZERO: CableKinematics = {
+    pub const ZERO: CableKinematics = {
         const O: Vector3<f64> = Vector3::new(0.0, 0.0, 0.0);
         CableKinematics {
             n: 0,
@@ -113,13 +113,44 @@ impl CableKinematics {
 /// `ρ̇ = e·ρ̇`, `ρ̈ = (|ρ̇|² + ρ·ρ̈ − ρ̇²)/ρ`.
 #[inline(always)]
 pub fn cable_kinematics(robot: &Robot, motion: &Motion) -> CableKinematics {
-    let mut out = CableKinematics {
-        n: robot.cables.len(),
-        ..CableKinematics::ZERO
+    let mut out = CableKinematics::ZERO;
+    cable_kinematics_into(robot, motion, &mut out);
+    // One exit, so the result is built in place (an early return costs a
+    // 600-byte copy per sample).
+    out
+}
+
+/// [`cable_kinematics`] written into `out` (its `n` and first `n` entries;
+/// the others are left as they are), so a caller that keeps one value per
+/// sample stream moves nothing. The thesis' robots, three and six cables,
+/// run a loop of fixed length (unrolled, no per-cable bound checks).
+#[inline(always)]
+pub fn cable_kinematics_into(robot: &Robot, motion: &Motion, out: &mut CableKinematics) {
+    out.n = robot.cables.len();
+    match robot.cables.len() {
+        3 => fill::<3>(robot, motion, out),
+        6 => fill::<6>(robot, motion, out),
+        _ => fill_any(robot, motion, out),
+    }
+}
+
+/// [`fill`] for any cable count (out of line: the redundant robots).
+#[inline(never)]
+fn fill_any(robot: &Robot, motion: &Motion, out: &mut CableKinematics) {
+    fill::<0>(robot, motion, out)
+}
+
+/// The kinematics of the cables `0..N` (`N = 0`: all of them).
+#[inline(always)]
+fn fill<const N: usize>(robot: &Robot, motion: &Motion, out: &mut CableKinematics) {
+    let cables = if N == 0 {
+        &robot.cables[..]
+    } else {
+        &robot.cables[..N]
     };
     if robot.kind == PlatformKind::PointMass {
         // No attachment offsets and no rotation: ρ̇ = ṗ, ρ̈ = p̈.
-        for (j, cable) in robot.cables.iter().enumerate() {
+        for (j, cable) in cables.iter().enumerate() {
             if cable.pulley.is_some() {
                 out.set_pulley(
                     j,
@@ -144,7 +175,7 @@ pub fn cable_kinematics(robot: &Robot, motion: &Motion) -> CableKinematics {
         let q = motion.pose.orientation.to_rotation_matrix();
         let w = q * motion.angular_velocity_rps;
         let alpha = q * motion.angular_acceleration_rps2;
-        for (j, cable) in robot.cables.iter().enumerate() {
+        for (j, cable) in cables.iter().enumerate() {
             let qa = q * cable.attach_m;
             let wqa = w.cross(&qa);
             let rho_dot = motion.velocity_mps + wqa;
@@ -163,9 +194,6 @@ pub fn cable_kinematics(robot: &Robot, motion: &Motion) -> CableKinematics {
             );
         }
     }
-    // One exit, so the result is built in place (an early return costs a
-    // 600-byte copy per sample).
-    out
 }
 
 #[cfg(test)]
