@@ -1113,6 +1113,31 @@ mod tests {
         s
     }
 
+    /// A tension range for case `case` of a test: lower limit 0 or 0.5, per-cable
+    /// upper limits in two cases of three, the reference at mid-range (2 N
+    /// above the lower limit without an upper one).
+    fn random_range(
+        rng: &mut Rng,
+        n: usize,
+        case: usize,
+    ) -> (f64, [f64; MAX_CABLES], [f64; MAX_CABLES]) {
+        let lower = if case.is_multiple_of(2) { 0.0 } else { 0.5 };
+        let mut upper = [f64::INFINITY; MAX_CABLES];
+        if !case.is_multiple_of(3) {
+            for u in upper.iter_mut().take(n) {
+                *u = 3.0 + 3.0 * rng.next().abs();
+            }
+        }
+        let reference: [f64; MAX_CABLES] = std::array::from_fn(|j| {
+            if upper[j].is_finite() {
+                0.5 * (lower + upper[j])
+            } else {
+                lower + 2.0
+            }
+        });
+        (lower, upper, reference)
+    }
+
     /// Solve a small dense square system (partial pivoting); `None` if singular.
     fn solve_square(mut a: Vec<Vec<f64>>, mut b: Vec<f64>) -> Option<Vec<f64>> {
         let k = b.len();
@@ -1422,20 +1447,7 @@ mod tests {
         for &(m, n) in &[(3, 4), (3, 5), (3, 8), (6, 7), (6, 8), (6, 12)] {
             for case in 0..300 {
                 let sys = random_system(&mut rng, m, n);
-                let lower = if case % 2 == 0 { 0.0 } else { 0.5 };
-                let mut upper = [f64::INFINITY; MAX_CABLES];
-                if case % 3 != 0 {
-                    for u in upper.iter_mut().take(n) {
-                        *u = 3.0 + 3.0 * rng.next().abs();
-                    }
-                }
-                let reference: [f64; MAX_CABLES] = std::array::from_fn(|j| {
-                    if upper[j].is_finite() {
-                        0.5 * (lower + upper[j])
-                    } else {
-                        lower + 2.0
-                    }
-                });
+                let (lower, upper, reference) = random_range(&mut rng, n, case);
                 let exact = closest_through_lp(&sys, lower, &upper, &reference, None).unwrap();
                 let in_range = (0..n)
                     .all(|j| within_lower(exact[j], lower) && within_upper(exact[j], upper[j]));
@@ -1526,20 +1538,7 @@ mod tests {
         for &(m, n) in &[(3, 4), (3, 5), (3, 8), (6, 7), (6, 8)] {
             for case in 0..150 {
                 let sys = random_system(&mut rng, m, n);
-                let lower = if case % 2 == 0 { 0.0 } else { 0.5 };
-                let mut upper = [f64::INFINITY; MAX_CABLES];
-                if case % 3 != 0 {
-                    for u in upper.iter_mut().take(n) {
-                        *u = 3.0 + 3.0 * rng.next().abs();
-                    }
-                }
-                let reference: [f64; MAX_CABLES] = std::array::from_fn(|j| {
-                    if upper[j].is_finite() {
-                        0.5 * (lower + upper[j])
-                    } else {
-                        lower + 2.0
-                    }
-                });
+                let (lower, upper, reference) = random_range(&mut rng, n, case);
                 let lp = max_margin(&sys, &upper).unwrap();
                 let in_range = |f: &[f64; MAX_CABLES]| {
                     (0..n).all(|j| within_lower(f[j], lower) && within_upper(f[j], upper[j]))
