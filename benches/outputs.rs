@@ -36,7 +36,19 @@ fn outputs(c: &mut Criterion) {
     let mut series = Series::new(8000);
     let v = verify(&spec.robot, &*traj, &opts, |s| series.push(s));
     g.bench_function("plots", |b| {
-        b.iter(|| black_box(plan_plots(&series, &spec.robot, &planned.view, &v, "bench").unwrap()))
+        b.iter(|| {
+            black_box(
+                plan_plots(
+                    &series,
+                    &spec.robot,
+                    &planned.view,
+                    &v,
+                    spec.winches.as_deref(),
+                    "bench",
+                )
+                .unwrap(),
+            )
+        })
     });
     g.finish();
 }

@@ -573,19 +573,26 @@ pub fn plan(spec: &Spec, p: &PointToPointSpec, spec_file: &str) -> Result<Planne
     let robot = &spec.robot;
     let planned = plan_legs(robot, p)?;
     let traj = planned.trajectory();
+    // Targets keep the spec's numbering (P1…); inserted points are I1… in order.
+    let mut inserted = 0;
     let markers = planned
         .points
         .iter()
         .zip(traj.starts_s().iter().copied().chain([traj.duration_s()]))
-        .enumerate()
-        .map(|(i, (pt, t))| Marker {
-            kind: match pt.origin {
-                PointOrigin::Target(_) => MarkerKind::Target,
-                _ => MarkerKind::Intermediate,
-            },
-            position_m: pt.pose.position_m,
-            t_s: Some(t),
-            label: format!("P{}", i + 1),
+        .map(|(pt, t)| {
+            let (kind, label) = match pt.origin {
+                PointOrigin::Target(k) => (MarkerKind::Target, format!("P{}", k + 1)),
+                _ => {
+                    inserted += 1;
+                    (MarkerKind::Intermediate, format!("I{inserted}"))
+                }
+            };
+            Marker {
+                kind,
+                position_m: pt.pose.position_m,
+                t_s: Some(t),
+                label,
+            }
         })
         .collect();
     let Verified {

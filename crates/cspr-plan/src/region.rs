@@ -18,7 +18,7 @@
 use crate::plots::{Region, regions_svg};
 use crate::point_to_point::{linspace, plan_legs, search_window, searched_orientation};
 use crate::spec::{PointToPointSpec, Spec, SpecError, TrajectorySpec};
-use crate::view::{Marker, MarkerKind};
+use crate::view::{Marker, MarkerKind, workspace_slices};
 use cspr_core::feasibility::{VerifyOptions, screen};
 use cspr_core::quat;
 use cspr_core::region::{Polygon, attainable_region, intermediate_region};
@@ -302,6 +302,121 @@ fn marker(kind: MarkerKind, p: &Pose, label: String) -> Marker {
     }
 }
 
+/// Colours of the attainable, intermediate-point and intersection regions
+/// (the intersection is drawn last, on top, in its own colour).
+const REGION_COLOURS: [(u8, u8, u8); 3] = [(31, 119, 180), (255, 127, 14), (148, 103, 189)];
+
+/// `region.svg`: the regions, the static workspace slice at height `z`
+/// (at the previous point's orientation), the previous point and the next target.
+fn region_picture(
+    robot: &Robot,
+    h: &History,
+    z: f64,
+    n: usize,
+    shapes: &[Region],
+    title: &str,
+) -> Result<String, SpecError> {
+    let at_z = |p: &Pose| Vector3::new(p.position_m.x, p.position_m.y, z);
+    let mut near = vec![at_z(&h.from)];
+    near.extend(h.next.as_ref().map(at_z));
+    let workspace: Vec<(f64, f64)> = workspace_slices(robot, &h.from.orientation, &near, None)
+        .first()
+        .map(|s| s.boundary_m.iter().map(|p| (p.x, p.y)).collect())
+        .unwrap_or_default();
+    let mut marks = vec![marker(MarkerKind::Previous, &h.from, format!("P{n}"))];
+    if let Some(next) = &h.next {
+        marks.push(marker(MarkerKind::Target, next, format!("P{}", n + 1)));
+    }
+    regions_svg(shapes, &marks, robot, &workspace, title)
+        .map_err(|e| request_error(format!("drawing region.svg: {e}")))
+}
+
+/// The screened grid as regions of cells in the `x, y` plane (each cell
+/// counted in the best outcome any of its other coordinates reaches):
+/// attainable only, reaching the next target only, both. `None` unless
+/// the grid spans `x` and `y`.
+fn grid_shapes(cells: &[GridCell], axes: &[Axis]) -> Option<Vec<Region>> {
+    if !(axes.contains(&Axis::X) && axes.contains(&Axis::Y)) {
+        return None;
+    }
+    let step = |k: usize| {
+        let mut v: Vec<f64> = cells.iter().map(|c| c.coords[k]).collect();
+        v.sort_by(f64::total_cmp);
+        v.dedup_by(|a, b| (*a - *b).abs() < 1e-12);
+        v.windows(2)
+            .map(|w| w[1] - w[0])
+            .fold(f64::INFINITY, f64::min)
+    };
+    let (dx, dy) = (step(0), step(1));
+    if !(dx.is_finite() && dy.is_finite()) {
+        return None;
+    }
+    // Best outcome per (x, y): 0 none, 1 reaches next only, 2 attainable only, 3 both.
+    let mut best: Vec<((f64, f64), u8)> = Vec::new();
+    let mut index: std::collections::HashMap<(u64, u64), usize> = Default::default();
+    for c in cells {
+        let score = match (c.attainable, c.reaches_next.unwrap_or(false)) {
+            (true, true) => 3,
+            (true, false) => 2,
+            (false, true) => 1,
+            (false, false) => 0,
+        };
+        // The grid's coordinates repeat exactly (one linspace per axis).
+        let key = (c.coords[0], c.coords[1]);
+        match index.entry((key.0.to_bits(), key.1.to_bits())) {
+            std::collections::hash_map::Entry::Occupied(e) => {
+                let s = &mut best[*e.get()].1;
+                *s = (*s).max(score);
+            }
+            std::collections::hash_map::Entry::Vacant(e) => {
+                e.insert(best.len());
+                best.push((key, score));
+            }
+        }
+    }
+    let square = |(x, y): (f64, f64)| {
+        vec![
+            (x - 0.5 * dx, y - 0.5 * dy),
+            (x + 0.5 * dx, y - 0.5 * dy),
+            (x + 0.5 * dx, y + 0.5 * dy),
+            (x - 0.5 * dx, y + 0.5 * dy),
+        ]
+    };
+    let with_next = cells.iter().any(|c| c.reaches_next.is_some());
+    let kinds: [(u8, &str, (u8, u8, u8)); 3] = [
+        (
+            2,
+            if with_next {
+                "attainable only"
+            } else {
+                "attainable"
+            },
+            REGION_COLOURS[0],
+        ),
+        (1, "reaches the next target only", REGION_COLOURS[1]),
+        (
+            3,
+            "attainable and reaches the next target",
+            REGION_COLOURS[2],
+        ),
+    ];
+    Some(
+        kinds
+            .into_iter()
+            .map(|(score, label, rgb)| Region {
+                label: label.into(),
+                polygons_m: best
+                    .iter()
+                    .filter(|(_, s)| *s == score)
+                    .map(|(k, _)| square(*k))
+                    .collect(),
+                rgb,
+            })
+            .filter(|r| !r.polygons_m.is_empty())
+            .collect(),
+    )
+}
+
 /// The regions for the target after point `req.after`.
 pub fn regions(
     spec: &Spec,
@@ -410,24 +525,18 @@ pub fn regions(
                 .map(|(n, w, p)| polygon_json(n, w, p))
                 .collect::<Vec<_>>()
         );
-        let colours = [(31, 119, 180), (44, 160, 44), (255, 127, 14)];
         let shapes: Vec<Region> = polys
             .iter()
-            .zip(colours)
+            .zip(REGION_COLOURS)
             .filter(|((_, _, p), _)| !p.is_empty())
             .map(|((name, _, p), rgb)| Region {
                 label: name.to_string(),
-                boundary_m: p.vertices.iter().map(|v| (v.x, v.y)).collect(),
+                polygons_m: vec![p.vertices.iter().map(|v| (v.x, v.y)).collect()],
                 rgb,
             })
             .collect();
-        let mut marks = vec![marker(MarkerKind::Target, &h.from, format!("P{n}"))];
-        if let Some(next) = &h.next {
-            marks.push(marker(MarkerKind::Target, next, format!("P{}", n + 1)));
-        }
         let title = format!("regions after point {n} (z = {z:.2} m)");
-        let svg = regions_svg(&shapes, &marks, robot, &title)
-            .map_err(|e| request_error(format!("drawing region.svg: {e}")))?;
+        let svg = region_picture(robot, &h, z, n, &shapes, &title)?;
         files.push(("region.svg".into(), svg.into_bytes()));
     } else {
         let axes = if req.axes.is_empty() && robot.kind == PlatformKind::PointMass {
@@ -501,6 +610,11 @@ pub fn regions(
                 "best          (x, y, z, φ, θ, σ) = {:.3?}, max/min tension {:.3}",
                 b.coords, b.ratio
             );
+        }
+        if let Some(shapes) = grid_shapes(&cells, &axes) {
+            let title = format!("screened grid after point {n} (z = {z:.2} m)");
+            let svg = region_picture(robot, &h, z, n, &shapes, &title)?;
+            files.push(("region.svg".into(), svg.into_bytes()));
         }
         doc["kind"] = json!("grid");
         doc["axes"] = json!(axes.iter().map(|a| a.name()).collect::<Vec<_>>());

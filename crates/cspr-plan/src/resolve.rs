@@ -237,8 +237,15 @@ pub fn verify_and_record(
     });
     task.advance(pending);
     drop(task);
-    let plots =
-        plan_plots(&series, &spec.robot, &view, &verification, name).map_err(output_error)?;
+    let plots = plan_plots(
+        &series,
+        &spec.robot,
+        &view,
+        &verification,
+        spec.winches.as_deref(),
+        name,
+    )
+    .map_err(output_error)?;
     Ok(Verified {
         verification,
         outputs: Outputs {

@@ -77,7 +77,7 @@ fn name(r: MotionRef) -> String {
     match r {
         MotionRef::Start => "rest (start)".into(),
         MotionRef::End => "rest (end)".into(),
-        MotionRef::Item(i) => format!("item {i}"),
+        MotionRef::Item(i) => format!("item {}", i + 1),
     }
 }
 
@@ -212,7 +212,7 @@ pub fn plan_sequence(
         let phase = periods[k].map_or(0.0, |p| (TAU * delta / p).rem_euclid(TAU));
         let vmin = found.verification.min_tension;
         sweeps.push(SweepCurve {
-            label: format!("{} → {}", name(src), name(dst)),
+            label: format!("transition {}: {} → {}", k + 1, name(src), name(dst)),
             points: found
                 .curve
                 .iter()

@@ -27,6 +27,8 @@ pub enum MarkerKind {
     TransitionStart,
     /// Where a transition arrives on its goal trajectory.
     TransitionArrival,
+    /// The point a region is computed from (`cspr region --after N`).
+    Previous,
 }
 
 impl MarkerKind {
@@ -37,6 +39,7 @@ impl MarkerKind {
             MarkerKind::Intermediate => "inserted point",
             MarkerKind::TransitionStart => "transition start",
             MarkerKind::TransitionArrival => "transition arrival",
+            MarkerKind::Previous => "previous point",
         }
     }
 
@@ -47,6 +50,7 @@ impl MarkerKind {
             MarkerKind::Intermediate => (255, 127, 14),
             MarkerKind::TransitionStart => (148, 103, 189),
             MarkerKind::TransitionArrival => (23, 190, 207),
+            MarkerKind::Previous => (40, 40, 160),
         }
     }
 }
@@ -80,6 +84,11 @@ pub struct View {
     /// with: at the lowest, middle and highest point of the path for
     /// spatial robots, the motion plane for planar ones.
     pub workspace: Vec<WorkspaceSlice>,
+    /// Slices at the same orientation over the whole height a side view
+    /// shows, from the anchors to below the path (spatial robots; empty
+    /// for planar ones), so the static workspace's outline is drawn where
+    /// the path is not too.
+    pub profile: Vec<WorkspaceSlice>,
     /// The orientation the slices are traced at.
     pub slice_orientation: UnitQuaternion<f64>,
     pub markers: Vec<Marker>,
@@ -94,21 +103,33 @@ impl View {
             .map(|i| traj.motion(duration * i as f64 / n as f64).pose.position_m)
             .collect();
         let orientation = traj.motion(0.0).pose.orientation;
-        let workspace = workspace_slices(robot, &orientation, &path_m);
+        let workspace = workspace_slices(robot, &orientation, &path_m, None);
+        let profile = if robot.kind == cspr_core::PlatformKind::Planar {
+            Vec::new()
+        } else {
+            workspace_slices(robot, &orientation, &path_m, Some(PROFILE_SLICES))
+        };
         View {
             path_m,
             workspace,
+            profile,
             slice_orientation: orientation,
             markers,
         }
     }
 }
 
-/// Static-workspace slices around `path` (see [`View::workspace`]).
-fn workspace_slices(
+/// Slices in [`View::profile`].
+const PROFILE_SLICES: usize = 24;
+
+/// Static-workspace slices around `path` (see [`View::workspace`]); with
+/// `profile: Some(n)`, `n` slices from the highest anchor to below the
+/// path's lowest point instead (see [`View::profile`]).
+pub fn workspace_slices(
     robot: &Robot,
     orientation: &UnitQuaternion<f64>,
     path: &[Vector3<f64>],
+    profile: Option<usize>,
 ) -> Vec<WorkspaceSlice> {
     let up = -robot.down();
     let plane = slice_plane(robot);
@@ -122,7 +143,18 @@ fn workspace_slices(
     let mean = path.iter().sum::<Vector3<f64>>() / path.len().max(1) as f64;
     let reach = path.iter().map(|p| (p - mean).norm()).fold(0.0, f64::max);
     let max_radius = 3.0 * span + 2.0 * reach + 1.0;
-    let heights: Vec<f64> = if robot.kind == cspr_core::PlatformKind::Planar {
+    let heights: Vec<f64> = if let Some(n) = profile {
+        let top = robot
+            .cables
+            .iter()
+            .map(|c| c.base_m.dot(&up))
+            .fold(f64::NEG_INFINITY, f64::max);
+        let low = path.iter().map(|p| p.dot(&up)).fold(top, f64::min);
+        let bottom = low - 0.1 * (top - low).max(0.1);
+        (0..n)
+            .map(|k| top + (bottom - top) * k as f64 / (n - 1) as f64)
+            .collect()
+    } else if robot.kind == cspr_core::PlatformKind::Planar {
         vec![mean.dot(&up)]
     } else {
         let (lo, hi) = path

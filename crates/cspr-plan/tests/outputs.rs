@@ -2,6 +2,9 @@
 //! - `mcap_round_trip`: every channel's schema name and encodings, message
 //!   counts against the samples, every message valid under its channel's schema;
 //! - `svg`: every plot is well-formed XML with the expected data series;
+//! - `rendered`: what a reader sees, computed from the SVG text: no two
+//!   labels of path.svg overlap, no `-0` tick, text falls back to a generic
+//!   font, distinct minimum and maximum lines, an infeasible plan marked;
 //! - `schema`: every example validates against `cspr schema`; typos fail
 //!   with their path.
 
@@ -123,7 +126,6 @@ mod svg {
                 .map(|(n, s)| (n.as_str(), s.as_str()))
                 .collect();
             let n = p.plan.robot.cables.len();
-            let rigid = p.plan.robot.platform != "point_mass";
 
             // One line per cable, each in its own colour.
             let t = data_lines(plots["tensions.svg"]);
@@ -132,28 +134,185 @@ mod svg {
             }
             assert_eq!(t.values().sum::<usize>(), n, "{name}: tensions {t:?}");
 
-            // x, y, z per panel: velocity, acceleration (+ angular for rigid bodies).
-            let panels = if rigid { 4 } else { 2 };
+            // x, y (, z) per panel: position, velocity, acceleration;
+            // angular panels (orientation, rate, acceleration) only where
+            // the orientation moves: planar about z, rigid x, y, z.
             let m = data_lines(plots["motion.svg"]);
-            for k in 0..3 {
-                assert_eq!(m.get(&hex(k)), Some(&panels), "{name}: motion {m:?}");
+            let count = |k: usize| m.get(&hex(k)).copied().unwrap_or(0);
+            match p.plan.robot.platform.as_str() {
+                "point_mass" => {
+                    assert_eq!((count(0), count(1), count(2)), (3, 3, 3), "{name}: {m:?}")
+                }
+                "planar" => {
+                    assert_eq!((count(0), count(1)), (3, 3), "{name}: {m:?}");
+                    assert!(count(2) == 0 || count(2) == 3, "{name}: {m:?}");
+                }
+                _ => {
+                    assert!(count(0) == 3 || count(0) == 6, "{name}: {m:?}");
+                    assert_eq!((count(1), count(2)), (count(0), count(0)), "{name}: {m:?}");
+                }
+            }
+            assert_eq!(
+                m.values().sum::<usize>(),
+                count(0) + count(1) + count(2),
+                "{name}"
+            );
+
+            // Cable lengths and speeds: one line per cable in each panel.
+            let c = data_lines(plots["cables.svg"]);
+            for j in 0..n {
+                assert_eq!(c.get(&hex(j)), Some(&2), "{name}: cables.svg {c:?}");
             }
 
             // The path in each view (planar: one plane), plus workspace outlines.
-            let views = if p.plan.robot.platform == "planar" {
-                1
-            } else {
-                2
-            };
+            let planar = p.plan.robot.platform == "planar";
+            let views = if planar { 1 } else { 2 };
             let v = data_lines(plots["path.svg"]);
             assert_eq!(v.get(&hex(0)), Some(&views), "{name}: path {v:?}");
             let slices = p.view.workspace.len();
             assert!(slices >= 1, "{name}: no static workspace slice");
-            // Slices drawn as loops in the top view / motion plane (the side
-            // view's edge-on outline has only 2 points per slice).
+            // Slices drawn as loops in the top view / motion plane, and
+            // the side view's outline over the whole height.
             let outlines = v.get(&hex(2)).copied().unwrap_or(0);
-            assert_eq!(outlines, slices, "{name}: workspace {v:?}");
+            let side = usize::from(!planar && !p.view.profile.is_empty());
+            assert_eq!(outlines, slices + side, "{name}: workspace {v:?}");
+
+            rendered::check(&name.to_string(), &p);
         }
+    }
+}
+
+mod rendered {
+    use super::*;
+    use cspr_plan::plots::{MAX_LIMIT_COLOR, MIN_LIMIT_COLOR};
+    use cspr_plan::svg_check::{negative_zeros, overlapping_texts, text_boxes};
+    use plotters::style::RGBColor;
+
+    fn hex(c: RGBColor) -> String {
+        format!("#{:02X}{:02X}{:02X}", c.0, c.1, c.2)
+    }
+
+    /// Stroke colours of the short (legend or dashed) straight segments.
+    fn strokes(svg: &str) -> Vec<String> {
+        let doc = roxmltree::Document::parse(svg).unwrap();
+        doc.descendants()
+            .filter(|n| n.has_tag_name("polyline"))
+            .filter_map(|n| n.attribute("stroke").map(str::to_ascii_uppercase))
+            .collect()
+    }
+
+    /// Checks on every plot of one planned example.
+    pub fn check(name: &str, p: &cspr_plan::Planned) {
+        for (file, svg) in &p.plots {
+            assert_eq!(
+                negative_zeros(svg).unwrap(),
+                Vec::<String>::new(),
+                "{name} {file}"
+            );
+            for b in text_boxes(svg).unwrap() {
+                assert!(
+                    b.font_family.ends_with("sans-serif"),
+                    "{name} {file}: {:?} in {:?}",
+                    b.text,
+                    b.font_family
+                );
+            }
+        }
+        let plot = |f: &str| {
+            p.plots
+                .iter()
+                .find(|(n, _)| n == f)
+                .map(|(_, s)| s.as_str())
+                .unwrap()
+        };
+        let overlaps = overlapping_texts(plot("path.svg")).unwrap();
+        assert!(
+            overlaps.is_empty(),
+            "{name} path.svg: labels overlap: {overlaps:?}"
+        );
+        let t = plot("tensions.svg");
+        let texts: Vec<String> = text_boxes(t).unwrap().into_iter().map(|b| b.text).collect();
+        let lines = strokes(t);
+        assert!(
+            lines.contains(&hex(MIN_LIMIT_COLOR)),
+            "{name}: no minimum line"
+        );
+        if texts.iter().any(|s| s.starts_with("maximum ")) {
+            assert!(
+                lines.contains(&hex(MAX_LIMIT_COLOR)),
+                "{name}: no maximum line"
+            );
+        }
+        let feasible = p.report["feasible"].as_bool().unwrap();
+        assert_eq!(
+            texts.iter().any(|s| s.starts_with("INFEASIBLE")),
+            !feasible,
+            "{name}: title"
+        );
+    }
+
+    /// The minimum and the maximum are lines of different colour and dash,
+    /// both in the legend, in a plan whose maximum is in range.
+    #[test]
+    fn limit_lines_are_distinguishable() {
+        assert_ne!(hex(MIN_LIMIT_COLOR), hex(MAX_LIMIT_COLOR));
+        let path = PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+            .join("../../examples/3dof-horizontal-line.json");
+        let mut spec: Value =
+            serde_json::from_str(&std::fs::read_to_string(&path).unwrap()).unwrap();
+        spec["sample_rate_hz"] = 100.into();
+        spec["robot"] = serde_json::json!({"preset": "laval-3dof", "max_tension_n": 1.0});
+        let p = cspr_plan::plan(&cspr_plan::validate(&spec).unwrap(), "line.json").unwrap();
+        let t = &p.plots.iter().find(|(n, _)| n == "tensions.svg").unwrap().1;
+        let texts: Vec<String> = text_boxes(t).unwrap().into_iter().map(|b| b.text).collect();
+        assert!(texts.iter().any(|s| s == "maximum 1.000 N"), "{texts:?}");
+        assert!(texts.iter().any(|s| s.starts_with("minimum ")), "{texts:?}");
+        let lines = strokes(t);
+        assert!(lines.contains(&hex(MIN_LIMIT_COLOR)) && lines.contains(&hex(MAX_LIMIT_COLOR)));
+    }
+
+    /// An infeasible plan says so in its title, shades where the limit is
+    /// violated, calls its dot the lowest tension (not "verified"), and
+    /// its tension axis starts at 0.
+    #[test]
+    fn an_infeasible_plan_is_marked() {
+        let path = PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+            .join("../../examples/3dof-horizontal-line.json");
+        let mut spec: Value =
+            serde_json::from_str(&std::fs::read_to_string(&path).unwrap()).unwrap();
+        spec["sample_rate_hz"] = 100.into();
+        spec["min_tension_n"] = 0.5.into();
+        let p = cspr_plan::plan(&cspr_plan::validate(&spec).unwrap(), "line.json").unwrap();
+        assert_eq!(p.report["feasible"], false);
+        let t = &p.plots.iter().find(|(n, _)| n == "tensions.svg").unwrap().1;
+        let texts: Vec<String> = text_boxes(t).unwrap().into_iter().map(|b| b.text).collect();
+        assert!(
+            texts.iter().any(|s| s.starts_with("INFEASIBLE — ")),
+            "{texts:?}"
+        );
+        assert!(
+            texts.iter().any(|s| s.starts_with("limit violated (")),
+            "{texts:?}"
+        );
+        assert!(
+            texts.iter().any(|s| s.starts_with("lowest tension ")),
+            "{texts:?}"
+        );
+        assert!(!texts.iter().any(|s| s.contains("verified")), "{texts:?}");
+        let doc = roxmltree::Document::parse(t).unwrap();
+        let shaded = doc
+            .descendants()
+            .filter(|n| n.has_tag_name("rect") && n.attribute("fill") == Some("#FF3C3C"))
+            .count();
+        assert!(shaded >= 1, "violation intervals shaded: {shaded}");
+        // The lowest tick of the tension axis is 0: the y tick labels are
+        // the right-aligned texts left of the plot.
+        let zero_tick = text_boxes(t)
+            .unwrap()
+            .into_iter()
+            .any(|b| b.text.parse::<f64>() == Ok(0.0) && b.x1 < 80.0);
+        assert!(zero_tick, "{texts:?}");
+        check("infeasible line", &p);
     }
 }
 
