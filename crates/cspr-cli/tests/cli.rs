@@ -106,7 +106,7 @@ fn every_example_plans_feasibly_with_documented_outputs() {
         // Viewable outputs (their contents: crates/cspr-plan/tests/outputs.rs).
         let mcap = std::fs::read(out.path().join("trajectory.mcap")).unwrap();
         assert!(mcap.starts_with(b"\x89MCAP0\r\n"), "{}", ex.display());
-        for svg in ["tensions.svg", "motion.svg", "path.svg"] {
+        for svg in ["tensions.svg", "motion.svg", "cables.svg", "path.svg"] {
             let text = std::fs::read_to_string(out.path().join(svg)).unwrap();
             assert!(text.contains("<svg"), "{}: {svg}", ex.display());
             assert!(stdout.contains(svg), "summary lists {svg}");

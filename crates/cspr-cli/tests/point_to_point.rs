@@ -305,7 +305,40 @@ fn region_writes_exact_polygons_for_the_point_mass() {
     }
     let csv = std::fs::read_to_string(out.path().join("attainable.csv")).unwrap();
     assert!(csv.starts_with("x_m,y_m\n") && csv.lines().count() >= 4);
-    assert!(out.path().join("region.svg").exists());
+    let svg = region_svg_checked(out.path());
+    for l in [
+        "previous point (P…)",
+        "target (P…)",
+        "intersection",
+        "static workspace at this height",
+    ] {
+        assert!(svg.contains(l), "region.svg lacks {l}");
+    }
+}
+
+/// region.svg is well-formed, no two labels overlap, and every fill shown
+/// is a legend swatch's colour (fills are opaque, so overlaps show the
+/// later region's colour, the legend's).
+fn region_svg_checked(dir: &Path) -> String {
+    let svg = std::fs::read_to_string(dir.join("region.svg")).unwrap();
+    let overlaps = cspr_plan::svg_check::overlapping_texts(&svg).unwrap();
+    assert!(overlaps.is_empty(), "{overlaps:?}");
+    let doc = roxmltree::Document::parse(&svg).unwrap();
+    let fills = |tag: &str| -> std::collections::BTreeSet<String> {
+        doc.descendants()
+            .filter(|n| n.has_tag_name(tag))
+            .filter_map(|n| n.attribute("fill").map(str::to_string))
+            .filter(|f| f != "none" && f != "#FFFFFF")
+            .collect()
+    };
+    let legend = fills("rect");
+    for f in fills("polygon") {
+        // Anchor triangles (grey) and marker dots are not region fills.
+        if f != "#3C3C3C" {
+            assert!(legend.contains(&f), "fill {f} not in the legend {legend:?}");
+        }
+    }
+    svg
 }
 
 #[test]
@@ -324,6 +357,8 @@ fn region_grid_for_the_rigid_platform() {
     assert!(doc["attainable"].as_u64().unwrap() < 8 * 8 * 3);
     let csv = std::fs::read_to_string(out.path().join("grid.csv")).unwrap();
     assert_eq!(csv.lines().count(), 8 * 8 * 3 + 1);
+    let svg = region_svg_checked(out.path());
+    assert!(svg.contains("attainable and reaches the next target"));
 }
 
 /// A redundant point mass (4 cables) has no exact polygons (Eq. 5.35 needs
@@ -343,6 +378,8 @@ fn region_grid_for_the_redundant_point_mass() {
     assert_eq!(doc["candidates"], 12 * 12);
     let both = doc["both"].as_u64().unwrap();
     assert!(both > 0 && both < 12 * 12, "{both}");
+    let svg = region_svg_checked(out.path());
+    assert!(svg.contains("attainable and reaches the next target"));
 }
 
 #[test]
