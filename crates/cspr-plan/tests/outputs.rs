@@ -28,11 +28,20 @@ fn examples() -> Vec<PathBuf> {
     v
 }
 
-fn planned(path: &PathBuf) -> cspr_plan::Planned {
+fn spec_of(path: &PathBuf) -> cspr_plan::Spec {
     let text = std::fs::read_to_string(path).unwrap();
     let value = cspr_plan::parse_json(&text).unwrap();
-    let spec = cspr_plan::validate_in(&value, path.parent().unwrap()).unwrap();
-    cspr_plan::plan(&spec, &path.display().to_string()).unwrap()
+    cspr_plan::validate_in(&value, path.parent().unwrap()).unwrap()
+}
+
+fn planned(path: &PathBuf) -> cspr_plan::Planned {
+    cspr_plan::plan(&spec_of(path), &path.display().to_string()).unwrap()
+}
+
+/// The overlays the outputs of `path`'s plan show.
+fn view_of(path: &PathBuf, p: &cspr_plan::Planned) -> cspr_plan::view::View {
+    let spec = spec_of(path);
+    cspr_plan::view::View::new(&spec.robot, p.plan.trajectory.build().as_ref(), Vec::new())
 }
 
 mod mcap_round_trip {
@@ -46,7 +55,7 @@ mod mcap_round_trip {
             let duration = p.report["duration_s"].as_f64().unwrap();
             let mut counts: BTreeMap<String, usize> = BTreeMap::new();
             let mut validators: BTreeMap<u16, jsonschema::Validator> = BTreeMap::new();
-            for m in mcap::MessageStream::new(&p.mcap).unwrap() {
+            for m in mcap::MessageStream::new(p.file("trajectory.mcap").unwrap()).unwrap() {
                 let m = m.unwrap();
                 let ch = &m.channel;
                 let schema = ch.schema.as_ref().expect("every channel has a schema");
@@ -121,9 +130,10 @@ mod svg {
             let p = planned(&path);
             let name = path.display();
             let plots: BTreeMap<&str, &str> = p
-                .plots
+                .files
                 .iter()
-                .map(|(n, s)| (n.as_str(), s.as_str()))
+                .filter(|(n, _)| n.ends_with(".svg"))
+                .map(|(n, s)| (n.as_str(), std::str::from_utf8(s).unwrap()))
                 .collect();
             let n = p.plan.robot.cables.len();
 
@@ -169,12 +179,13 @@ mod svg {
             let views = if planar { 1 } else { 2 };
             let v = data_lines(plots["path.svg"]);
             assert_eq!(v.get(&hex(0)), Some(&views), "{name}: path {v:?}");
-            let slices = p.view.workspace.len();
+            let view = view_of(&path, &p);
+            let slices = view.workspace.len();
             assert!(slices >= 1, "{name}: no static workspace slice");
             // Slices drawn as loops in the top view / motion plane, and
             // the side view's outline over the whole height.
             let outlines = v.get(&hex(2)).copied().unwrap_or(0);
-            let side = usize::from(!planar && !p.view.profile.is_empty());
+            let side = usize::from(!planar && !view.profile.is_empty());
             assert_eq!(outlines, slices + side, "{name}: workspace {v:?}");
 
             rendered::check(&name.to_string(), &p);
@@ -203,7 +214,8 @@ mod rendered {
 
     /// Checks on every plot of one planned example.
     pub fn check(name: &str, p: &cspr_plan::Planned) {
-        for (file, svg) in &p.plots {
+        for (file, svg) in p.files.iter().filter(|(n, _)| n.ends_with(".svg")) {
+            let svg = std::str::from_utf8(svg).unwrap();
             assert_eq!(
                 negative_zeros(svg).unwrap(),
                 Vec::<String>::new(),
@@ -218,13 +230,7 @@ mod rendered {
                 );
             }
         }
-        let plot = |f: &str| {
-            p.plots
-                .iter()
-                .find(|(n, _)| n == f)
-                .map(|(_, s)| s.as_str())
-                .unwrap()
-        };
+        let plot = |f: &str| std::str::from_utf8(p.file(f).unwrap()).unwrap();
         let overlaps = overlapping_texts(plot("path.svg")).unwrap();
         assert!(
             overlaps.is_empty(),
@@ -263,7 +269,7 @@ mod rendered {
         spec["sample_rate_hz"] = 100.into();
         spec["robot"] = serde_json::json!({"preset": "laval-3dof", "max_tension_n": 1.0});
         let p = cspr_plan::plan(&cspr_plan::validate(&spec).unwrap(), "line.json").unwrap();
-        let t = &p.plots.iter().find(|(n, _)| n == "tensions.svg").unwrap().1;
+        let t = std::str::from_utf8(p.file("tensions.svg").unwrap()).unwrap();
         let texts: Vec<String> = text_boxes(t).unwrap().into_iter().map(|b| b.text).collect();
         assert!(texts.iter().any(|s| s == "maximum 1.000 N"), "{texts:?}");
         assert!(texts.iter().any(|s| s.starts_with("minimum ")), "{texts:?}");
@@ -284,7 +290,7 @@ mod rendered {
         spec["min_tension_n"] = 0.5.into();
         let p = cspr_plan::plan(&cspr_plan::validate(&spec).unwrap(), "line.json").unwrap();
         assert_eq!(p.report["feasible"], false);
-        let t = &p.plots.iter().find(|(n, _)| n == "tensions.svg").unwrap().1;
+        let t = std::str::from_utf8(p.file("tensions.svg").unwrap()).unwrap();
         let texts: Vec<String> = text_boxes(t).unwrap().into_iter().map(|b| b.text).collect();
         assert!(
             texts.iter().any(|s| s.starts_with("INFEASIBLE — ")),
