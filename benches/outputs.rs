@@ -45,7 +45,19 @@ fn outputs(c: &mut Criterion) {
     series.finish();
     let view = View::new(&spec.robot, &*traj, Vec::new());
     g.bench_function("plots", |b| {
-        b.iter(|| black_box(plan_plots(&series, &spec.robot, &view, &v, "bench").unwrap()))
+        b.iter(|| {
+            black_box(
+                plan_plots(
+                    &series,
+                    &spec.robot,
+                    &view,
+                    &v,
+                    spec.winches.as_deref(),
+                    "bench",
+                )
+                .unwrap(),
+            )
+        })
     });
     g.finish();
 }

@@ -53,7 +53,7 @@ fn name(r: MotionRef) -> String {
     match r {
         MotionRef::Start => "rest (start)".into(),
         MotionRef::End => "rest (end)".into(),
-        MotionRef::Item(i) => format!("item {i}"),
+        MotionRef::Item(i) => format!("item {}", i + 1),
     }
 }
 
@@ -183,7 +183,7 @@ pub fn prepare<'a>(spec: &'a Spec, seq: &'a SequenceSpec) -> Result<Prepared<'a>
         let phase = periods[k].map_or(0.0, |p| (TAU * delta / p).rem_euclid(TAU));
         let vmin = found.verification.min_tension;
         sweeps.push(TransitionSweep {
-            label: format!("{} → {}", name(src), name(dst)),
+            label: format!("transition {}: {} → {}", k + 1, name(src), name(dst)),
             file: file.clone(),
             curve: found.curve.clone(),
             chosen: (phase, big_t),

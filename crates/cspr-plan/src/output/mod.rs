@@ -330,8 +330,15 @@ pub fn render(
     let mut v = verification;
     v.feasible = docs.feasible;
 
-    let plots = plan_plots(&series, &spec.robot, &view, &v, &name)
-        .map_err(|e| RenderError::build("the plots", e))?;
+    let plots = plan_plots(
+        &series,
+        &spec.robot,
+        &view,
+        &v,
+        spec.winches.as_deref(),
+        &name,
+    )
+    .map_err(|e| RenderError::build("the plots", e))?;
     for (file, svg) in plots {
         put(store, &file, svg.as_bytes())?;
     }
