@@ -379,20 +379,37 @@ fn realtime(rt: &Realtime) -> Result<(), SessionError> {
 /// `--stop-grid-ms`): each is a verified search, so this bounds preparation.
 pub const MAX_STOP_DEPARTURES: f64 = 20_000.0;
 
-/// `v` finite and inside `lo..=hi`, or an input error naming `flag` and the range.
-fn flag_in(flag: &str, v: f64, lo: f64, hi: f64, unit: &str) -> Result<(), SessionError> {
-    if v.is_finite() && (lo..=hi).contains(&v) {
+/// `v` finite and inside `lo..=hi` (above `lo` when `open`), or an input
+/// error naming `flag` and the range.
+fn flag_range(
+    flag: &str,
+    v: f64,
+    lo: f64,
+    hi: f64,
+    open: bool,
+    unit: &str,
+) -> Result<(), SessionError> {
+    let above = if open { v > lo } else { v >= lo };
+    if v.is_finite() && above && v <= hi {
         Ok(())
     } else {
+        let from = if open { "above" } else { "between" };
+        let and = if open { "and up to" } else { "and" };
         Err(SessionError::Input(format!(
-            "{flag} {v}: give a number between {lo} and {hi} {unit}"
+            "{flag} {v}: give a number {from} {lo} {and} {hi} {unit}"
         )))
     }
 }
 
+/// [`flag_range`] with a closed range.
+fn flag_in(flag: &str, v: f64, lo: f64, hi: f64, unit: &str) -> Result<(), SessionError> {
+    flag_range(flag, v, lo, hi, false, unit)
+}
+
 /// Every command-line number of `cspr run` in its range (finite; NaN and
-/// infinity refused), and the work they size bounded, for a plan of
-/// `duration_s`.
+/// infinity refused): the loop, the start, the stops, the following-error
+/// and rest-confirmation flags; and the work they size bounded, for a plan
+/// of `duration_s`.
 pub fn check_args(args: &RunArgs, duration_s: f64) -> Result<(), SessionError> {
     let c = &args.config;
     // Below 50 Hz a dynamic plan is no longer followed between setpoints.
@@ -420,6 +437,40 @@ pub fn check_args(args: &RunArgs, duration_s: f64) -> Result<(), SessionError> {
     )?;
     if let Some(m) = &args.move_to_start {
         flag_in("--move-speed-mps", m.max_speed_mps, 1e-4, 2.0, "m/s")?;
+    }
+    // Following error and rest confirmation (the drives' feedback).
+    if let Some(w) = args.following_window_m {
+        flag_range("--following-window-mm", w * 1e3, 0.0, 10_000.0, true, "mm")?;
+    }
+    if let Some(t) = args.following_time_s {
+        flag_in("--following-time-ms", t * 1e3, 0.0, 10_000.0, "ms")?;
+    }
+    let r = &c.rest;
+    flag_range(
+        "--rest-tolerance-mm",
+        r.tolerance_m * 1e3,
+        0.0,
+        1000.0,
+        true,
+        "mm",
+    )?;
+    flag_range(
+        "--standstill-mmps",
+        r.standstill_mps * 1e3,
+        0.0,
+        1000.0,
+        true,
+        "mm/s",
+    )?;
+    flag_range("--rest-timeout-s", r.timeout_s, 0.0, 600.0, true, "s")?;
+    flag_in("--rest-settle-ms", r.settle_s * 1e3, 0.0, 600_000.0, "ms")?;
+    if !(r.settle_s < r.timeout_s) {
+        return Err(SessionError::Input(format!(
+            "--rest-settle-ms {}: give less than --rest-timeout-s {} s (the drives must stay at rest \
+             that long within it)",
+            r.settle_s * 1e3,
+            r.timeout_s
+        )));
     }
     let st = &args.stops;
     flag_in("--stop-grid-ms", st.grid_s * 1e3, 10.0, 10_000.0, "ms")?;
@@ -455,7 +506,6 @@ pub fn run(args: &RunArgs) -> Result<RunReport, SessionError> {
     };
     let mut loaded = load(&args.plan, args.spec.as_deref())?;
     check_args(args, loaded.doc.duration_s)?;
-    check_feedback_args(args)?;
     for w in &mut loaded.winches {
         w.following_window_m = args.following_window_m.unwrap_or(w.following_window_m);
         w.following_time_s = args.following_time_s.unwrap_or(w.following_time_s);
@@ -571,57 +621,6 @@ pub fn run(args: &RunArgs) -> Result<RunReport, SessionError> {
         eprintln!("warning: closing the link: {e}");
     }
     Ok(report)
-}
-
-/// The feedback flags' ranges (following error, rest confirmation).
-fn check_feedback_args(args: &RunArgs) -> Result<(), SessionError> {
-    let bad = |flag: &str, v: f64, range: &str| {
-        Err(SessionError::Input(format!("{flag} {v}: give {range}")))
-    };
-    if let Some(w) = args.following_window_m
-        && !(w.is_finite() && w > 0.0 && w <= 10.0)
-    {
-        return bad(
-            "--following-window-mm",
-            w * 1e3,
-            "a window above 0 and up to 10000 mm",
-        );
-    }
-    if let Some(t) = args.following_time_s
-        && !(0.0..=10.0).contains(&t)
-    {
-        return bad("--following-time-ms", t * 1e3, "0 to 10000 ms");
-    }
-    let r = &args.config.rest;
-    if !(r.tolerance_m > 0.0 && r.tolerance_m <= 1.0) {
-        return bad(
-            "--rest-tolerance-mm",
-            r.tolerance_m * 1e3,
-            "a tolerance above 0 and up to 1000 mm",
-        );
-    }
-    if !(r.standstill_mps > 0.0 && r.standstill_mps <= 1.0) {
-        return bad(
-            "--standstill-mmps",
-            r.standstill_mps * 1e3,
-            "a speed above 0 and up to 1000 mm/s",
-        );
-    }
-    if !(r.timeout_s > 0.0 && r.timeout_s <= 600.0) {
-        return bad(
-            "--rest-timeout-s",
-            r.timeout_s,
-            "a wait above 0 and up to 600 s",
-        );
-    }
-    if !(r.settle_s >= 0.0 && r.settle_s < r.timeout_s) {
-        return bad(
-            "--rest-settle-ms",
-            r.settle_s * 1e3,
-            "0 ms or more, shorter than --rest-timeout-s (the drives must stay at rest that long within it)",
-        );
-    }
-    Ok(())
 }
 
 /// Everything `cspr winch-sim` takes.
@@ -745,4 +744,73 @@ pub fn winch_sim(args: &SimArgs) -> Result<emulator::End, SessionError> {
     use std::io::Write;
     let _ = std::io::stdout().flush();
     emu.run().map_err(SessionError::Input)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn args() -> RunArgs {
+        RunArgs {
+            plan: PathBuf::from("plan.json"),
+            transport: TransportSpec::Sim,
+            spec: None,
+            config: RunConfig::default(),
+            log: None,
+            assume_at_start: false,
+            start_tolerance_m: 0.005,
+            move_to_start: None,
+            stops: StopOptions::default(),
+            following_window_m: None,
+            following_time_s: None,
+            realtime: None,
+            canopen: None,
+            quiet: true,
+        }
+    }
+
+    fn refused(a: &RunArgs, flag: &str) {
+        match check_args(a, 10.0) {
+            Err(SessionError::Input(m)) => assert!(m.starts_with(flag), "{flag}: {m}"),
+            other => panic!("{flag}: expected a refusal, got {other:?}"),
+        }
+    }
+
+    #[test]
+    fn one_check_covers_loop_stop_and_feedback_flags() {
+        assert!(check_args(&args(), 10.0).is_ok());
+        let mut a = args();
+        a.config.rate_hz = f64::NAN;
+        refused(&a, "--rate");
+        let mut a = args();
+        a.stops.grid_s = 1e-6;
+        refused(&a, "--stop-grid-ms");
+        for w in [0.0, -1.0, f64::INFINITY, 11.0] {
+            let mut a = args();
+            a.following_window_m = Some(w);
+            refused(&a, "--following-window-mm");
+        }
+        let mut a = args();
+        a.following_time_s = Some(f64::NAN);
+        refused(&a, "--following-time-ms");
+        let mut a = args();
+        a.config.rest.tolerance_m = 0.0;
+        refused(&a, "--rest-tolerance-mm");
+        let mut a = args();
+        a.config.rest.standstill_mps = f64::NAN;
+        refused(&a, "--standstill-mmps");
+        let mut a = args();
+        a.config.rest.timeout_s = f64::INFINITY;
+        refused(&a, "--rest-timeout-s");
+        let mut a = args();
+        a.config.rest.settle_s = a.config.rest.timeout_s;
+        refused(&a, "--rest-settle-ms");
+        // The range is said in the message.
+        let mut a = args();
+        a.config.rest.tolerance_m = -1.0;
+        let Err(SessionError::Input(m)) = check_args(&a, 10.0) else {
+            panic!("refused")
+        };
+        assert!(m.contains("above 0 and up to 1000 mm"), "{m}");
+    }
 }
