@@ -370,3 +370,50 @@ fn arrival_phase_search_is_no_worse_than_the_thesis() {
         thesis.transition.duration_s
     );
 }
+
+/// Issue 13: every transition search has a work budget; reached, it ends
+/// with a clear error naming the fields that size the search, quickly
+/// (here a budget far below the 90-phase sweep's need; the default budget
+/// bounds a release search to seconds).
+#[test]
+fn a_search_beyond_its_work_budget_ends_with_a_clear_error() {
+    use cspr_core::transition_search::SearchError;
+    let robot = Robot::laval_3dof();
+    let src: Arc<dyn Trajectory> = Arc::new(ellipse_3dof(-1.2, 0.9, 0.5, 0.0));
+    let goal: Arc<dyn Trajectory> = Arc::new(ellipse_3dof(-1.0, 0.7, 0.3, 1.2));
+    let verify_opts = VerifyOptions {
+        sample_rate_hz: 1000.0,
+        min_tension_n: 0.05,
+    };
+    let p = ellipse_3dof(-1.2, 0.9, 0.5, 0.0).period_s();
+    let mut opts = SearchOptions::for_period(verify_opts, p);
+    opts.departure_phases = 90;
+    opts.max_evaluations = 20_000;
+    let e = optimise(
+        &robot,
+        src,
+        Some(p),
+        0.0,
+        goal.clone(),
+        Some(ellipse_3dof(-1.0, 0.7, 0.3, 1.2).period_s()),
+        Blend::Quintic,
+        &opts,
+    )
+    .unwrap_err();
+    let SearchError::Budget {
+        max_evaluations,
+        spent,
+        phases,
+    } = e
+    else {
+        panic!("expected the budget error, got {e}")
+    };
+    assert_eq!((max_evaluations, phases), (20_000, 90));
+    // The last screen or verification (≤ 4 periods at 1 kHz) overshoots it.
+    assert!((20_000..40_000).contains(&spent), "{spent}");
+    let m = e.to_string();
+    assert!(
+        m.contains("departure_phases") && m.contains("max_duration_s"),
+        "{m}"
+    );
+}

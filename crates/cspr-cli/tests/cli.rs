@@ -92,6 +92,14 @@ fn every_example_plans_feasibly_with_documented_outputs() {
             ex.display()
         );
         assert_eq!(report["feasible"], json!(true));
+        // `cspr run` finds a verified lead-in and lead-out for every example.
+        assert_eq!(
+            report["runnable_from_rest"],
+            json!(true),
+            "{}: {}",
+            ex.display(),
+            report["run_from_rest"]
+        );
         let plan = read_json(&out.path().join("plan.json"));
         assert_eq!(plan["verification"]["verified"], json!(true));
         let csv = std::fs::read_to_string(out.path().join("trajectory.csv")).unwrap();
@@ -318,4 +326,51 @@ fn schema_prints_the_spec_schema() {
         json!("https://json-schema.org/draft/2020-12/schema")
     );
     assert!(schema["properties"]["trajectory"].is_object());
+}
+
+/// A feasible plan that cannot be run from rest: the 3-DOF natural line
+/// with a lower tension limit a hair under its own minimum (0.42183 N)
+/// verifies, but every lead-in from rest dips below the limit (its ramp
+/// adds accelerations the plan has no margin for). `cspr plan` says so in
+/// report.json (`runnable_from_rest: false` with the reason) and in its
+/// summary; `cspr run` refuses it before moving (exit 3).
+#[test]
+fn a_plan_without_a_verified_lead_in_reports_runnable_from_rest_false() {
+    let dir = tempfile::tempdir().unwrap();
+    let spec = dir.path().join("no-lead-in.json");
+    let text = json!({"robot": "laval-3dof",
+        "trajectory": {"type": "periodic", "center": [0.0, 0.0, -1.2],
+                       "line": {"direction": [1.0, 0.0, 0.0], "amplitude_m": 0.8}, "cycles": 1},
+        "sample_rate_hz": 1000, "min_tension_n": 0.42182});
+    std::fs::write(&spec, text.to_string()).unwrap();
+    let out = dir.path().join("out");
+    let o = cspr()
+        .arg("plan")
+        .arg(&spec)
+        .arg("-o")
+        .arg(&out)
+        .output()
+        .unwrap();
+    let stdout = String::from_utf8_lossy(&o.stdout);
+    assert_eq!(o.status.code(), Some(0), "{stdout}");
+    assert!(stdout.contains("from rest   not runnable"), "{stdout}");
+    let report = read_json(&out.join("report.json"));
+    assert_eq!(report["feasible"], json!(true));
+    assert_eq!(report["runnable_from_rest"], json!(false));
+    let r = &report["run_from_rest"];
+    let reason = r["reason"].as_str().unwrap();
+    assert!(reason.contains("no verified lead-in from rest"), "{reason}");
+    assert!(reason.contains("--max-lead-s"), "{reason}");
+    for key in ["lead_in_s", "lead_out_s", "duration_s"] {
+        assert_eq!(r[key], Value::Null, "{key}");
+    }
+    let run = cspr()
+        .arg("run")
+        .arg(out.join("plan.json"))
+        .args(["--transport", "sim"])
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&run.stderr);
+    assert_eq!(run.status.code(), Some(3), "{err}");
+    assert!(err.contains("no verified lead-in from rest"), "{err}");
 }

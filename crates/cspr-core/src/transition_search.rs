@@ -22,6 +22,7 @@ use crate::kinematics::cable_kinematics;
 use crate::motion::Seconds;
 use crate::robot::{Robot, within_lower, within_upper};
 use crate::trajectory::{Trajectory, Transition};
+use std::cell::Cell;
 use std::f64::consts::TAU;
 use std::sync::Arc;
 use thiserror::Error;
@@ -60,7 +61,16 @@ pub struct SearchOptions {
     /// that fully verifies its result anyway may skip it (it screens
     /// transitions up to [`MONOTONE_WINDOW`] times longer).
     pub check_monotone: bool,
+    /// Work budget: the most inverse-dynamics evaluations (screening
+    /// samples and verification samples) one search may spend. Reached,
+    /// [`optimise`] ends with [`SearchError::Budget`] instead of running on.
+    pub max_evaluations: u64,
 }
+
+/// The default [`SearchOptions::max_evaluations`]: about a few seconds of
+/// a redundant 8-cable robot's tension solves in a release build (a
+/// 360-phase sweep of the shipped sequences spends well under a tenth).
+pub const DEFAULT_MAX_EVALUATIONS: u64 = 4_000_000;
 
 impl SearchOptions {
     /// Defaults for transitions between motions of period about `period_s`:
@@ -78,6 +88,7 @@ impl SearchOptions {
             departure_phases: 360,
             arrival_phases: 1,
             check_monotone: true,
+            max_evaluations: DEFAULT_MAX_EVALUATIONS,
         }
     }
 }
@@ -123,6 +134,17 @@ pub enum SearchError {
          raise the longest duration, lower min_tension_n, or move the motions closer"
     )]
     Infeasible { max_duration_s: f64 },
+    #[error(
+        "no transition found within the search's work budget of {max_evaluations} samples \
+         (screening and verification; spent {spent}, sweeping {phases} departure × arrival phases): \
+         lower `departure_phases` or `arrival_phases`, or narrow `min_duration_s`…`max_duration_s`, \
+         so the search fits"
+    )]
+    Budget {
+        max_evaluations: u64,
+        spent: u64,
+        phases: usize,
+    },
     #[error("invalid search options: {0}")]
     Options(&'static str),
 }
@@ -131,9 +153,21 @@ pub enum SearchError {
 /// coarse-to-fine (stride 16, 4, 1) so that an infeasible candidate exits
 /// early. Not a proof: the result is re-checked with [`verify`].
 pub fn screen(robot: &Robot, traj: &dyn Trajectory, samples: usize, min_tension_n: f64) -> bool {
+    screen_counted(robot, traj, samples, min_tension_n).0
+}
+
+/// [`screen`], and how many samples it evaluated.
+fn screen_counted(
+    robot: &Robot,
+    traj: &dyn Trajectory,
+    samples: usize,
+    min_tension_n: f64,
+) -> (bool, u64) {
     let dur = traj.duration_s();
+    let mut spent = 0u64;
     let n = samples.max(1);
-    let ok = |i: usize| {
+    let mut ok = |i: usize| {
+        spent += 1;
         let m = traj.motion(dur * i as f64 / n as f64);
         let kin = cable_kinematics(robot, &m);
         match tensions(robot, &kin, &m) {
@@ -148,17 +182,48 @@ pub fn screen(robot: &Robot, traj: &dyn Trajectory, samples: usize, min_tension_
         let mut i = 0;
         while i <= n {
             if (skip == 0 || i % skip != 0) && !ok(i) {
-                return false;
+                return (false, spent);
             }
             i += stride;
         }
     }
-    true
+    (true, spent)
 }
 
-fn screen_duration(robot: &Robot, tr: &Transition, opts: &SearchOptions) -> bool {
+/// The work a search has spent (inverse-dynamics evaluations) against
+/// its budget [`SearchOptions::max_evaluations`].
+struct Work {
+    spent: Cell<u64>,
+    max: u64,
+}
+
+impl Work {
+    fn new(opts: &SearchOptions) -> Work {
+        Work {
+            spent: Cell::new(0),
+            max: opts.max_evaluations,
+        }
+    }
+
+    fn spend(&self, n: u64) {
+        self.spent.set(self.spent.get().saturating_add(n));
+    }
+
+    fn exhausted(&self) -> bool {
+        self.spent.get() >= self.max
+    }
+}
+
+/// The screen of `tr` (infeasible once the budget is spent: the search
+/// then ends quickly and reports [`SearchError::Budget`]).
+fn screen_duration(robot: &Robot, tr: &Transition, opts: &SearchOptions, work: &Work) -> bool {
+    if work.exhausted() {
+        return false;
+    }
     let n = ((tr.duration_s * opts.screen_rate_hz).ceil() as usize).max(opts.screen_min_samples);
-    screen(robot, tr, n, opts.verify.min_tension_n)
+    let (ok, spent) = screen_counted(robot, tr, n, opts.verify.min_tension_n);
+    work.spend(spent);
+    ok
 }
 
 fn check_options(opts: &SearchOptions) -> Result<(), SearchError> {
@@ -172,13 +237,14 @@ fn check_options(opts: &SearchOptions) -> Result<(), SearchError> {
         && opts.sweep_tolerance < 0.5
         && opts.screen_rate_hz > 0.0
         && opts.departure_phases >= 1
-        && opts.arrival_phases >= 1;
+        && opts.arrival_phases >= 1
+        && opts.max_evaluations >= 1;
     if ok {
         Ok(())
     } else {
         Err(SearchError::Options(
             "need 0 < min_duration_s < max_duration_s, a grid of at least 2, \
-             0 < tolerance ≤ sweep_tolerance < 0.5",
+             0 < tolerance ≤ sweep_tolerance < 0.5, a budget of at least 1 evaluation",
         ))
     }
 }
@@ -215,7 +281,7 @@ pub fn min_duration_of(
     transition: &dyn Fn(Seconds) -> Transition,
     opts: &SearchOptions,
 ) -> Option<DurationSearch> {
-    min_duration_to(robot, transition, opts, opts.tolerance)
+    min_duration_to(robot, transition, opts, opts.tolerance, &Work::new(opts))
 }
 
 fn min_duration_to(
@@ -223,11 +289,12 @@ fn min_duration_to(
     transition: &dyn Fn(Seconds) -> Transition,
     opts: &SearchOptions,
     tolerance: f64,
+    work: &Work,
 ) -> Option<DurationSearch> {
     let g = opts.duration_grid;
     let ratio = (opts.max_duration_s / opts.min_duration_s).powf(1.0 / (g - 1) as f64);
     let grid = |i: usize| opts.min_duration_s * ratio.powi(i as i32);
-    let mut feasible = |t: f64| screen_duration(robot, &transition(t), opts);
+    let mut feasible = |t: f64| screen_duration(robot, &transition(t), opts, work);
     let first = (0..g).find(|&i| feasible(grid(i)))?;
     let t = if first == 0 {
         grid(0)
@@ -254,24 +321,43 @@ pub fn verified_min_duration(
     screened_s: Seconds,
     opts: &SearchOptions,
 ) -> Option<(Transition, Verification)> {
+    verified_within(robot, template, screened_s, opts, &Work::new(opts))
+}
+
+/// [`verified_min_duration`] spending from `work`. When the screened `T`
+/// does not verify (a dip between screening samples), `T` grows by steps
+/// that double each time (`4·tolerance`, `8·tolerance`, …), so reaching
+/// `max_duration_s` takes a few dozen verifications at most, then the
+/// bracket between the last failure and the first success is bisected.
+fn verified_within(
+    robot: &Robot,
+    template: &Transition,
+    screened_s: Seconds,
+    opts: &SearchOptions,
+    work: &Work,
+) -> Option<(Transition, Verification)> {
     let check = |t: f64| {
         let tr = template.with_duration(t);
         let v = verify(robot, &tr, &opts.verify, |_| {});
+        work.spend(v.samples as u64);
         (tr, v)
     };
-    let step = 1.0 + 4.0 * opts.tolerance;
+    let mut step = 4.0 * opts.tolerance;
     let mut hi = screened_s;
+    let mut failed = None;
     let mut best = check(hi);
     while !best.1.feasible {
-        if hi >= opts.max_duration_s {
+        if hi >= opts.max_duration_s || work.exhausted() {
             return None;
         }
-        hi = (hi * step).min(opts.max_duration_s);
+        failed = Some(hi);
+        hi = (hi * (1.0 + step)).min(opts.max_duration_s);
+        step *= 2.0;
         best = check(hi);
     }
-    let mut lo = hi * (1.0 - opts.tolerance);
+    let mut lo = failed.unwrap_or(hi * (1.0 - opts.tolerance));
     // Walk down while the screen was pessimistic (rare).
-    while lo > opts.min_duration_s {
+    while failed.is_none() && lo > opts.min_duration_s && !work.exhausted() {
         let c = check(lo);
         if !c.1.feasible {
             break;
@@ -280,7 +366,7 @@ pub fn verified_min_duration(
         best = c;
         lo = hi * (1.0 - 4.0 * opts.tolerance);
     }
-    while hi - lo > opts.tolerance * hi * 0.5 {
+    while hi - lo > opts.tolerance * hi * 0.5 && !work.exhausted() {
         let mid = 0.5 * (lo + hi);
         let c = check(mid);
         if c.1.feasible {
@@ -319,6 +405,7 @@ pub fn optimise(
     opts: &SearchOptions,
 ) -> Result<OptimisedTransition, SearchError> {
     check_options(opts)?;
+    let work = Work::new(opts);
     let template = |d: f64, g: f64| Transition {
         source: source.clone(),
         goal: goal.clone(),
@@ -340,9 +427,24 @@ pub fn optimise(
     let at = |k: usize, n: usize, p: Option<Seconds>| p.map_or(0.0, |p| p * k as f64 / n as f64);
     let t_of = |d: f64, g: f64| {
         let tr = template(d, g);
-        min_duration_to(robot, &|t| tr.with_duration(t), opts, opts.sweep_tolerance)
+        min_duration_to(
+            robot,
+            &|t| tr.with_duration(t),
+            opts,
+            opts.sweep_tolerance,
+            &work,
+        )
     };
-    let t_fine = |d: f64, g: f64| min_duration(robot, &template(d, g), opts);
+    let t_fine = |d: f64, g: f64| {
+        let tr = template(d, g);
+        min_duration_to(robot, &|t| tr.with_duration(t), opts, opts.tolerance, &work)
+    };
+    // Ends the search once the budget is spent, saying how far it got.
+    let budget = || SearchError::Budget {
+        max_evaluations: opts.max_evaluations,
+        spent: work.spent.get(),
+        phases: nd * ng,
+    };
     let cost = |r: &Option<DurationSearch>| r.map_or(f64::INFINITY, |r| r.duration_s);
 
     // Arrival phase: coarse joint sweep to pick γ (thesis: γ = 0).
@@ -380,6 +482,9 @@ pub fn optimise(
             .min_by(|a, b| cost(&a.min_duration).total_cmp(&cost(&b.min_duration)))
             .expect("at least one departure phase")
     };
+    if work.exhausted() {
+        return Err(budget());
+    }
     let mut curve = sweep(best_g);
     // The arrival-phase search never does worse than the thesis' γ = 0.
     if best_g != 0.0 {
@@ -388,6 +493,9 @@ pub fn optimise(
             curve = thesis;
             best_g = 0.0;
         }
+    }
+    if work.exhausted() {
+        return Err(budget());
     }
     let best = best_of(&curve);
     let Some(mut found) = best.min_duration else {
@@ -417,12 +525,19 @@ pub fn optimise(
         // The best point is recorded by `eval` itself.
         crate::feasibility::golden_section_min(&mut eval, centre - h, centre + h, 16);
     }
-    let (transition, verification) =
-        verified_min_duration(robot, &template(depart, best_g), found.duration_s, opts).ok_or(
-            SearchError::Infeasible {
-                max_duration_s: opts.max_duration_s,
-            },
-        )?;
+    let verified = verified_within(
+        robot,
+        &template(depart, best_g),
+        found.duration_s,
+        opts,
+        &work,
+    );
+    if work.exhausted() {
+        return Err(budget());
+    }
+    let (transition, verification) = verified.ok_or(SearchError::Infeasible {
+        max_duration_s: opts.max_duration_s,
+    })?;
     Ok(OptimisedTransition {
         transition,
         verification,

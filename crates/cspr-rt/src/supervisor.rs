@@ -46,7 +46,7 @@ use cspr_core::feasibility::{self, Verification, VerifyOptions, verify_dynamics}
 use cspr_core::motion::Motion;
 use cspr_core::robot::{MAX_CABLES, Robot};
 use cspr_core::trajectory::{Piece, Piecewise, Trajectory, Transition};
-use cspr_core::transition_search::{SearchOptions, min_duration_of};
+use cspr_core::transition_search::{self, SearchOptions, min_duration_of};
 use cspr_core::winch::WinchModel;
 use rayon::prelude::*;
 use std::sync::Arc;
@@ -243,6 +243,7 @@ impl PrepareOptions {
             departure_phases: 1,
             arrival_phases: 1,
             check_monotone: false,
+            max_evaluations: transition_search::DEFAULT_MAX_EVALUATIONS,
         }
     }
 }
