@@ -377,3 +377,34 @@ fn pulley_robot_follows_its_plan() {
         );
     }
 }
+
+/// The multi-swing example (issue 11): the platform driven by the planned
+/// tensions follows the verified chain of swings out to the far target and
+/// back to rest — the swings are physically consistent, not an artefact of
+/// the inverse dynamics.
+#[test]
+fn point_mass_follows_a_chain_of_swings() {
+    use cspr_plan::point_to_point::{PointOrigin, plan_legs};
+    use cspr_plan::spec::TrajectorySpec;
+    let path = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/examples/3dof-swing-reach.json"
+    );
+    let spec = cspr_plan::validate(
+        &cspr_plan::parse_json(&std::fs::read_to_string(path).unwrap()).unwrap(),
+    )
+    .unwrap();
+    let TrajectorySpec::PointToPoint(p) = &spec.trajectory else {
+        panic!("a point-to-point example")
+    };
+    let planned = plan_legs(&spec.robot, p).unwrap();
+    let swings = planned
+        .points
+        .iter()
+        .filter(|pt| matches!(pt.origin, PointOrigin::Swing(_)))
+        .count();
+    assert!(swings >= 2, "{swings} swing points");
+    let traj = planned.trajectory();
+    let (e_pos, _) = track(&spec.robot, &traj, traj.duration_s(), 1e-3);
+    assert!(e_pos < 1e-5, "position error {e_pos} m");
+}

@@ -246,6 +246,87 @@ fn wrench_system(robot: &Robot, kin: &CableKinematics, wrench: &[f64; 6]) -> Wre
     sys
 }
 
+/// A distribution affine in two motion parameters for a redundant robot
+/// (`n > m`; the time-optimal path timing of [`crate::topp`]): with the
+/// required wrench `w(u, x) = w₀ + w_u u + w_x x` at one pose (`motions`:
+/// at rest, and the motions whose wrench differences from rest are `w_u`
+/// and `w_x`), returns per cable `[A_j, B_j, C_j]` such that
+/// `f = A u + B x + C` satisfies `W f = w(u, x)` for every `(u, x)`:
+///
+/// - `C`: the distribution closest to mid-range at rest, in the range
+///   shrunk on both sides by half the max-margin LP's slack
+///   `(t* − f_min)/2` (at most a quarter of the range), so that where the
+///   pose holds statically every cable is strictly inside and the platform
+///   may accelerate in every direction; where it does not, the
+///   least-violating distribution;
+/// - `A = W⁺ w_u`, `B = W⁺ w_x`, the minimum-norm solutions
+///   (`W⁺ = Wᵀ(W Wᵀ)⁻¹`).
+///
+/// One member of the family `f_p + N λ` (a fixed particular + nullspace
+/// form): any `(u, x)` at which it lies in `[f_min, f_max]` has a
+/// distribution in range, so the verification's distribution is in range
+/// there too.
+pub fn affine_distribution(
+    robot: &Robot,
+    kin: &CableKinematics,
+    motions: [&Motion; 3],
+    lower_n: f64,
+    upper_n: &[f64; MAX_CABLES],
+) -> Result<[[f64; 3]; MAX_CABLES], Singular> {
+    let [rest, unit_u, unit_x] = motions;
+    let w0 = required_wrench(robot, rest);
+    let sys = wrench_system(robot, kin, &w0);
+    let ratio = tension_distribution::pivot_ratio(&sys);
+    let p = rest.pose.position_m;
+    let singular = |pivot_ratio| Singular {
+        pivot_ratio,
+        position_m: [p.x, p.y, p.z],
+    };
+    if !(ratio >= SINGULAR_PIVOT_RATIO) {
+        return Err(singular(ratio));
+    }
+    let (m, n) = (sys.m, sys.n);
+    let margin = tension_distribution::max_margin(&sys, upper_n).map_or(lower_n, |f| {
+        f[..n].iter().copied().fold(f64::INFINITY, f64::min)
+    });
+    let width = (0..n)
+        .map(|j| upper_n[j] - lower_n)
+        .fold(f64::INFINITY, f64::min);
+    let delta = (0.5 * (margin - lower_n)).clamp(0.0, 0.25 * width.max(0.0));
+    let shrunk: [f64; MAX_CABLES] = std::array::from_fn(|j| upper_n[j] - delta);
+    let reference: [f64; MAX_CABLES] = std::array::from_fn(|j| {
+        if j < n {
+            robot
+                .reference_tension_n(j)
+                .clamp(lower_n + delta, shrunk[j])
+        } else {
+            0.0
+        }
+    });
+    let c = tension_distribution::closest_to_reference(&sys, lower_n + delta, &shrunk, &reference)
+        .ok_or_else(|| singular(0.0))?;
+    // W⁺ v = Wᵀ (W Wᵀ)⁻¹ v for the wrench differences.
+    let w = nalgebra::DMatrix::from_fn(m, n, |i, j| sys.w[i][j]);
+    let chol = (&w * w.transpose())
+        .cholesky()
+        .ok_or_else(|| singular(ratio))?;
+    let rows = balanced_rows(robot.kind);
+    let min_norm = |motion: &Motion| {
+        let wm = required_wrench(robot, motion);
+        let v = nalgebra::DVector::from_fn(m, |i, _| wm[rows[i]] - w0[rows[i]]);
+        w.transpose() * chol.solve(&v)
+    };
+    let (a, b) = (min_norm(unit_u), min_norm(unit_x));
+    let mut out = [[0.0; 3]; MAX_CABLES];
+    for j in 0..n {
+        out[j] = [a[j], b[j], c[j]];
+    }
+    if out[..n].iter().flatten().any(|v| !v.is_finite()) {
+        return Err(singular(ratio));
+    }
+    Ok(out)
+}
+
 /// Cable tensions that produce `motion` (inverse dynamics, Eqs. 2.5, 3.6, 4.4–4.8).
 ///
 /// With as many cables as degrees of freedom (the thesis' robots) the

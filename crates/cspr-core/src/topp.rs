@@ -14,7 +14,23 @@
 //! ρ̇_j = ρ_j′ ṡ,   ρ̈_j = ρ_j′ u + ρ_j″ x                 (winch speed and acceleration)
 //! ```
 //!
-//! so every limit is a half-plane `a u + b x ≤ c`: `f_min ≤ f_j ≤ f_max`,
+//! With more cables than degrees of freedom (`n > m`) a distribution within
+//! `[f_min, f_max]` exists iff an LP is feasible, and the `(u, x)` admitting
+//! one form a convex polygon, the projection of that LP's feasible set. cspr
+//! uses a conservative, fixed particular + nullspace form of it
+//! ([`crate::dynamics::affine_distribution`]): `C` a distribution at rest
+//! strictly inside the range where the pose holds statically, `A = W⁺ w_u`,
+//! `B = W⁺ w_x` the minimum-norm solutions for unit `s̈` and unit `ṡ`, so
+//! `f(u, x) = A u + B x + C` satisfies `W f = w(u, x)` exactly for every
+//! `(u, x)` (`W` depends on the pose only, `w` is affine in `(u, x)`; see
+//! [`affine_tensions`]). Its
+//! limits are half-planes inside the exact polygon: every `(u, x)` they admit
+//! has a distribution in range, so the verification (which uses the
+//! distribution closest to mid-range, in range whenever one exists) passes
+//! wherever they do; they may refuse some `(u, x)` the exact polygon admits
+//! (a slower timing, never an unverified one).
+//!
+//! Every limit is then a half-plane `a u + b x ≤ c`: `f_min ≤ f_j ≤ f_max`,
 //! `ρ_j′² x ≤ v_max²`, `|ρ_j′ u + ρ_j″ x| ≤ a_max`, `x ≥ 0`. On a grid
 //! `s₀ < … < s_N` with `u` constant on each step (`x_{i+1} = x_i + 2Δ_i u_i`),
 //! the constraints of step `i` are those of `s_i` at `(u_i, x_i)` and those
@@ -34,7 +50,7 @@
 //! then verified on the exact piecewise-quadratic `s(t)`
 //! ([`crate::trajectory::TimedPath`]) like every other plan.
 
-use crate::dynamics::{Singular, tensions};
+use crate::dynamics::{Singular, affine_distribution, tensions};
 use crate::geometric_path::{GeometricPath, PathPoint};
 use crate::kinematics::cable_kinematics;
 use crate::lp2::{self, HalfPlane};
@@ -144,10 +160,6 @@ impl PointConstraints {
 /// Why no timing exists.
 #[derive(Debug, Clone, PartialEq, Error)]
 pub enum ToppError {
-    #[error(
-        "time-optimal timing needs tensions affine in (s̈, ṡ²): a robot with as many cables as degrees of freedom ({dof}), got {cables}"
-    )]
-    Redundant { dof: usize, cables: usize },
     #[error("the path passes a singular pose at s = {s_m:.4} m: {source}")]
     Singular { s_m: f64, source: Singular },
     #[error(
@@ -166,13 +178,17 @@ pub enum ToppError {
     Grid { got: usize },
 }
 
-/// The limits of `limits` at the path point `pt` as half-planes in `(u, x)`.
-pub fn point_constraints(
+/// The tensions along the path at `pt` as `f(u, x) = A u + B x + C`
+/// (`u = s̈`, `x = ṡ²`): `(A, B, C)` per cable (see the module docs). With as
+/// many cables as degrees of freedom this is the unique solution; with more,
+/// one distribution of the family `f_p + N λ`, in equilibrium for every
+/// `(u, x)`.
+pub fn affine_tensions(
     robot: &Robot,
     pt: &PathPoint,
     limits: &Limits,
     s_m: f64,
-) -> Result<PointConstraints, ToppError> {
+) -> Result<[[f64; 3]; MAX_CABLES], ToppError> {
     let singular = |source| ToppError::Singular { s_m, source };
     let rest = Motion::rest(pt.pose);
     let unit_u = Motion {
@@ -182,11 +198,41 @@ pub fn point_constraints(
     };
     let unit_x = pt.motion(1.0, 0.0);
     let kin0 = cable_kinematics(robot, &rest);
+    let n = robot.cables.len();
+    if n > robot.kind.dof() {
+        let lower = limits.min_tension_n[..n]
+            .iter()
+            .copied()
+            .fold(f64::NEG_INFINITY, f64::max);
+        let upper: [f64; MAX_CABLES] = std::array::from_fn(|j| {
+            limits.max_tension_n[j].min(robot.tension_limit_n(j.min(n - 1)))
+        });
+        return affine_distribution(robot, &kin0, [&rest, &unit_u, &unit_x], lower, &upper)
+            .map_err(singular);
+    }
     let c = tensions(robot, &kin0, &rest).map_err(singular)?;
     // Same pose, same structure matrix: only the wrench differs.
     let fu = tensions(robot, &kin0, &unit_u).map_err(singular)?;
     let kx = cable_kinematics(robot, &unit_x);
     let fx = tensions(robot, &kx, &unit_x).map_err(singular)?;
+    Ok(std::array::from_fn(|j| {
+        [
+            fu.tension_n[j] - c.tension_n[j],
+            fx.tension_n[j] - c.tension_n[j],
+            c.tension_n[j],
+        ]
+    }))
+}
+
+/// The limits of `limits` at the path point `pt` as half-planes in `(u, x)`.
+pub fn point_constraints(
+    robot: &Robot,
+    pt: &PathPoint,
+    limits: &Limits,
+    s_m: f64,
+) -> Result<PointConstraints, ToppError> {
+    let f = affine_tensions(robot, pt, limits, s_m)?;
+    let kx = cable_kinematics(robot, &pt.motion(1.0, 0.0));
     let mut out = PointConstraints {
         rows: [(
             HalfPlane {
@@ -199,11 +245,7 @@ pub fn point_constraints(
         n: 0,
     };
     for j in 0..robot.cables.len() {
-        let (cj, aj, bj) = (
-            c.tension_n[j],
-            fu.tension_n[j] - c.tension_n[j],
-            fx.tension_n[j] - c.tension_n[j],
-        );
+        let [aj, bj, cj] = f[j];
         // f_min ≤ A u + B x + C ≤ f_max.
         out.push(
             -aj,
@@ -332,12 +374,6 @@ pub fn grid_constraints(
 ) -> Result<(Vec<f64>, Vec<PointConstraints>), ToppError> {
     if points < 3 {
         return Err(ToppError::Grid { got: points });
-    }
-    if robot.cables.len() != robot.kind.dof() {
-        return Err(ToppError::Redundant {
-            dof: robot.kind.dof(),
-            cables: robot.cables.len(),
-        });
     }
     let len = path.length();
     let s: Vec<f64> = (0..points)
@@ -690,15 +726,56 @@ mod tests {
         }
     }
 
+    /// A redundant robot (4 cables on a point mass): the affine form is in
+    /// equilibrium for every `(u, x)` (the cable wrench of `A u + B x + C`
+    /// is the required one, an independent check through
+    /// `dynamics::cable_wrench`), so its half-planes are a sufficient
+    /// condition, and the timing planned with them keeps every tension of
+    /// the verifier's distribution in range at the grid points.
     #[test]
-    fn redundant_robots_are_refused() {
+    fn redundant_robots_use_an_affine_distribution_in_equilibrium() {
+        use crate::dynamics::{cable_wrench, inverse_dynamics};
         let mut robot = Robot::laval_3dof();
         let extra = crate::robot::Cable::new(Vector3::new(0.3, 0.3, 0.1), Vector3::zeros());
         robot.cables.push(extra);
-        let line = path(&[[0.0, 0.0, -1.2], [0.1, 0.0, -1.2]], Curve::Spline);
-        assert!(matches!(
-            parameterize(&robot, &line, &Limits::tensions(0.0, f64::INFINITY), 11),
-            Err(ToppError::Redundant { dof: 3, cables: 4 })
-        ));
+        let line = path(
+            &[[0.0, 0.0, -1.2], [0.3, 0.1, -1.15], [0.5, -0.2, -1.25]],
+            Curve::Spline,
+        );
+        for k in 0..=10 {
+            let s = line.length() * k as f64 / 10.0;
+            let pt = line.point(s);
+            let f = affine_tensions(&robot, &pt, &Limits::tensions(0.05, 40.0), s).unwrap();
+            for (u, x) in [(0.0, 0.0), (2.5, 0.7), (-4.0, 3.0), (7.0, 0.1)] {
+                let m = pt.motion(x.sqrt(), u);
+                let kin = cable_kinematics(&robot, &m);
+                let ten: Vec<f64> = (0..4)
+                    .map(|j| f[j][0] * u + f[j][1] * x + f[j][2])
+                    .collect();
+                let (force, moment) = cable_wrench(&kin, &ten);
+                // The required force is m(p̈ − g); the wrench of the cables balances it.
+                let want = (m.acceleration_mps2 - robot.gravity_mps2) * robot.mass_kg;
+                assert!(
+                    (force - want).norm() < 1e-9 * (1.0 + want.norm()),
+                    "{force} vs {want}"
+                );
+                assert!(moment.norm() < 1e-9);
+            }
+        }
+        let limits = Limits::tensions(0.05, 40.0);
+        let p = parameterize(&robot, &line, &limits, 201).unwrap();
+        assert!(p.x.iter().any(|&x| x > 0.01), "it moves");
+        // Both ends of every step, with the step's u: the verifier's
+        // distribution (inverse dynamics) is in range.
+        for i in 0..p.s_m.len() - 1 {
+            let d = p.s_m[i + 1] - p.s_m[i];
+            let u = (p.x[i + 1] - p.x[i]) / (2.0 * d);
+            for (s, x) in [(p.s_m[i], p.x[i]), (p.s_m[i + 1], p.x[i + 1])] {
+                assert!(
+                    holds(&robot, &line, s, u, x, 0.05 - 1e-6),
+                    "s = {s}, u = {u}, x = {x}"
+                );
+            }
+        }
     }
 }

@@ -41,6 +41,7 @@ pub mod scene;
 pub mod schema;
 pub mod sequence;
 pub mod spec;
+pub mod swing;
 pub mod view;
 
 pub use document::PlanDoc;

@@ -88,6 +88,12 @@ pub const MAX_TARGETS: usize = 500;
 pub const MAX_ITEMS: usize = 100;
 /// Most departure × arrival phases a transition search sweeps.
 pub const MAX_PHASES: usize = 20_000;
+/// Swing points a chain may insert before one target
+/// (`trajectory.max_swings`, default 6).
+pub const SWINGS: std::ops::RangeInclusive<usize> = 1..=20;
+/// Most legs the multi-swing search screens for one target (each a few
+/// hundred inverse-dynamics solves at most): a few seconds of work.
+pub const MAX_SWING_LEGS: usize = 600_000;
 
 /// `None` when `duration_s × rate_hz` samples are within [`MAX_SAMPLES`];
 /// else the message naming both numbers and the fix.

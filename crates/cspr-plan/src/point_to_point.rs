@@ -17,6 +17,7 @@ use crate::resolve::{
     verify_and_record,
 };
 use crate::spec::{LegTiming, PointSearch, PointToPointSpec, Spec, SpecError, TargetSpec};
+use crate::swing::{Arrival, search_chain};
 use crate::view::{Marker, MarkerKind};
 use cspr_core::Trajectory;
 use cspr_core::basis;
@@ -40,6 +41,10 @@ pub enum PointOrigin {
     Intermediate,
     /// Inserted before the last target so the final acceleration is zero.
     Rest,
+    /// Swing point `n` (1-based over the plan) of a chain that pumps the
+    /// platform out to a target no single inserted point reaches
+    /// ([`crate::swing`]).
+    Swing(usize),
 }
 
 impl PointOrigin {
@@ -48,6 +53,7 @@ impl PointOrigin {
             PointOrigin::Target(_) => "target",
             PointOrigin::Intermediate => "intermediate",
             PointOrigin::Rest => "rest",
+            PointOrigin::Swing(_) => "swing",
         }
     }
 }
@@ -102,6 +108,27 @@ pub struct PointToPointPlan {
     pub legs: Vec<PlannedLeg>,
     /// Targets that could not be reached, rest points not found.
     pub problems: Vec<String>,
+    /// The chains of swings inserted, one per target that needed one.
+    pub swings: Vec<SwingRecord>,
+}
+
+/// A chain of swings inserted before a target ([`crate::swing`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SwingRecord {
+    /// The target (1-based, as in the spec's `points`).
+    pub target: usize,
+    /// Swing points inserted.
+    pub swings: usize,
+    /// Number of its first swing point (swing points are numbered
+    /// S1, S2, … over the whole plan).
+    pub first_swing: usize,
+    pub legs_screened: usize,
+    /// Screened minimum tension over the chain [N].
+    pub min_tension_n: f64,
+    /// The chain's duration from the point before it to the target [s].
+    pub duration_s: f64,
+    /// The chain ends with a rest point (the plan's last target).
+    pub ends_at_rest: bool,
 }
 
 impl PointToPointPlan {
@@ -121,7 +148,7 @@ pub struct PairScore {
     pub min_tension_n: f64,
 }
 
-fn screen_opts(search: &PointSearch, min_tension_n: f64) -> VerifyOptions {
+pub(crate) fn screen_opts(search: &PointSearch, min_tension_n: f64) -> VerifyOptions {
     VerifyOptions {
         sample_rate_hz: search.sample_rate_hz,
         min_tension_n,
@@ -222,6 +249,12 @@ pub fn best_pair<C: Sync>(
     best
 }
 
+/// The natural frequency of a leg between heights `z_a` and `z_b`, `None`
+/// where there is none (searches skip such candidates).
+pub fn natural_omega_opt(robot: &Robot, z_a: f64, z_b: f64) -> Option<f64> {
+    natural_frequency_rps(robot, 0.5 * (z_a + z_b)).ok()
+}
+
 /// The natural frequency of a leg between heights `z_a` and `z_b`.
 pub fn natural_omega(robot: &Robot, z_a: f64, z_b: f64, path: &str) -> Result<f64, SpecError> {
     natural_frequency_rps(robot, 0.5 * (z_a + z_b)).map_err(|e| SpecError {
@@ -293,7 +326,50 @@ pub fn search_window(robot: &Robot) -> ([f64; 2], [f64; 2]) {
 /// grid over the search window and tilts `0..=tilt_max` (Sec. 6.4.2).
 pub fn candidate_grid(robot: &Robot, search: &PointSearch, z: f64) -> Vec<Pose> {
     let (wx, wy) = search_window(robot);
-    let [nx, ny, nt] = search.grid;
+    grid_in(robot, search, z, wx, wy, search.grid[2])
+}
+
+/// Tilts a swing chain's candidates take (at most; the chain search
+/// extends each of its states by every candidate).
+const SWING_TILTS: usize = 3;
+
+/// The candidate swing points of a chain from `from` to `to`
+/// ([`crate::swing`]): the `n_x × n_y` grid of `search` over the anchors'
+/// centroid ± max(1.2 × their radius, 1.25 × the farthest end's horizontal
+/// distance), at the heights tried for an intermediate point (the ends'
+/// mid-height and ±0.1 m, or the spec's `heights_m`), with at most
+/// [`SWING_TILTS`] tilts.
+pub fn candidate_window_grid(
+    robot: &Robot,
+    search: &PointSearch,
+    from: &Pose,
+    to: &Pose,
+) -> Vec<Pose> {
+    let (wx, wy) = search_window(robot);
+    let c = nalgebra::Vector2::new(0.5 * (wx[0] + wx[1]), 0.5 * (wy[0] + wy[1]));
+    let far = [from, to]
+        .iter()
+        .map(|p| (p.position_m.xy() - c).norm())
+        .fold(0.0, f64::max);
+    let r = (0.5 * (wx[1] - wx[0])).max(1.25 * far);
+    let (wx, wy) = ([c.x - r, c.x + r], [c.y - r, c.y + r]);
+    let (za, zb) = (from.position_m.z, to.position_m.z);
+    heights(search, za, zb, &[0.0, -0.1, 0.1])
+        .into_iter()
+        .flat_map(|z| grid_in(robot, search, z, wx, wy, search.grid[2].min(SWING_TILTS)))
+        .collect()
+}
+
+/// An `n_x × n_y × n_tilt` grid of poses at height `z` over `wx × wy`.
+fn grid_in(
+    robot: &Robot,
+    search: &PointSearch,
+    z: f64,
+    wx: [f64; 2],
+    wy: [f64; 2],
+    nt: usize,
+) -> Vec<Pose> {
+    let [nx, ny, _] = search.grid;
     let nt = if robot.kind == PlatformKind::PointMass {
         1
     } else {
@@ -469,6 +545,8 @@ pub fn plan_legs(robot: &Robot, spec: &PointToPointSpec) -> Result<PointToPointP
     let mut legs: Vec<PlannedLeg> = Vec::new();
     let mut problems = Vec::new();
     let mut accel = Vector3::zeros();
+    let mut swings = Vec::new();
+    let mut swing_count = 0;
     let last = targets.len() - 1;
     for (k, target) in targets.iter().enumerate().skip(1) {
         let path = format!("trajectory.points[{k}]");
@@ -483,9 +561,13 @@ pub fn plan_legs(robot: &Robot, spec: &PointToPointSpec) -> Result<PointToPointP
             LegTiming::Natural => None,
         };
         let mut inserted = None;
+        // A chain of swings where neither the direct leg (or the rest point)
+        // nor one inserted point reaches the target.
+        let mut chain_needed = None;
         if spec.return_to_rest && k == last && direct.end_accel_mps2().norm() > 1e-9 {
             match search_rest_point(robot, &from, &accel, &target.pose, &spec.search, margin, total_s) {
                 Some(pair) => inserted = Some((pair, PointOrigin::Rest)),
+                None if spec.auto_intermediate => chain_needed = Some(Arrival::Rest),
                 None => problems.push(format!(
                     "no rest point before the last target (point {}) was found on the search grid: \
                      the trajectory ends with a non-zero acceleration; move the last target or the one before it, \
@@ -506,20 +588,83 @@ pub fn plan_legs(robot: &Robot, spec: &PointToPointSpec) -> Result<PointToPointP
                 total_s,
             ) {
                 Some(pair) => inserted = Some((pair, PointOrigin::Intermediate)),
-                None => problems.push(format!(
-                    "target {} (`{path}`) cannot be reached from point {}, and no intermediate point was found on the search grid; \
-                     move the target, give other `trajectory.search` heights, or lower its `min_tension_n`",
+                None => chain_needed = Some(Arrival::Leg(None)),
+            }
+        }
+        let mut new_legs: Vec<(Leg, Frequency, PointOrigin)> = Vec::new();
+        if let Some(arrival) = chain_needed {
+            if total_s.is_some() {
+                problems.push(format!(
+                    "target {} (`{path}`) cannot be reached from point {} directly or through one inserted point, \
+                     and a chain of swings does not keep its `duration_s`/`omega_rad_s` (every swing is a natural leg); \
+                     remove the timing to let cspr swing into it, or move the target",
                     k + 1,
                     k
-                )),
+                ));
+            } else {
+                match search_chain(
+                    robot,
+                    &from,
+                    &accel,
+                    &target.pose,
+                    arrival,
+                    &spec.search,
+                    &spec.swings,
+                    margin,
+                ) {
+                    Ok(chain) => {
+                        let first_swing = swing_count + 1;
+                        for (i, leg) in chain.swings.iter().enumerate() {
+                            new_legs.push((
+                                *leg,
+                                Frequency::Natural,
+                                PointOrigin::Swing(first_swing + i),
+                            ));
+                        }
+                        swing_count += chain.swings.len();
+                        match arrival {
+                            Arrival::Leg(_) => {
+                                new_legs.push((chain.arrival[0], frequency, PointOrigin::Target(k)))
+                            }
+                            Arrival::Rest => {
+                                let (a, b) = (chain.arrival[0], chain.arrival[1]);
+                                let searched = natural_omega_opt(
+                                    robot,
+                                    b.start.position_m.z,
+                                    b.end.position_m.z,
+                                )
+                                .is_none_or(|w| (w - b.omega_rps).abs() > 1e-12);
+                                new_legs.push((a, Frequency::Natural, PointOrigin::Rest));
+                                new_legs.push((
+                                    b,
+                                    if searched {
+                                        Frequency::Searched
+                                    } else {
+                                        Frequency::Natural
+                                    },
+                                    PointOrigin::Target(k),
+                                ));
+                            }
+                        }
+                        swings.push(SwingRecord {
+                            target: k + 1,
+                            swings: chain.swings.len(),
+                            first_swing,
+                            legs_screened: chain.legs_screened,
+                            min_tension_n: chain.min_tension_n,
+                            duration_s: chain.duration_s(),
+                            ends_at_rest: arrival == Arrival::Rest,
+                        });
+                    }
+                    Err(fail) => problems.push(format!(
+                        "{} (from point {k}, `{path}`)",
+                        fail.message(k + 1, spec.swings.max_swings)
+                    )),
+                }
             }
         }
         match inserted {
             Some((pair, origin)) => {
-                points.push(PlannedPoint {
-                    pose: pair.first.end,
-                    origin,
-                });
                 let (first_freq, second_freq) = if total_s.is_some() {
                     (Frequency::Fitted, Frequency::Fitted)
                 } else if origin == PointOrigin::Rest
@@ -535,36 +680,32 @@ pub fn plan_legs(robot: &Robot, spec: &PointToPointSpec) -> Result<PointToPointP
                 } else {
                     (Frequency::Natural, Frequency::Natural)
                 };
-                legs.push(PlannedLeg {
-                    leg: pair.first,
-                    frequency: first_freq,
-                    min_tension_n: margin,
-                });
-                legs.push(PlannedLeg {
-                    leg: pair.second,
-                    frequency: second_freq,
-                    min_tension_n: margin,
-                });
-                accel = pair.second.end_accel_mps2();
+                new_legs.push((pair.first, first_freq, origin));
+                new_legs.push((pair.second, second_freq, PointOrigin::Target(k)));
             }
-            None => {
-                legs.push(PlannedLeg {
-                    leg: direct,
-                    frequency,
-                    min_tension_n: margin,
-                });
-                accel = direct.end_accel_mps2();
+            None if new_legs.is_empty() => {
+                new_legs.push((direct, frequency, PointOrigin::Target(k)));
             }
+            None => {}
         }
-        points.push(PlannedPoint {
-            pose: target.pose,
-            origin: PointOrigin::Target(k),
-        });
+        for (leg, frequency, origin) in new_legs {
+            points.push(PlannedPoint {
+                pose: leg.end,
+                origin,
+            });
+            legs.push(PlannedLeg {
+                leg,
+                frequency,
+                min_tension_n: margin,
+            });
+            accel = leg.end_accel_mps2();
+        }
     }
     Ok(PointToPointPlan {
         points,
         legs,
         problems,
+        swings,
     })
 }
 
@@ -581,11 +722,15 @@ pub fn plan(spec: &Spec, p: &PointToPointSpec, spec_file: &str) -> Result<Planne
         .map(|(i, (pt, t))| Marker {
             kind: match pt.origin {
                 PointOrigin::Target(_) => MarkerKind::Target,
+                PointOrigin::Swing(_) => MarkerKind::Swing,
                 _ => MarkerKind::Intermediate,
             },
             position_m: pt.pose.position_m,
             t_s: Some(t),
-            label: format!("P{}", i + 1),
+            label: match pt.origin {
+                PointOrigin::Swing(n) => format!("P{} S{n}", i + 1),
+                _ => format!("P{}", i + 1),
+            },
         })
         .collect();
     let Verified {
@@ -683,6 +828,19 @@ pub fn plan(spec: &Spec, p: &PointToPointSpec, spec_file: &str) -> Result<Planne
             .collect::<Vec<_>>(),
         "ends_at_rest": ends_at_rest,
         "final_accel_mps2": doc.segments.last().map(|s| s.end_accel_mps2),
+        "swing_choice": p.swings.choice.name(),
+        "max_swings": p.swings.max_swings,
+        "swings": planned.swings.iter().map(|c| json!({
+            "target": c.target,
+            "swing_points": c.swings,
+            "points": planned.points.iter().enumerate()
+                .filter(|(_, pt)| matches!(pt.origin, PointOrigin::Swing(n) if n >= c.first_swing && n < c.first_swing + c.swings))
+                .map(|(i, _)| i + 1).collect::<Vec<_>>(),
+            "duration_s": c.duration_s,
+            "screened_min_tension_n": c.min_tension_n,
+            "legs_screened": c.legs_screened,
+            "ends_with_rest_point": c.ends_at_rest,
+        })).collect::<Vec<_>>(),
     });
     if let Some(list) = report["problems"].as_array_mut() {
         list.extend(problems.iter().map(|p| json!(p)));
@@ -741,6 +899,27 @@ fn summary(
             leg.frequency.name(),
             leg.leg.duration_s(),
             check.min_tension.value_n
+        );
+    }
+    for c in &planned.swings {
+        let _ = writeln!(
+            s,
+            "  swings    target {}: {} swing point(s) {} before it ({}{:.3} s, screened min tension {:.4} N, {} legs screened)",
+            c.target,
+            c.swings,
+            if c.swings == 1 {
+                format!("S{}", c.first_swing)
+            } else {
+                format!("S{}–S{}", c.first_swing, c.first_swing + c.swings - 1)
+            },
+            if c.ends_at_rest {
+                "then the rest point, "
+            } else {
+                ""
+            },
+            c.duration_s,
+            c.min_tension_n,
+            c.legs_screened
         );
     }
     for p in problems {

@@ -145,7 +145,11 @@ pub fn summary(
     let _ = writeln!(
         s,
         "trajectory  periodic, ω = {:.4} rad/s ({freq}), {} cycles, {:.3} s",
-        omega_rps, cycles, v.duration_s
+        omega_rps,
+        // Whole counts as given; a pendulum's `cycles` of the slower motion
+        // become fractional translation periods (printed to 1e-6).
+        (cycles * 1e6).round() / 1e6,
+        v.duration_s
     );
     if let Some(k) = springs {
         let ks: Vec<String> = k.stiffness_npm[..k.n]

@@ -322,7 +322,7 @@ fn plan_periodic(spec: &Spec, p: &PeriodicSpec, spec_file: &str) -> Result<Plann
     if let Some(r) = &item.rotation_report {
         report["rotation"] = r.clone();
     }
-    let summary = report::summary(
+    let mut summary = report::summary(
         spec,
         traj.omega_rps,
         traj.cycles,
@@ -330,5 +330,20 @@ fn plan_periodic(spec: &Spec, p: &PeriodicSpec, spec_file: &str) -> Result<Plann
         guarantee,
         &v,
     );
+    if let Some(r) = &item.rotation_report
+        && let Some(count) = r["cycles_count"].as_str()
+    {
+        let end = item.trajectory.motion(item.trajectory.duration_s());
+        let _ = std::fmt::Write::write_fmt(
+            &mut summary,
+            format_args!(
+                "rotation    `cycles` {} counts {count} (the slower motion): {:.3} translation periods; ends at θ = {:.4} rad, θ̇ = {:.4} rad/s\n",
+                r["cycles"],
+                traj.cycles,
+                cspr_core::trajectory::pendulum::planar_angle(&end.pose),
+                end.angular_velocity_rps.z
+            ),
+        );
+    }
     Ok(Planned::new(plan, report, summary, outputs))
 }

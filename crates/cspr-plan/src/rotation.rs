@@ -52,7 +52,7 @@ pub fn resolve_item(
     p: &PeriodicSpec,
     path: &str,
 ) -> Result<ResolvedPeriodic, SpecError> {
-    let (translation, springs) = resolve_periodic(spec, p, path)?;
+    let (mut translation, springs) = resolve_periodic(spec, p, path)?;
     let mut guarantee = periodic_guarantee(&spec.robot, p, springs.as_ref());
     let mut doc = PeriodicDoc::from_periodic(
         &translation,
@@ -101,6 +101,19 @@ pub fn resolve_item(
                         ),
                     ));
                 }
+                // `cycles` counts whole periods of the slower motion, so a
+                // coupled plan ends where it began on that motion (issue 11:
+                // counted in translation periods, a pure rotation ended
+                // mid-swing). A pure rotation (no translation amplitude)
+                // counts rotation periods; the faster motion of a coupled
+                // pair with other periods ends where it is then (reported).
+                let t_rot = std::f64::consts::TAU / model.rotation_frequency(theta0);
+                let moving = translation.cos_m.norm() > 0.0 || translation.sin_m.norm() > 0.0;
+                let counts_rotation = !moving || t_rot > period;
+                let counted_s = if counts_rotation { t_rot } else { period };
+                translation.cycles = p.cycles * counted_s / period;
+                doc.cycles = translation.cycles;
+                doc.duration_s = translation.duration_s();
                 let traj = PlanarPendulum {
                     translation,
                     theta_center_rad: theta_c,
@@ -110,7 +123,7 @@ pub fn resolve_item(
                 };
                 let omega_r = model.rotation_frequency(theta0);
                 let ratio = (omega_r / w).powi(2);
-                let t_rot = traj.rotation_period_s();
+                debug_assert!((traj.rotation_period_s() - t_rot).abs() <= 1e-9 * t_rot);
                 let start_name = match start {
                     PendulumStart::Zero => "zero",
                     PendulumStart::Amplitude => "amplitude",
@@ -131,6 +144,8 @@ pub fn resolve_item(
                     "omega_r_rad_s": omega_r,
                     "frequency_ratio": ratio,
                     "rotation_period_s": t_rot,
+                    "cycles": p.cycles,
+                    "cycles_count": if counts_rotation { "rotation periods" } else { "translation periods" },
                     "A_nm": model.a_nm,
                     "B_nm": model.b_nm,
                     "start": start_name,
@@ -249,6 +264,48 @@ mod tests {
         assert!(matches!(doc.rotation, Some(RotationDoc::Pendulum { .. })));
         let m = back.trajectory.build().motion(0.3);
         assert!(m.angular_velocity_rps.z.abs() > 0.1);
+    }
+
+    /// `cycles` of a pendulum rotation counts whole periods of the slower
+    /// motion (issue 11): the pure rotation of the shipped example (no
+    /// translation) ends where it began — at θ_c with its starting θ̇ —
+    /// not mid-swing after 2 translation periods; a coupled motion counts
+    /// the slower of the two, and plan.json rebuilds the same duration.
+    #[test]
+    fn pendulum_cycles_count_whole_periods_of_the_slower_motion() {
+        let path = format!(
+            "{}/../../examples/planar-pure-rotation.json",
+            env!("CARGO_MANIFEST_DIR")
+        );
+        let v: Value = serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap();
+        let p = plan(&v).unwrap();
+        let r = &p.report["rotation"];
+        assert_eq!(r["cycles_count"], "rotation periods");
+        let t_rot = r["rotation_period_s"].as_f64().unwrap();
+        let traj = p.plan.trajectory.build();
+        assert!((traj.duration_s() - 2.0 * t_rot).abs() < 1e-9 * t_rot);
+        let (a, b) = (traj.motion(0.0), traj.motion(traj.duration_s()));
+        assert!(a.pose.orientation.angle_to(&b.pose.orientation) < 1e-9);
+        assert!((a.angular_velocity_rps.z - b.angular_velocity_rps.z).abs() < 1e-9);
+        assert!(
+            b.angular_velocity_rps.z.abs() > 0.1,
+            "a pendulum at full speed through θ_c"
+        );
+        assert!(
+            p.summary.contains("counts rotation periods"),
+            "{}",
+            p.summary
+        );
+        // A coupled line and rotation with other periods: the slower counts.
+        let p = plan(&planar(json!({"amplitude_rad": 1.5}))).unwrap();
+        let r = &p.report["rotation"];
+        let t_rot = r["rotation_period_s"].as_f64().unwrap();
+        let TrajectoryDoc::Periodic(doc) = &p.plan.trajectory else {
+            panic!("periodic")
+        };
+        let slower = t_rot.max(doc.period_s);
+        assert!((p.plan.trajectory.build().duration_s() - slower).abs() < 1e-9 * slower);
+        assert!((doc.duration_s - slower).abs() < 1e-9 * slower);
     }
 
     #[test]

@@ -86,6 +86,10 @@ pub(crate) fn intermediate_points(_: &mut SchemaGenerator) -> Schema {
     json_schema!({"type": "string", "enum": ["auto", "none"]})
 }
 
+pub(crate) fn swing_choice(_: &mut SchemaGenerator) -> Schema {
+    json_schema!({"type": "string", "enum": ["margin", "time"]})
+}
+
 pub(crate) fn path_curve(_: &mut SchemaGenerator) -> Schema {
     json_schema!({"type": "string", "enum": ["spline", "blend"]})
 }

@@ -3,6 +3,7 @@
 //! every error naming its JSON path and the fix.
 
 use crate::limits::{self, Range};
+use crate::swing::{SwingChoice, SwingSearch};
 use cspr_core::blend::Blend;
 use cspr_core::geometric_path::{Curve, GeometricPath, PathError};
 use cspr_core::robot::{Cable, MAX_CABLES, PlatformKind, Pulley, Robot, RobotError};
@@ -483,6 +484,15 @@ pub(crate) struct RawPointToPoint {
     #[serde(default)]
     #[schemars(schema_with = "crate::schema::intermediate_points")]
     intermediate_points: Option<String>,
+    /// With `"intermediate_points": "auto"`: most swing points inserted before one target
+    /// when neither the direct leg nor one inserted point reaches it (default 6, 1 to 20).
+    #[serde(default)]
+    #[schemars(range(min = 1, max = 20))]
+    max_swings: Option<usize>,
+    /// How a chain of swings is chosen: `"margin"` (largest minimum tension, default) or `"time"` (shortest).
+    #[serde(default)]
+    #[schemars(schema_with = "crate::schema::swing_choice")]
+    swing_choice: Option<String>,
     /// The candidate grid for inserted points.
     #[serde(default)]
     search: Option<RawPointSearch>,
@@ -662,6 +672,8 @@ pub struct PointToPointSpec {
     /// Insert intermediate points where a target cannot be reached directly.
     pub auto_intermediate: bool,
     pub search: PointSearch,
+    /// Chains of swing points where one inserted point is not enough.
+    pub swings: SwingSearch,
 }
 
 /// A periodic translation at constant orientation.
@@ -1804,11 +1816,47 @@ fn point_to_point(
             );
         }
     };
+    let mut swings = SwingSearch::default();
+    if let Some(n) = raw.max_swings {
+        if !limits::SWINGS.contains(&n) {
+            return err(
+                join(p, "max_swings"),
+                format!(
+                    "{n} swings is outside {}..={}; give a count in that range",
+                    limits::SWINGS.start(),
+                    limits::SWINGS.end()
+                ),
+            );
+        }
+        swings.max_swings = n;
+    }
+    swings.choice = match raw.swing_choice.as_deref() {
+        None | Some("margin") => SwingChoice::Margin,
+        Some("time") => SwingChoice::Time,
+        Some(other) => {
+            return err(
+                join(p, "swing_choice"),
+                format!("unknown value `{other}`; use \"margin\" or \"time\""),
+            );
+        }
+    };
+    if !auto_intermediate && (raw.max_swings.is_some() || raw.swing_choice.is_some()) {
+        let field = if raw.max_swings.is_some() {
+            "max_swings"
+        } else {
+            "swing_choice"
+        };
+        return err(
+            join(p, field),
+            "swings are inserted only with `\"intermediate_points\": \"auto\"`; set it, or remove this field",
+        );
+    }
     Ok(PointToPointSpec {
         targets,
         return_to_rest: raw.return_to_rest,
         auto_intermediate,
         search: search(raw.search.as_ref(), &join(p, "search"))?,
+        swings,
     })
 }
 // ------------------------------------------------- path (TOPP-RA) family

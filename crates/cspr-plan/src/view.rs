@@ -23,6 +23,9 @@ pub enum MarkerKind {
     Target,
     /// An intermediate point inserted because a target was not attainable.
     Intermediate,
+    /// A swing point of a chain that pumps the platform out to a target no
+    /// single inserted point reaches (`crate::swing`).
+    Swing,
     /// Where a transition leaves its source trajectory.
     TransitionStart,
     /// Where a transition arrives on its goal trajectory.
@@ -35,6 +38,7 @@ impl MarkerKind {
         match self {
             MarkerKind::Target => "target",
             MarkerKind::Intermediate => "inserted point",
+            MarkerKind::Swing => "swing point",
             MarkerKind::TransitionStart => "transition start",
             MarkerKind::TransitionArrival => "transition arrival",
         }
@@ -45,6 +49,7 @@ impl MarkerKind {
         match self {
             MarkerKind::Target => (214, 39, 40),
             MarkerKind::Intermediate => (255, 127, 14),
+            MarkerKind::Swing => (44, 160, 44),
             MarkerKind::TransitionStart => (148, 103, 189),
             MarkerKind::TransitionArrival => (23, 190, 207),
         }

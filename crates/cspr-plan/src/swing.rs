@@ -1,0 +1,556 @@
+//! Multi-swing reach (issue 11; the open problem of thesis Sec. 8: "the
+//! sequence of points needed to reach a target that cannot be reached even
+//! when an intermediate point is used … it might need to oscillate back
+//! and forth several times").
+//!
+//! When neither the direct leg nor one inserted point (Sec. 5.5.1, 6.4.2)
+//! reaches a target, cspr searches **chains of swing points**: legs of the
+//! same basis motions as every other leg (Eqs. 5.25/5.29, 6.25/6.29, each at
+//! the natural frequency of its mid-height, Eq. 5.30/6.30), each carrying
+//! its end acceleration into the next (Eq. 5.26). With every leg at one
+//! frequency `ω` from `c₁`, the recursion telescopes to
+//! `c̈_i(0) = ω²(c₁ − c_i)`, and the attainable region of the next point is
+//! the triangle of Eq. 5.36–5.37 centred at `−c_i + 2c₁/3`: a point far out
+//! on one side makes points far out on the other side reachable. A chain
+//! that alternates sides with growing amplitude pumps energy into the
+//! swing, the way one pumps a playground swing.
+//!
+//! The search is a beam search over the swing count `k = 1, 2, …,
+//! max_swings`:
+//! - the states are the platform at rest at a swing point, carrying its
+//!   acceleration `c̈`; depth 0 is the leg's start;
+//! - each state is extended by every candidate point of a grid (the spec's
+//!   `trajectory.search` grid over a window wide enough for the target:
+//!   the anchors' centroid ± max(1.2 × the anchors' radius, 1.25 × the
+//!   farthest of the leg's ends)), at the heights around the two ends'
+//!   mid-height; a leg is kept when it passes the screen
+//!   ([`cspr_core::feasibility::screen`], coarse pass first) with the
+//!   target's margin;
+//! - at each depth every new state tries to finish: the leg to the target
+//!   (or, for the last target of a plan that returns to rest, a rest point
+//!   and the leg to the target, Eq. 5.27); the finished chains of the first
+//!   depth that has any are the candidates, and `swing_choice` picks one:
+//!   `margin` (default) the largest minimum tension over the chain,
+//!   `time` the shortest chain (then the largest margin);
+//! - otherwise the [`BEAM`] states closest to swinging through the target
+//!   continue: a state at rest at `c` with acceleration `c̈`, left to the
+//!   springs of the next leg's natural frequency `ω`, oscillates about
+//!   `o = c + c̈/ω²` with amplitude `A = |c − o|`; the key is
+//!   `|A − |t − o|| + d(t, line(o, c))` for the target `t` (the amplitude
+//!   the target needs, and the swing's line through it), at most one state
+//!   per candidate point.
+//!
+//! Bounded: at most [`crate::limits::MAX_SWING_LEGS`] legs are screened
+//! for one target; reaching that, or `max_swings` without a finished chain,
+//! is reported with the closest any chain came to the target.
+//!
+//! What is guaranteed: every leg of a chosen chain is verified with the
+//! whole plan (dense sampling, refined minima, real inverse dynamics).
+//! What is not: that no chain with fewer swings exists off the grid, or
+//! that the chosen chain is the best of all chains (the beam keeps the
+//! [`BEAM`] most promising states per depth).
+
+use crate::point_to_point::{
+    PairScore, candidate_window_grid, natural_omega_opt, screen_opts, search_rest_point,
+};
+use crate::spec::PointSearch;
+use cspr_core::feasibility::{Screen, VerifyOptions, screen, screen_every};
+use cspr_core::trajectory::Leg;
+use cspr_core::{Pose, Robot};
+use nalgebra::Vector3;
+use rayon::prelude::*;
+
+/// States kept per depth of the search.
+pub const BEAM: usize = 12;
+/// New states per depth that try to finish with a rest point (the rest
+/// point search screens about a hundred pairs per state).
+const REST_TRIES: usize = 48;
+/// Coarse screening stride (every 8th sample first).
+const COARSE_STRIDE: usize = 8;
+
+/// How the chain is chosen among those that reach the target with the
+/// fewest swings (`trajectory.swing_choice`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum SwingChoice {
+    /// The largest minimum tension over the chain's legs.
+    #[default]
+    Margin,
+    /// The shortest chain (ties: the largest margin).
+    Time,
+}
+
+impl SwingChoice {
+    pub fn name(self) -> &'static str {
+        match self {
+            SwingChoice::Margin => "margin",
+            SwingChoice::Time => "time",
+        }
+    }
+}
+
+/// The multi-swing settings of a point-to-point spec.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SwingSearch {
+    /// Most swing points inserted before one target (`trajectory.max_swings`).
+    pub max_swings: usize,
+    pub choice: SwingChoice,
+}
+
+impl Default for SwingSearch {
+    fn default() -> Self {
+        SwingSearch {
+            max_swings: 6,
+            choice: SwingChoice::Margin,
+        }
+    }
+}
+
+/// How a chain ends at the target.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Arrival {
+    /// One leg into the target at this frequency (natural when `None`).
+    Leg(Option<f64>),
+    /// A rest point (Eq. 5.27) and the leg into the target: the plan ends
+    /// at rest.
+    Rest,
+}
+
+/// A chain of swings that reaches the target, screened.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Chain {
+    /// The legs into each swing point, in order.
+    pub swings: Vec<Leg>,
+    /// The legs after the last swing: one into the target, or for
+    /// [`Arrival::Rest`] the leg into the rest point and the one into the
+    /// target.
+    pub arrival: Vec<Leg>,
+    /// Smallest and largest screened tension over every leg [N].
+    pub min_tension_n: f64,
+    pub max_tension_n: f64,
+    /// Legs screened by the search.
+    pub legs_screened: usize,
+}
+
+impl Chain {
+    pub fn duration_s(&self) -> f64 {
+        self.swings
+            .iter()
+            .chain(&self.arrival)
+            .map(Leg::duration_s)
+            .sum()
+    }
+}
+
+/// Why no chain was found.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SwingFailure {
+    /// Swing points tried (the depth reached).
+    pub swings: usize,
+    pub legs_screened: usize,
+    /// True when [`crate::limits::MAX_SWING_LEGS`] stopped the search.
+    pub budget_reached: bool,
+    /// The swing point closest to the target any chain reached, and its
+    /// distance [m] (`None`: not even one swing leg was feasible).
+    pub closest: Option<(Vector3<f64>, f64)>,
+}
+
+impl SwingFailure {
+    /// The problem as the plan lists it.
+    pub fn message(&self, target: usize, max_swings: usize) -> String {
+        let why = if self.budget_reached {
+            format!(
+                "the search budget of {} screened legs ran out after {} swing point(s)",
+                crate::limits::MAX_SWING_LEGS,
+                self.swings
+            )
+        } else {
+            format!(
+                "no chain of up to {max_swings} swing point(s) reaches it ({} legs screened)",
+                self.legs_screened
+            )
+        };
+        let best = match self.closest {
+            Some((p, d)) => format!(
+                "; the closest a chain came is [{:.3}, {:.3}, {:.3}] m, {d:.3} m from the target",
+                p.x, p.y, p.z
+            ),
+            None => "; no swing leg from the point before it is feasible".into(),
+        };
+        format!(
+            "target {target} cannot be reached even by swinging: {why}{best}; \
+             move the target closer, raise `trajectory.max_swings`, widen `trajectory.search`, or lower its `min_tension_n`"
+        )
+    }
+}
+
+/// A state of the search: at rest at the end of `legs`.
+#[derive(Debug, Clone)]
+struct State {
+    legs: Vec<Leg>,
+    pose: Pose,
+    accel: Vector3<f64>,
+    min_n: f64,
+    max_n: f64,
+}
+
+impl State {
+    fn extend(&self, leg: Leg, s: &Screen) -> State {
+        let mut legs = self.legs.clone();
+        legs.push(leg);
+        State {
+            legs,
+            pose: leg.end,
+            accel: leg.end_accel_mps2(),
+            min_n: self.min_n.min(s.min_tension_n),
+            max_n: self.max_n.max(s.max_tension_n),
+        }
+    }
+}
+
+/// The leg from `state` to `to` at `omega` (natural when `None`), screened
+/// coarse then fully; `None` unless it passes.
+fn screened_leg(
+    robot: &Robot,
+    state: &State,
+    to: &Pose,
+    omega: Option<f64>,
+    opts: &VerifyOptions,
+) -> Option<(Leg, Screen)> {
+    let w = match omega {
+        Some(w) => w,
+        None => natural_omega_opt(robot, state.pose.position_m.z, to.position_m.z)?,
+    };
+    let leg = Leg::new(state.pose, *to, w, state.accel);
+    if !screen_every(robot, &leg, opts, COARSE_STRIDE).feasible {
+        return None;
+    }
+    let s = screen(robot, &leg, opts);
+    s.feasible.then_some((leg, s))
+}
+
+/// How far `state`'s swing is from one that passes through the target.
+/// A state at rest at `c` with acceleration `c̈`, left to the springs of the
+/// next leg's natural frequency `ω`, oscillates about `o = c + c̈/ω²` with
+/// amplitude `A = |c − o|` along the line through `o` and `c` (with every
+/// leg at one `ω` from the start `c₁`, `o = c₁`: Eq. 5.26 telescoped). The
+/// key is `|A − |t − o|| + d(t, line)` for the target `t` (horizontally):
+/// zero when the free swing passes through the target. It grows the
+/// amplitude towards a far target and shrinks it towards a rest at the
+/// centre.
+fn swing_key(robot: &Robot, state: &State, to: &Pose) -> f64 {
+    let c = state.pose.position_m;
+    let Some(w) = natural_omega_opt(robot, c.z, to.position_m.z) else {
+        return f64::INFINITY;
+    };
+    let o = (c + state.accel / (w * w)).xy();
+    let (c, t) = (c.xy(), to.position_m.xy());
+    let (arm, want) = (c - o, t - o);
+    let amplitude = arm.norm();
+    let off_line = if amplitude > 1e-9 {
+        (arm.x * want.y - arm.y * want.x).abs() / amplitude
+    } else {
+        want.norm()
+    };
+    (amplitude - want.norm()).abs() + off_line
+}
+
+/// Search a chain of swing points from `from` (carrying `accel`) to `to`.
+/// `heights` are the swing points' heights (in order of preference).
+#[allow(clippy::too_many_arguments)]
+pub fn search_chain(
+    robot: &Robot,
+    from: &Pose,
+    accel: &Vector3<f64>,
+    to: &Pose,
+    arrival: Arrival,
+    grid: &PointSearch,
+    settings: &SwingSearch,
+    min_tension_n: f64,
+) -> Result<Chain, SwingFailure> {
+    let opts = screen_opts(grid, min_tension_n);
+    let budget = crate::limits::MAX_SWING_LEGS;
+    let cands = candidate_window_grid(robot, grid, from, to);
+    let mut screened = 0usize;
+    let mut closest: Option<(Vector3<f64>, f64)> = None;
+    let mut beam = vec![State {
+        legs: vec![],
+        pose: *from,
+        accel: *accel,
+        min_n: f64::INFINITY,
+        max_n: f64::NEG_INFINITY,
+    }];
+    for depth in 1..=settings.max_swings {
+        let work = beam.len() * cands.len();
+        if screened + work > budget {
+            return Err(SwingFailure {
+                swings: depth - 1,
+                legs_screened: screened,
+                budget_reached: true,
+                closest,
+            });
+        }
+        screened += work;
+        // Every feasible extension of every state, with its candidate index.
+        let mut next: Vec<(usize, State)> = beam
+            .par_iter()
+            .flat_map_iter(|s| cands.iter().enumerate().map(move |(i, c)| (i, s, c)))
+            .filter_map(|(i, s, c)| {
+                if (c.position_m - s.pose.position_m).norm() < 1e-9 {
+                    return None;
+                }
+                let (leg, sc) = screened_leg(robot, s, c, None, &opts)?;
+                Some((i, s.extend(leg, &sc)))
+            })
+            .collect();
+        if next.is_empty() {
+            return Err(SwingFailure {
+                swings: depth,
+                legs_screened: screened,
+                budget_reached: false,
+                closest,
+            });
+        }
+        for (_, s) in &next {
+            let d = (s.pose.position_m - to.position_m).norm();
+            if closest.is_none_or(|(_, b)| d < b) {
+                closest = Some((s.pose.position_m, d));
+            }
+        }
+        let key = |s: &State| swing_key(robot, s, to);
+        next.sort_by(|a, b| key(&a.1).total_cmp(&key(&b.1)).then(a.0.cmp(&b.0)));
+        // Finish: the arrival from every new state (rest points: the most
+        // promising ones).
+        let tries = match arrival {
+            Arrival::Leg(_) => next.len(),
+            Arrival::Rest => next.len().min(REST_TRIES),
+        };
+        screened += match arrival {
+            Arrival::Leg(_) => tries,
+            // A rest-point search screens about 15 heights × 7 frequency
+            // ratios × tilts pairs; counted as two legs each.
+            Arrival::Rest => tries * 2 * 105,
+        };
+        let finished: Vec<Chain> = next[..tries]
+            .par_iter()
+            .filter_map(|(_, s)| finish(robot, s, to, arrival, grid, &opts, min_tension_n))
+            .collect();
+        if let Some(best) = choose(finished, settings.choice) {
+            return Ok(Chain {
+                legs_screened: screened,
+                ..best
+            });
+        }
+        // Continue from the most promising states, one per candidate point.
+        let mut seen = std::collections::HashSet::new();
+        beam = next
+            .into_iter()
+            .filter(|(i, _)| seen.insert(*i))
+            .map(|(_, s)| s)
+            .take(BEAM)
+            .collect();
+    }
+    Err(SwingFailure {
+        swings: settings.max_swings,
+        legs_screened: screened,
+        budget_reached: false,
+        closest,
+    })
+}
+
+/// The chain from `state` into `to`, if its arrival passes.
+fn finish(
+    robot: &Robot,
+    state: &State,
+    to: &Pose,
+    arrival: Arrival,
+    grid: &PointSearch,
+    opts: &VerifyOptions,
+    min_tension_n: f64,
+) -> Option<Chain> {
+    let (legs, lo, hi) = match arrival {
+        Arrival::Leg(w) => {
+            let (leg, s) = screened_leg(robot, state, to, w, opts)?;
+            (vec![leg], s.min_tension_n, s.max_tension_n)
+        }
+        Arrival::Rest => {
+            let PairScore {
+                first,
+                second,
+                ratio,
+                min_tension_n: lo,
+            } = search_rest_point(
+                robot,
+                &state.pose,
+                &state.accel,
+                to,
+                grid,
+                min_tension_n,
+                None,
+            )?;
+            (vec![first, second], lo, ratio * lo)
+        }
+    };
+    Some(Chain {
+        swings: state.legs.clone(),
+        arrival: legs,
+        min_tension_n: state.min_n.min(lo),
+        max_tension_n: state.max_n.max(hi),
+        legs_screened: 0,
+    })
+}
+
+/// The chain `choice` prefers (ties: the first).
+fn choose(chains: Vec<Chain>, choice: SwingChoice) -> Option<Chain> {
+    chains.into_iter().reduce(|best, c| {
+        let better = match choice {
+            SwingChoice::Margin => c.min_tension_n > best.min_tension_n,
+            SwingChoice::Time => {
+                let (a, b) = (c.duration_s(), best.duration_s());
+                a < b - 1e-12 || ((a - b).abs() <= 1e-12 && c.min_tension_n > best.min_tension_n)
+            }
+        };
+        if better { c } else { best }
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::point_to_point::{PointOrigin, plan, plan_legs};
+    use crate::spec::{Spec, TrajectorySpec, parse_json, validate};
+    use cspr_core::region::{Polygon, intermediate_region};
+    use cspr_core::trajectory::point_to_point::natural_frequency_rps;
+
+    fn example(name: &str) -> Spec {
+        let path = format!("{}/../../examples/{name}", env!("CARGO_MANIFEST_DIR"));
+        validate(&parse_json(&std::fs::read_to_string(path).unwrap()).unwrap()).unwrap()
+    }
+
+    fn p2p(spec: &Spec) -> &crate::spec::PointToPointSpec {
+        match &spec.trajectory {
+            TrajectorySpec::PointToPoint(p) => p,
+            _ => panic!("not a point-to-point spec"),
+        }
+    }
+
+    /// The shipped swing example: no single inserted point reaches its far
+    /// target (the exact polygons of Sec. 5.5.1, both legs feasible, over a
+    /// 10 m × 10 m window at every height from −1.8 m to −0.7 m, are
+    /// empty), and a chain of at least two swings does, alternating sides
+    /// of the centre with growing amplitude, every leg verified.
+    #[test]
+    fn one_inserted_point_fails_and_a_chain_of_swings_reaches_the_target() {
+        let spec = example("3dof-swing-reach.json");
+        let robot = &spec.robot;
+        let p = p2p(&spec);
+        let (from, to) = (p.targets[0].pose, p.targets[1].pose);
+        let w_direct = natural_frequency_rps(robot, -1.2).unwrap();
+        let direct = Leg::new(from, to, w_direct, Vector3::zeros());
+        let opts = screen_opts(&p.search, 0.0);
+        assert!(
+            !screen(robot, &direct, &opts).feasible,
+            "the direct leg fails"
+        );
+        let window = Polygon::rectangle([-5.0, 5.0], [-5.0, 5.0]);
+        for i in 0..=22 {
+            let z = -1.8 + 0.05 * i as f64;
+            let w_in = natural_frequency_rps(robot, 0.5 * (from.position_m.z + z)).unwrap();
+            let w_out = natural_frequency_rps(robot, 0.5 * (z + to.position_m.z)).unwrap();
+            let region = intermediate_region(
+                robot,
+                &from,
+                &Vector3::zeros(),
+                z,
+                w_in,
+                &to,
+                w_out,
+                true,
+                &window,
+                200.0,
+            )
+            .unwrap();
+            assert!(
+                region.is_empty(),
+                "one point at z = {z} reaches the target: {:?}",
+                region.vertices
+            );
+        }
+        let planned = plan(&spec, p, "3dof-swing-reach.json").unwrap();
+        assert_eq!(planned.plan.verification.verified, true);
+        let legs = plan_legs(robot, p).unwrap();
+        assert!(legs.problems.is_empty(), "{:?}", legs.problems);
+        let out = legs.swings[0];
+        assert_eq!(out.target, 2);
+        assert!(out.swings >= 2, "{out:?}");
+        // The swing points before the target alternate sides of the centre
+        // along the target's direction, each farther out than the last.
+        let d = to.position_m.xy().normalize();
+        let along: Vec<f64> = legs
+            .points
+            .iter()
+            .take_while(|pt| pt.origin != PointOrigin::Target(1))
+            .filter(|pt| matches!(pt.origin, PointOrigin::Swing(_)))
+            .map(|pt| pt.pose.position_m.xy().dot(&d))
+            .chain([to.position_m.xy().dot(&d)])
+            .collect();
+        assert_eq!(along.len(), out.swings + 1);
+        for w in along.windows(2) {
+            assert!(w[0] * w[1] < 0.0, "sides alternate: {along:?}");
+            assert!(w[0].abs() < w[1].abs(), "amplitude grows: {along:?}");
+        }
+        // The plan returns to rest through swings as well (energy taken out).
+        assert!(legs.trajectory().end_accel_mps2().norm() < 1e-9);
+    }
+
+    /// A target beyond reach is reported with the closest a chain came, and
+    /// the plan is infeasible, not silently shortened.
+    #[test]
+    fn a_target_beyond_reach_reports_the_best_reach() {
+        let mut spec = example("3dof-swing-reach.json");
+        let TrajectorySpec::PointToPoint(p) = &mut spec.trajectory else {
+            unreachable!()
+        };
+        p.targets[1].pose.position_m = Vector3::new(-2.6, 3.1, -1.2);
+        p.swings.max_swings = 2;
+        let legs = plan_legs(&spec.robot, p).unwrap();
+        let msg = legs
+            .problems
+            .iter()
+            .find(|m| m.contains("target 2"))
+            .unwrap_or_else(|| panic!("{:?}", legs.problems));
+        assert!(msg.contains("cannot be reached even by swinging"), "{msg}");
+        assert!(msg.contains("up to 2 swing point(s)"), "{msg}");
+        assert!(msg.contains("the closest a chain came is"), "{msg}");
+        assert!(msg.contains("max_swings"), "{msg}");
+    }
+
+    /// `time` picks a chain no longer than `margin`'s, `margin` one with a
+    /// margin no smaller than `time`'s.
+    #[test]
+    fn the_choice_orders_the_finished_chains() {
+        let spec = example("3dof-swing-reach.json");
+        let p = p2p(&spec);
+        let (from, to) = (p.targets[0].pose, p.targets[1].pose);
+        let run = |choice| {
+            search_chain(
+                &spec.robot,
+                &from,
+                &Vector3::zeros(),
+                &to,
+                Arrival::Leg(None),
+                &p.search,
+                &SwingSearch {
+                    max_swings: 4,
+                    choice,
+                },
+                0.0,
+            )
+            .unwrap()
+        };
+        let (m, t) = (run(SwingChoice::Margin), run(SwingChoice::Time));
+        assert_eq!(m.swings.len(), t.swings.len());
+        assert!(t.duration_s() <= m.duration_s() + 1e-12);
+        assert!(m.min_tension_n >= t.min_tension_n);
+        assert!(m.min_tension_n > 0.0);
+    }
+}
