@@ -71,6 +71,11 @@ enum Command {
         /// Candidates per grid axis, comma-separated (default: the spec's `search.grid`).
         #[arg(long, value_delimiter = ',')]
         grid: Vec<usize>,
+        /// Instead: the reach map — the cells of an x,y grid on the plane of
+        /// point N where the platform can be brought to rest with at most
+        /// K swing points (reach.csv, reach.svg, region.json).
+        #[arg(long)]
+        swings: Option<usize>,
         /// Do not print the summary.
         #[arg(short, long)]
         quiet: bool,
@@ -627,6 +632,7 @@ fn region_request(
     z: Option<f64>,
     axes: &[String],
     grid: Vec<usize>,
+    swings: Option<usize>,
 ) -> Result<cspr_plan::region::RegionRequest, Failure> {
     let axes = axes
         .iter()
@@ -653,6 +659,7 @@ fn region_request(
         z_m: z,
         axes,
         grid: (!grid.is_empty()).then_some(grid),
+        swings,
     })
 }
 
@@ -677,8 +684,9 @@ fn main() -> ExitCode {
             z,
             axes,
             grid,
+            swings,
             quiet,
-        } => region_request(after, z, &axes, grid)
+        } => region_request(after, z, &axes, grid, swings)
             .and_then(|req| run_region(&spec, &req, &out, quiet)),
         Command::Schema => {
             let schema = cspr_plan::schema::spec_schema();

@@ -81,6 +81,10 @@ pub struct RegionRequest {
     pub axes: Vec<Axis>,
     /// Candidates per axis; default: the spec's `search.grid`.
     pub grid: Option<Vec<usize>>,
+    /// `--swings K`: instead, the reach map — where the platform can be
+    /// brought to rest from point `after` with at most `K` swing points
+    /// ([`crate::swing::reach_map`]).
+    pub swings: Option<usize>,
 }
 
 /// The files `cspr region` writes and its summary.
@@ -331,6 +335,9 @@ pub fn regions(
             .map_or(spec.min_tension_n, |t| t.min_tension_n),
     };
     let n = req.after;
+    if let Some(k) = req.swings {
+        return reach(spec, spec_file, p, &h, req, z, k, &opts);
+    }
     let mut summary = String::new();
     let _ = writeln!(
         summary,
@@ -517,4 +524,187 @@ pub fn regions(
     json_bytes.push(b'\n');
     files.push(("region.json".into(), json_bytes));
     Ok(RegionOutput { files, summary })
+}
+
+/// The convex hull of `points` (Andrew's monotone chain), counter-clockwise.
+fn convex_hull(points: &[(f64, f64)]) -> Vec<(f64, f64)> {
+    let mut pts = points.to_vec();
+    pts.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.total_cmp(&b.1)));
+    pts.dedup();
+    if pts.len() < 3 {
+        return pts;
+    }
+    let cross = |o: (f64, f64), a: (f64, f64), b: (f64, f64)| {
+        (a.0 - o.0) * (b.1 - o.1) - (a.1 - o.1) * (b.0 - o.0)
+    };
+    let mut hull: Vec<(f64, f64)> = Vec::with_capacity(2 * pts.len());
+    for pass in 0..2 {
+        let start = hull.len();
+        let iter: Box<dyn Iterator<Item = &(f64, f64)>> = if pass == 0 {
+            Box::new(pts.iter())
+        } else {
+            Box::new(pts.iter().rev())
+        };
+        for &p in iter {
+            while hull.len() >= start + 2
+                && cross(hull[hull.len() - 2], hull[hull.len() - 1], p) <= 0.0
+            {
+                hull.pop();
+            }
+            hull.push(p);
+        }
+        hull.pop();
+    }
+    hull
+}
+
+/// `cspr region --swings K`: the reach map from point `after` on its plane.
+#[allow(clippy::too_many_arguments)]
+fn reach(
+    spec: &Spec,
+    spec_file: &str,
+    p: &PointToPointSpec,
+    h: &History,
+    req: &RegionRequest,
+    z: f64,
+    k: usize,
+    opts: &VerifyOptions,
+) -> Result<RegionOutput, SpecError> {
+    let robot = &spec.robot;
+    let n = req.after;
+    if !crate::limits::SWINGS.contains(&k) && k != 0 {
+        return Err(request_error(format!(
+            "--swings {k}: give 0 to {}",
+            crate::limits::SWINGS.end()
+        )));
+    }
+    if req
+        .z_m
+        .is_some_and(|zr| (zr - h.from.position_m.z).abs() > 1e-12)
+    {
+        return Err(request_error(format!(
+            "--swings maps the plane of point {n} (z = {:.3} m): every leg has its natural frequency there, \
+             so a swing point's state is its position alone; remove --z or give --z {:.3}",
+            h.from.position_m.z, h.from.position_m.z
+        )));
+    }
+    let _ = z;
+    let counts = match &req.grid {
+        Some(g) if g.len() == 2 => [g[0], g[1]],
+        Some(g) => {
+            return Err(request_error(format!(
+                "--grid gives {} counts; the reach map takes two (n_x, n_y)",
+                g.len()
+            )));
+        }
+        None => [p.search.grid[0], p.search.grid[1]],
+    };
+    let (wx, wy) = search_window(robot);
+    let c = Vector2::new(0.5 * (wx[0] + wx[1]), 0.5 * (wy[0] + wy[1]));
+    // The anchors' radius × (1.2 + 1.4 k): one swing adds about 4/3 of the
+    // radius on the natural plane (Eqs. 5.36–5.37).
+    let radius = 0.5 * (wx[1] - wx[0]) / 1.2;
+    let r = radius * (1.2 + 1.4 * k as f64);
+    let from = h.from;
+    let cells: Vec<Pose> = linspace(c.x - r, c.x + r, counts[0])
+        .flat_map(|x| {
+            linspace(c.y - r, c.y + r, counts[1]).map(move |y| Pose {
+                position_m: Vector3::new(x, y, from.position_m.z),
+                orientation: from.orientation,
+            })
+        })
+        .collect();
+    let (map, screened) = crate::swing::reach_map(robot, &h.from, &h.accel, k, &cells, opts)
+        .map_err(request_error)?;
+    let mut csv = String::from("x_m,y_m,z_m,swings\n");
+    for cell in &map {
+        let q = cell.position_m;
+        let sw = cell.swings.map_or(String::new(), |s| s.to_string());
+        let _ = writeln!(csv, "{:.6},{:.6},{:.6},{sw}", q.x, q.y, q.z);
+    }
+    let per_level: Vec<usize> = (0..=k)
+        .map(|l| map.iter().filter(|c| c.swings == Some(l)).count())
+        .collect();
+    let mut summary = String::new();
+    let _ = writeln!(
+        summary,
+        "cspr region {spec_file} --after {n} --swings {k}: from {:.3?} m at rest ({:.3?} m/s² carried), plane z = {:.3} m",
+        h.from.position_m.as_slice(),
+        h.accel.as_slice(),
+        h.from.position_m.z
+    );
+    let _ = writeln!(
+        summary,
+        "reach         {} cells over ±{r:.3} m ({}×{}), {screened} legs screened",
+        map.len(),
+        counts[0],
+        counts[1]
+    );
+    let mut shapes = Vec::new();
+    let colours = [
+        (31, 119, 180),
+        (44, 160, 44),
+        (255, 127, 14),
+        (148, 103, 189),
+        (214, 39, 40),
+        (140, 86, 75),
+        (227, 119, 194),
+    ];
+    for (l, count) in per_level.iter().enumerate() {
+        let within: Vec<(f64, f64)> = map
+            .iter()
+            .filter(|c| c.swings.is_some_and(|s| s <= l))
+            .map(|c| (c.position_m.x, c.position_m.y))
+            .collect();
+        let farthest = within
+            .iter()
+            .map(|q| (Vector2::new(q.0, q.1) - from.position_m.xy()).norm())
+            .fold(0.0, f64::max);
+        let _ = writeln!(
+            summary,
+            "  {l} swing(s)  {count} new cells, {} within; farthest {farthest:.3} m from point {n}",
+            within.len()
+        );
+        if within.len() >= 3 {
+            shapes.push(Region {
+                label: format!("≤ {l} swing(s)"),
+                boundary_m: convex_hull(&within),
+                rgb: colours[l % colours.len()],
+            });
+        }
+    }
+    // Largest first, so the smaller sets are drawn on top.
+    shapes.reverse();
+    let marks = vec![marker(MarkerKind::Target, &h.from, format!("P{n}"))];
+    let title = format!(
+        "reach with up to {k} swing(s) from point {n} (z = {:.2} m)",
+        from.position_m.z
+    );
+    let svg = regions_svg(&shapes, &marks, robot, &title)
+        .map_err(|e| request_error(format!("drawing reach.svg: {e}")))?;
+    let doc = json!({
+        "spec_file": spec_file,
+        "after_point": n,
+        "kind": "reach",
+        "height_m": from.position_m.z,
+        "previous": pose_json(&h.from),
+        "carried_accel_mps2": [h.accel.x, h.accel.y, h.accel.z],
+        "max_swings": k,
+        "counts": counts,
+        "half_width_m": r,
+        "legs_screened": screened,
+        "cells_per_swings": per_level,
+        "screen_sample_rate_hz": opts.sample_rate_hz,
+        "method": "breadth-first search over the grid on the plane of the point (every leg at that plane's natural frequency; the state at a point is its position), each leg screened",
+    });
+    let mut json_bytes = serde_json::to_vec_pretty(&doc).unwrap_or_default();
+    json_bytes.push(b'\n');
+    Ok(RegionOutput {
+        files: vec![
+            ("reach.csv".into(), csv.into_bytes()),
+            ("reach.svg".into(), svg.into_bytes()),
+            ("region.json".into(), json_bytes),
+        ],
+        summary,
+    })
 }

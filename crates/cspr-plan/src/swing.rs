@@ -413,6 +413,114 @@ fn choose(chains: Vec<Chain>, choice: SwingChoice) -> Option<Chain> {
     })
 }
 
+/// One cell of a reach map ([`reach_map`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ReachCell {
+    pub position_m: Vector3<f64>,
+    /// The fewest swing points before a leg that stops here (0: reached
+    /// directly); `None`: not with the swings allowed.
+    pub swings: Option<usize>,
+}
+
+/// Most legs one reach map may screen.
+pub const MAX_REACH_LEGS: usize = 4_000_000;
+
+/// Where the platform can be brought to rest (zero velocity) from `from`
+/// (carrying `accel`) with at most `max_swings` swing points, on the
+/// `n_x × n_y` grid `cells` at `from`'s height and orientation.
+///
+/// Every leg lies in that plane, so every leg has the natural frequency
+/// `ω` of the plane (Eq. 5.30/6.30) and the recursion (5.26)
+/// `c̈_{i+1} = ω²(c_i − c_{i+1}) + c̈_i` keeps `c̈_i + ω² c_i` constant: the
+/// state at a point is its position alone, `c̈ = I − ω² c` with
+/// `I = c̈₁ + ω² c₁`. The map is therefore a breadth-first search over the
+/// grid: a cell is reached with `k` swings when a leg from a cell reached
+/// with `k − 1` (or from the start, `k = 0`) passes the screen. Predecessors
+/// are tried nearest first to where a free swing from them lands (`2o − p`,
+/// `o = I/ω²` the centre of the oscillation), so reached cells stop early.
+/// At most [`MAX_REACH_LEGS`] legs are screened (an error past that).
+pub fn reach_map(
+    robot: &Robot,
+    from: &Pose,
+    accel: &Vector3<f64>,
+    max_swings: usize,
+    cells: &[Pose],
+    opts: &VerifyOptions,
+) -> Result<(Vec<ReachCell>, usize), String> {
+    let z = from.position_m.z;
+    let w = natural_omega_opt(robot, z, z).ok_or_else(|| {
+        format!("no natural frequency at z = {z:.3} m: the platform does not hang there")
+    })?;
+    let invariant = accel.xy() + from.position_m.xy() * (w * w);
+    let centre = invariant / (w * w);
+    let accel_at = |p: &Pose| {
+        let a = invariant - p.position_m.xy() * (w * w);
+        Vector3::new(a.x, a.y, 0.0)
+    };
+    let feasible = |p: &Pose, pa: &Vector3<f64>, c: &Pose| {
+        let leg = Leg::new(*p, *c, w, *pa);
+        screen_every(robot, &leg, opts, COARSE_STRIDE).feasible
+            && screen(robot, &leg, opts).feasible
+    };
+    // The start itself needs no leg.
+    let mut level: Vec<Option<usize>> = cells
+        .iter()
+        .map(|c| ((c.position_m - from.position_m).norm() <= 1e-9).then_some(0))
+        .collect();
+    let mut screened = 0usize;
+    let mut frontier: Vec<(Pose, Vector3<f64>)> = vec![(*from, *accel)];
+    for k in 0..=max_swings {
+        let open: Vec<usize> = (0..cells.len()).filter(|&i| level[i].is_none()).collect();
+        let worst = open.len() * frontier.len();
+        if screened + worst > MAX_REACH_LEGS {
+            return Err(format!(
+                "the reach map would screen up to {} legs for {} swing(s), more than the {MAX_REACH_LEGS} allowed; \
+                 give a coarser --grid or fewer --swings",
+                screened + worst,
+                k
+            ));
+        }
+        let found: Vec<(usize, usize)> = open
+            .par_iter()
+            .map(|&i| {
+                let c = &cells[i];
+                let land = |p: &Pose| (centre * 2.0 - p.position_m.xy() - c.position_m.xy()).norm();
+                let mut order: Vec<&(Pose, Vector3<f64>)> = frontier.iter().collect();
+                order.sort_by(|a, b| land(&a.0).total_cmp(&land(&b.0)));
+                let mut tried = 0;
+                let hit = order.iter().any(|(p, pa)| {
+                    tried += 1;
+                    (p.position_m - c.position_m).norm() > 1e-9 && feasible(p, pa, c)
+                });
+                (if hit { i } else { usize::MAX }, tried)
+            })
+            .collect();
+        screened += found.iter().map(|f| f.1).sum::<usize>();
+        let mut next = Vec::new();
+        for (i, _) in found {
+            if i != usize::MAX {
+                level[i] = Some(k);
+                next.push((cells[i], accel_at(&cells[i])));
+            }
+        }
+        if next.is_empty() {
+            break;
+        }
+        frontier = next;
+    }
+    Ok((
+        cells
+            .iter()
+            .zip(level)
+            .map(|(c, swings)| ReachCell {
+                position_m: c.position_m,
+                swings,
+            })
+            .collect(),
+        screened,
+    ))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -552,5 +660,93 @@ mod tests {
         assert!(t.duration_s() <= m.duration_s() + 1e-12);
         assert!(m.min_tension_n >= t.min_tension_n);
         assert!(m.min_tension_n > 0.0);
+    }
+
+    /// The reach map on the natural plane of the 3-DOF prototype from rest
+    /// at the centre reproduces the exact sets: directly, the attainable
+    /// triangle `T` of Eqs. 5.36–5.37 (circumradius 4R/3); with one swing,
+    /// `∪_{p ∈ T} (−p + T) = T ⊕ (−T)`, the hexagon with vertices
+    /// `v_i − v_j` — every cell farther than one grid step inside a set is
+    /// reached with that many swings, none farther than a step outside.
+    #[test]
+    fn reach_map_matches_the_attainable_triangle_and_its_swing() {
+        let robot = Robot::laval_3dof();
+        let z = -1.2;
+        let from = Pose::at(Vector3::new(0.0, 0.0, z));
+        let r = robot.cables[0].base_m.norm();
+        let v: Vec<nalgebra::Vector2<f64>> = robot
+            .cables
+            .iter()
+            .map(|c| c.base_m.xy() * (4.0 / 3.0))
+            .collect();
+        let tri = Polygon {
+            vertices: v.clone(),
+        };
+        let mut hex_pts = Vec::new();
+        for a in &v {
+            for b in &v {
+                if a != b {
+                    hex_pts.push(a - b);
+                }
+            }
+        }
+        hex_pts.sort_by(|a, b| a.y.atan2(a.x).total_cmp(&b.y.atan2(b.x)));
+        let hex = Polygon { vertices: hex_pts };
+        let half = 3.0 * r;
+        let n = 25;
+        let step = 2.0 * half / (n - 1) as f64;
+        let cells: Vec<Pose> = (0..n)
+            .flat_map(|i| {
+                (0..n).map(move |j| {
+                    Pose::at(Vector3::new(
+                        -half + step * i as f64,
+                        -half + step * j as f64,
+                        z,
+                    ))
+                })
+            })
+            .collect();
+        let opts = VerifyOptions {
+            sample_rate_hz: 200.0,
+            min_tension_n: 0.0,
+        };
+        let (map, screened) =
+            reach_map(&robot, &from, &Vector3::zeros(), 1, &cells, &opts).unwrap();
+        assert!(screened > cells.len());
+        let shrink = |p: &Polygon, d: f64| {
+            // Inside by `d`: every edge's half-plane moved in by `d`.
+            let q = p.vertices.clone();
+            move |x: &nalgebra::Vector2<f64>| {
+                (0..q.len()).all(|k| {
+                    let (a, b) = (q[k], q[(k + 1) % q.len()]);
+                    let e = (b - a).normalize();
+                    e.x * (x.y - a.y) - e.y * (x.x - a.x) >= d
+                })
+            }
+        };
+        let (tri_in, tri_out) = (shrink(&tri, step), shrink(&tri, -step));
+        let (hex_in, hex_out) = (shrink(&hex, step), shrink(&hex, -step));
+        let (mut direct, mut one) = (0, 0);
+        for c in &map {
+            let q = c.position_m.xy();
+            if tri_in(&q) {
+                assert_eq!(c.swings, Some(0), "{q:?} inside T");
+                direct += 1;
+            }
+            if !tri_out(&q) {
+                assert_ne!(c.swings, Some(0), "{q:?} outside T");
+            }
+            if hex_in(&q) && !tri_out(&q) {
+                assert_eq!(c.swings, Some(1), "{q:?} inside T ⊕ −T, outside T");
+                one += 1;
+            }
+            if !hex_out(&q) {
+                assert_eq!(c.swings, None, "{q:?} outside T ⊕ −T");
+            }
+        }
+        assert!(
+            direct > 8 && one > 40,
+            "{direct} direct, {one} with one swing"
+        );
     }
 }
