@@ -358,3 +358,104 @@ fn region_rejects_a_point_that_does_not_exist() {
         .clone();
     assert!(String::from_utf8_lossy(&o.stderr).contains("--after 40"));
 }
+
+/// `max_swings` outside its range, an unknown `swing_choice`, or swing
+/// settings without automatic points are refused naming the field.
+#[test]
+fn bad_swing_settings_are_rejected() {
+    let base = || {
+        let mut spec = spec_with_points(
+            "laval-3dof",
+            json!([{"position": [0, 0, -1.2]}, {"position": [0.1, 0, -1.2]}]),
+        );
+        spec["trajectory"]["intermediate_points"] = json!("auto");
+        spec
+    };
+    let mut spec = base();
+    spec["trajectory"]["max_swings"] = json!(0);
+    rejects(spec, "trajectory.max_swings");
+    let mut spec = base();
+    spec["trajectory"]["max_swings"] = json!(21);
+    rejects(spec, "trajectory.max_swings");
+    let mut spec = base();
+    spec["trajectory"]["swing_choice"] = json!("fastest");
+    rejects(spec, "trajectory.swing_choice");
+    let mut spec = base();
+    spec["trajectory"]["intermediate_points"] = json!("none");
+    spec["trajectory"]["max_swings"] = json!(3);
+    rejects(spec, "trajectory.max_swings");
+}
+
+/// The swing example through the binary: feasible, its swing points in
+/// plan.json and report.json, a `swings` line in the summary.
+#[test]
+fn swing_example_reports_its_swings() {
+    let out = tempfile::tempdir().unwrap();
+    let o = cspr()
+        .arg("plan")
+        .arg(root().join("examples/3dof-swing-reach.json"))
+        .arg("-o")
+        .arg(out.path())
+        .assert()
+        .code(0)
+        .get_output()
+        .clone();
+    let text = String::from_utf8_lossy(&o.stdout);
+    assert!(
+        text.contains("swings    target 2: 2 swing point(s) S1–S2"),
+        "{text}"
+    );
+    let plan = read_json(&out.path().join("plan.json"));
+    let swing_points = plan["trajectory"]["points"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .filter(|p| p["origin"] == "swing")
+        .count();
+    assert!(swing_points >= 2, "{swing_points}");
+    let report = read_json(&out.path().join("report.json"));
+    let swings = report["point_to_point"]["swings"].as_array().unwrap();
+    assert_eq!(swings[0]["target"], 2);
+    assert_eq!(swings[0]["swing_points"], 2);
+}
+
+/// `cspr region --swings K`: the reach map, more cells with more swings.
+#[test]
+fn region_swings_writes_a_reach_map() {
+    let out = tempfile::tempdir().unwrap();
+    cspr()
+        .args([
+            "region", "--after", "1", "--swings", "2", "--grid", "15,15", "-o",
+        ])
+        .arg(out.path())
+        .arg(root().join("examples/3dof-swing-reach.json"))
+        .assert()
+        .code(0);
+    let doc = read_json(&out.path().join("region.json"));
+    assert_eq!(doc["kind"], "reach");
+    let per: Vec<u64> = doc["cells_per_swings"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|v| v.as_u64().unwrap())
+        .collect();
+    assert_eq!(per.len(), 3);
+    assert!(per.iter().all(|&n| n > 0), "{per:?}");
+    let csv = std::fs::read_to_string(out.path().join("reach.csv")).unwrap();
+    assert!(csv.starts_with("x_m,y_m,z_m,swings\n"));
+    assert_eq!(csv.lines().count(), 1 + 15 * 15);
+    assert!(out.path().join("reach.svg").exists());
+    // --z off the plane is refused (exit 1), naming the flag.
+    let o = cspr()
+        .args([
+            "region", "--after", "1", "--swings", "2", "--z", "-1.0", "-o",
+        ])
+        .arg(out.path())
+        .arg(root().join("examples/3dof-swing-reach.json"))
+        .assert()
+        .code(1)
+        .get_output()
+        .clone();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains("--z"), "{err}");
+}
