@@ -734,7 +734,7 @@ mod tests {
     /// the verifier's distribution in range at the grid points.
     #[test]
     fn redundant_robots_use_an_affine_distribution_in_equilibrium() {
-        use crate::dynamics::{cable_wrench, inverse_dynamics};
+        use crate::dynamics::cable_wrench;
         let mut robot = Robot::laval_3dof();
         let extra = crate::robot::Cable::new(Vector3::new(0.3, 0.3, 0.1), Vector3::zeros());
         robot.cables.push(extra);
@@ -746,7 +746,7 @@ mod tests {
             let s = line.length() * k as f64 / 10.0;
             let pt = line.point(s);
             let f = affine_tensions(&robot, &pt, &Limits::tensions(0.05, 40.0), s).unwrap();
-            for (u, x) in [(0.0, 0.0), (2.5, 0.7), (-4.0, 3.0), (7.0, 0.1)] {
+            for (u, x) in [(0.0f64, 0.0f64), (2.5, 0.7), (-4.0, 3.0), (7.0, 0.1)] {
                 let m = pt.motion(x.sqrt(), u);
                 let kin = cable_kinematics(&robot, &m);
                 let ten: Vec<f64> = (0..4)

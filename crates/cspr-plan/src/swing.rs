@@ -584,7 +584,7 @@ mod tests {
             );
         }
         let planned = plan(&spec, p, "3dof-swing-reach.json").unwrap();
-        assert_eq!(planned.plan.verification.verified, true);
+        assert!(planned.plan.verification.verified);
         let legs = plan_legs(robot, p).unwrap();
         assert!(legs.problems.is_empty(), "{:?}", legs.problems);
         let out = legs.swings[0];
