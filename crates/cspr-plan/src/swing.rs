@@ -524,7 +524,7 @@ pub fn reach_map(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::point_to_point::{PointOrigin, plan, plan_legs};
+    use crate::point_to_point::{PointOrigin, plan_legs};
     use crate::spec::{Spec, TrajectorySpec, parse_json, validate};
     use cspr_core::region::{Polygon, intermediate_region};
     use cspr_core::trajectory::point_to_point::natural_frequency_rps;
@@ -583,7 +583,7 @@ mod tests {
                 region.vertices
             );
         }
-        let planned = plan(&spec, p, "3dof-swing-reach.json").unwrap();
+        let planned = crate::plan(&spec, "3dof-swing-reach.json").unwrap();
         assert!(planned.plan.verification.verified);
         let legs = plan_legs(robot, p).unwrap();
         assert!(legs.problems.is_empty(), "{:?}", legs.problems);
