@@ -762,7 +762,10 @@ mod tests {
                 assert!(moment.norm() < 1e-9);
             }
         }
-        let limits = Limits::tensions(0.05, 40.0);
+        // The verifier's distribution keeps to the robot's range (the spec's
+        // `min_tension_n` sets it when planning).
+        robot.min_tension_n = 0.05;
+        let limits = Limits::tensions(0.05, f64::INFINITY);
         let p = parameterize(&robot, &line, &limits, 201).unwrap();
         assert!(p.x.iter().any(|&x| x > 0.01), "it moves");
         // Both ends of every step, with the step's u: the verifier's
