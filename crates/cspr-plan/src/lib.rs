@@ -51,6 +51,7 @@ pub mod schema;
 pub mod sequence;
 pub mod spec;
 pub mod svg_check;
+pub mod swing;
 pub mod view;
 
 pub use document::PlanDoc;
