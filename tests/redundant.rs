@@ -393,6 +393,15 @@ fn tensions_are_continuous_along_every_redundant_example() {
     let examples = redundant_examples();
     assert!(examples.len() >= 5, "{} redundant examples", examples.len());
     for (name, spec, planned) in &examples {
+        // A time-optimal path's s̈ is bang–bang: its acceleration, hence
+        // the required wrench, jumps where the active limit switches, so
+        // its tensions jump there with any distribution.
+        if matches!(
+            planned.plan.trajectory,
+            cspr_plan::document::TrajectoryDoc::Path(_)
+        ) {
+            continue;
+        }
         let traj = planned.plan.trajectory.build();
         let robot = &spec.robot;
         let n = robot.cables.len();
