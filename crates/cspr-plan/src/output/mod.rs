@@ -572,14 +572,7 @@ mod tests {
         }
     }
 
-    fn listing(dir: &Path) -> Vec<String> {
-        let mut v: Vec<String> = std::fs::read_dir(dir)
-            .unwrap()
-            .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
-            .collect();
-        v.sort();
-        v
-    }
+    use super::staging::tests::listing;
 
     /// A write failing in the middle of the stream (CSV, MCAP) or at the
     /// end (a plot) is an error naming the file, and leaves the output

@@ -204,10 +204,11 @@ impl Drop for Staging {
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
 
-    fn listing(dir: &Path) -> Vec<String> {
+    /// The names in `dir`, sorted (shared by the output stage's tests).
+    pub(crate) fn listing(dir: &Path) -> Vec<String> {
         let mut v: Vec<String> = std::fs::read_dir(dir)
             .unwrap()
             .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
