@@ -12,6 +12,7 @@ use cspr_core::trajectory::Trajectory;
 use cspr_plan::output::{MemoryStore, render};
 use cspr_plan::plots::{Series, plan_plots};
 use cspr_plan::view::View;
+use cspr_plan::violations::Violations;
 use std::hint::black_box;
 
 fn outputs(c: &mut Criterion) {
@@ -41,8 +42,13 @@ fn outputs(c: &mut Criterion) {
         })
     });
     let mut series = Series::new(8000);
-    let v = verify(&spec.robot, &*traj, &opts, |s| series.push(s));
+    let mut violations = Violations::new(&spec.robot, spec.min_tension_n);
+    let v = verify(&spec.robot, &*traj, &opts, |s| {
+        series.push(s);
+        violations.push(s);
+    });
     series.finish();
+    let violations = violations.finish(&v);
     let view = View::new(&spec.robot, &*traj, Vec::new());
     g.bench_function("plots", |b| {
         b.iter(|| {
@@ -52,6 +58,7 @@ fn outputs(c: &mut Criterion) {
                     &spec.robot,
                     &view,
                     &v,
+                    &violations,
                     spec.winches.as_deref(),
                     "bench",
                 )

@@ -11,7 +11,7 @@ use cspr_core::robot::{MAX_CABLES, Robot};
 use cspr_core::sim::{BodyState, rk4_step};
 use cspr_core::trajectory::periodic::ellipse;
 use cspr_core::trajectory::{Periodic, Piece, Piecewise, Rest, Trajectory, Transition};
-use cspr_core::transition_search::{SearchOptions, optimise, stop_to_rest};
+use cspr_core::transition_search::{SearchOptions, optimise_reporting, search_steps, stop_to_rest};
 use cspr_core::{equivalent_spring, quat};
 use cspr_suite::TumblingMotion;
 use nalgebra::{UnitQuaternion, Vector3};
@@ -179,36 +179,70 @@ fn jerk_is_continuous_with_septic_and_jumps_with_quintic() {
     }
 }
 
-/// Sec. 7.4.2 shape: the optimised T at the chosen δ verifies, and a
-/// slightly shorter one does not.
-#[test]
-fn optimised_duration_is_minimal() {
-    let robot = Robot::laval_3dof();
-    let src: Arc<dyn Trajectory> = Arc::new(ellipse_3dof(-1.2, 0.9, 0.5, 0.0));
-    let goal: Arc<dyn Trajectory> = Arc::new(ellipse_3dof(-1.0, 0.7, 0.3, 1.2));
-    let verify_opts = VerifyOptions {
+/// The δ/T search of the tests below: between two 3-DOF ellipses of
+/// different heights, 90 departure phases, 1 kHz, tensions ≥ 0.05 N.
+struct EllipseSearch {
+    robot: Robot,
+    opts: SearchOptions,
+}
+
+fn ellipse_search() -> EllipseSearch {
+    let verify = VerifyOptions {
         sample_rate_hz: 1000.0,
         min_tension_n: 0.05,
     };
-    let p = ellipse_3dof(-1.2, 0.9, 0.5, 0.0).period_s();
-    let mut opts = SearchOptions::for_period(verify_opts, p);
+    let mut opts = SearchOptions::for_period(verify, ellipse_3dof(-1.2, 0.9, 0.5, 0.0).period_s());
     opts.departure_phases = 90;
-    let found = optimise(
-        &robot,
-        src.clone(),
-        Some(p),
-        0.0,
-        goal.clone(),
-        Some(ellipse_3dof(-1.0, 0.7, 0.3, 1.2).period_s()),
-        Blend::Quintic,
-        &opts,
-    )
-    .unwrap();
+    EllipseSearch {
+        robot: Robot::laval_3dof(),
+        opts,
+    }
+}
+
+impl EllipseSearch {
+    /// Optimise the transition, reporting progress steps to `on_steps`.
+    fn run(
+        &self,
+        on_steps: &dyn Fn(u64),
+    ) -> Result<
+        cspr_core::transition_search::OptimisedTransition,
+        cspr_core::transition_search::SearchError,
+    > {
+        let (src, goal) = (
+            ellipse_3dof(-1.2, 0.9, 0.5, 0.0),
+            ellipse_3dof(-1.0, 0.7, 0.3, 1.2),
+        );
+        optimise_reporting(
+            &self.robot,
+            Arc::new(src),
+            Some(src.period_s()),
+            0.0,
+            Arc::new(goal),
+            Some(goal.period_s()),
+            Blend::Quintic,
+            &self.opts,
+            on_steps,
+        )
+    }
+}
+
+/// Sec. 7.4.2 shape: the optimised T at the chosen δ verifies, and a
+/// slightly shorter one does not. The progress steps it reports add up to
+/// the count announced before it started (a progress bar ends at 100 %).
+#[test]
+fn optimised_duration_is_minimal() {
+    let search = ellipse_search();
+    let (robot, verify_opts) = (&search.robot, search.opts.verify);
+    let steps = std::cell::Cell::new(0);
+    let found = search.run(&|k| steps.set(steps.get() + k)).unwrap();
+    let p = ellipse_3dof(-1.2, 0.9, 0.5, 0.0).period_s();
+    let expected = search_steps(&search.opts, Some(p), Some(p));
+    assert_eq!((steps.get(), expected), (91, 91));
     assert!(found.verification.feasible);
     assert!(found.verification.min_tension.value_n >= 0.05);
     let t = found.transition.duration_s;
     let shorter = found.transition.with_duration(t * (1.0 - 1e-3));
-    assert!(!verify(&robot, &shorter, &verify_opts, |_| {}).feasible);
+    assert!(!verify(robot, &shorter, &verify_opts, |_| {}).feasible);
     // The chosen δ is (near) the best of the curve.
     let curve_best = found
         .curve
@@ -336,29 +370,18 @@ fn forward_simulation_follows_a_rigid_transition_with_rotation() {
 /// never gives a longer transition than the thesis' γ = 0, and verifies.
 #[test]
 fn arrival_phase_search_is_no_worse_than_the_thesis() {
-    let robot = Robot::laval_3dof();
-    let src = ellipse_3dof(-1.2, 0.9, 0.5, 0.0);
-    let goal = ellipse_3dof(-1.0, 0.7, 0.3, 1.2);
-    let verify_opts = VerifyOptions {
-        sample_rate_hz: 500.0,
-        min_tension_n: 0.05,
-    };
-    let mut opts = SearchOptions::for_period(verify_opts, src.period_s());
-    opts.departure_phases = 36;
     let run = |arrival: usize| {
-        let mut o = opts;
-        o.arrival_phases = arrival;
-        optimise(
-            &robot,
-            Arc::new(src),
-            Some(src.period_s()),
-            0.0,
-            Arc::new(goal),
-            Some(goal.period_s()),
-            Blend::Quintic,
-            &o,
-        )
-        .unwrap()
+        let mut search = ellipse_search();
+        search.opts.verify.sample_rate_hz = 500.0;
+        search.opts.departure_phases = 36;
+        search.opts.arrival_phases = arrival;
+        let steps = std::cell::Cell::new(0);
+        let found = search.run(&|k| steps.set(steps.get() + k)).unwrap();
+        let periods = [(-1.2, 0.9, 0.5, 0.0), (-1.0, 0.7, 0.3, 1.2)]
+            .map(|(z, a, b, t)| ellipse_3dof(z, a, b, t).period_s());
+        let expected = search_steps(&search.opts, Some(periods[0]), Some(periods[1]));
+        assert_eq!(steps.get(), expected, "arrival phases {arrival}");
+        found
     };
     let (thesis, both) = (run(1), run(12));
     assert_eq!(thesis.transition.goal_start_s, 0.0);
@@ -378,28 +401,9 @@ fn arrival_phase_search_is_no_worse_than_the_thesis() {
 #[test]
 fn a_search_beyond_its_work_budget_ends_with_a_clear_error() {
     use cspr_core::transition_search::SearchError;
-    let robot = Robot::laval_3dof();
-    let src: Arc<dyn Trajectory> = Arc::new(ellipse_3dof(-1.2, 0.9, 0.5, 0.0));
-    let goal: Arc<dyn Trajectory> = Arc::new(ellipse_3dof(-1.0, 0.7, 0.3, 1.2));
-    let verify_opts = VerifyOptions {
-        sample_rate_hz: 1000.0,
-        min_tension_n: 0.05,
-    };
-    let p = ellipse_3dof(-1.2, 0.9, 0.5, 0.0).period_s();
-    let mut opts = SearchOptions::for_period(verify_opts, p);
-    opts.departure_phases = 90;
-    opts.max_evaluations = 20_000;
-    let e = optimise(
-        &robot,
-        src,
-        Some(p),
-        0.0,
-        goal.clone(),
-        Some(ellipse_3dof(-1.0, 0.7, 0.3, 1.2).period_s()),
-        Blend::Quintic,
-        &opts,
-    )
-    .unwrap_err();
+    let mut search = ellipse_search();
+    search.opts.max_evaluations = 20_000;
+    let e = search.run(&|_| {}).unwrap_err();
     let SearchError::Budget {
         max_evaluations,
         spent,

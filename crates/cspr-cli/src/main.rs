@@ -31,17 +31,17 @@ struct Cli {
 enum Command {
     /// Plan a trajectory from a JSON spec, verify it by inverse dynamics and
     /// write plan.json, report.json, trajectory.csv, trajectory.mcap (open it in
-    /// Foxglove) and the SVG plots (tensions, motion, path) into the output directory.
-    ///
-    /// Exit status: 0 feasible, 3 planned but infeasible (report.json says
-    /// where), 1 bad input or IO error.
+    /// Foxglove) and the SVG plots (tensions, motion, cables, path) into the
+    /// output directory. Progress of the long searches shows on stderr when
+    /// it is a terminal (not with -q).
+    #[command(after_help = PLAN_HELP)]
     Plan {
         /// The spec file (see README.md and examples/).
         spec: PathBuf,
         /// Output directory (created if missing; existing outputs are replaced).
         #[arg(short, long, default_value = "out")]
         out: PathBuf,
-        /// Do not print the summary.
+        /// Do not print the summary (nor progress).
         #[arg(short, long)]
         quiet: bool,
     },
@@ -52,6 +52,7 @@ enum Command {
     /// intermediate.csv, intersection.csv, region.svg); rigid platform or
     /// redundant robot (more cables than DOF): a screened grid (grid.csv).
     /// Both write region.json.
+    #[command(after_help = REGION_HELP)]
     Region {
         /// A spec with a `point_to_point` trajectory.
         spec: PathBuf,
@@ -76,12 +77,13 @@ enum Command {
         /// K swing points (reach.csv, reach.svg, region.json).
         #[arg(long)]
         swings: Option<usize>,
-        /// Do not print the summary.
+        /// Do not print the summary (nor progress).
         #[arg(short, long)]
         quiet: bool,
     },
     /// Print the JSON Schema of the spec (point your editor at it for
-    /// completion and checks: `cspr schema > cspr-spec.schema.json`).
+    /// completion and checks).
+    #[command(after_help = SCHEMA_HELP)]
     Schema,
     /// Stream a verified plan to the winches at a fixed rate, with the
     /// safety supervisor: verified stop trajectories to rest on SIGINT/SIGTERM,
@@ -93,18 +95,11 @@ enum Command {
     /// error stops the robot); when the motion has ended the final position
     /// is held until every drive reports its rest length within
     /// --rest-tolerance-mm at standstill (at most --rest-timeout-s).
-    ///
-    /// Exit status: 0 completed and rest confirmed; 3 refused before moving
-    /// (plan checks, start pose, every start-up failure of the link or the
-    /// drives; the message says why); 4 stopped on request and rest
-    /// confirmed; 5 stopped on fault (drive fault, following error, protocol
-    /// errors, missing acknowledgements, deadline misses) and rest
-    /// confirmed; 6 ALARM: rest not confirmed (link lost, a drive faulted,
-    /// stalled or off its rest length; the message names the winches and
-    /// their offsets); 1 bad input or IO error.
+    #[command(after_help = RUN_HELP)]
     Run(RunCmd),
     /// Emulate the winches on a pseudo-terminal (cspr serial protocol, or
     /// slcan with CiA 402 drives); prints the pty path for `cspr run`.
+    #[command(after_help = WINCH_SIM_HELP)]
     WinchSim(WinchSimCmd),
     /// Import a robot from another tool's model files and write the spec's
     /// `robot` object (platform mass and inertia about the centre of mass,
@@ -113,7 +108,7 @@ enum Command {
     /// Models cspr cannot represent (several links, spring cables, joints
     /// other than 6-DOF spatial or 3-DOF translational) are refused naming
     /// the element.
-    #[command(subcommand)]
+    #[command(subcommand, after_help = IMPORT_HELP)]
     Import(ImportCmd),
 }
 
@@ -121,6 +116,7 @@ enum Command {
 enum ImportCmd {
     /// A CASPR model (darwinlau/CASPR data/model_config/models): the bodies
     /// and cables XML files; `base_rotating_pulley` attachments become pulleys.
+    #[command(after_help = IMPORT_CASPR_HELP)]
     Caspr {
         /// The `X_bodies.xml` file (one `link_rigid`).
         #[arg(long)]
@@ -137,6 +133,7 @@ enum ImportCmd {
     },
     /// A WireX robot file (`.wcrfx`, WireX config/robots); a base `radius`
     /// becomes a pulley swivelling about the base frame's z axis.
+    #[command(after_help = IMPORT_WIREX_HELP)]
     Wirex {
         /// The `.wcrfx` file.
         file: PathBuf,
@@ -197,6 +194,8 @@ struct RunCmd {
     /// Missed deadlines (1–64) within --miss-window-s that trigger a stop.
     #[arg(long, default_value_t = 10)]
     max_misses: u32,
+    /// The sliding window [s] in which --max-misses missed deadlines
+    /// trigger a stop (misses further apart never add up).
     #[arg(long, default_value_t = 1.0)]
     miss_window_s: f64,
     /// Missing acknowledgements for this long trigger a stop [ms].
@@ -240,6 +239,8 @@ struct RunCmd {
     /// nodes 1…n = cables, RPDO3/TPDO3, 1 Mbit/s, heartbeat 100 ms.
     #[arg(long, value_name = "FILE")]
     canopen: Option<PathBuf>,
+    /// Print nothing on success (no start-up lines, no outcome line);
+    /// failures and alarms still go to stderr.
     #[arg(short, long)]
     quiet: bool,
 }
@@ -299,6 +300,109 @@ struct WinchSimCmd {
     #[arg(long)]
     path_file: Option<PathBuf>,
 }
+
+// The "Example" and "Exit status" sections of each subcommand's help
+// (a test checks every subcommand has both, and that the files named exist).
+
+const PLAN_HELP: &str = "\
+Example:
+  cspr plan examples/3dof-horizontal-line.json -o out
+      plans the thesis' natural line (Sec. 2.3.3), prints the summary and
+      writes out/plan.json, out/report.json, the CSV, the MCAP and the SVGs;
+      then `cspr run out/plan.json` streams it.
+
+Exit status:
+  0  feasible
+  3  planned but infeasible: the summary and report.json list every
+     violated interval per cable (outputs are written, plan.json is not
+     runnable)
+  1  bad input or IO error: the message names the file, the JSON path and
+     what to change; nothing is written
+  2  usage error (unknown flag, missing SPEC)";
+
+const REGION_HELP: &str = "\
+Examples:
+  cspr region examples/3dof-star-point-to-point.json --after 1 -o out-region
+      where the target after point 1 can be reached in one leg (polygons).
+  cspr region examples/3dof-swing-reach.json --after 1 --swings 2 --grid 24,24
+      the reach map: cells brought to rest with at most 2 swing points.
+
+Exit status:
+  0  regions written
+  1  bad input or IO error (not a point_to_point spec, --after out of range,
+     a grid beyond the search budget: the message says which flag to change)
+  2  usage error";
+
+const SCHEMA_HELP: &str = "\
+Example:
+  cspr schema > cspr-spec.schema.json
+      then put \"$schema\": \"./cspr-spec.schema.json\" in a spec such as
+      examples/3dof-horizontal-line.json for completion and checks.
+
+Exit status:
+  0  schema printed
+  2  usage error";
+
+const RUN_HELP: &str = "\
+Examples:
+  cspr plan examples/3dof-horizontal-line.json -o out && cspr run out/plan.json
+      streams the plan to simulated winches (--transport sim).
+  cspr run out/plan.json --transport serial:/dev/ttyUSB0 --log run.mcap --realtime
+      to real winches over the cspr serial protocol, logging to MCAP.
+
+Exit status:
+  0  completed and rest confirmed
+  3  refused before moving (plan checks, start pose, every start-up failure
+     of the link or the drives; the message says why)
+  4  stopped on request (SIGINT/SIGTERM) and rest confirmed
+  5  stopped on fault (drive fault, following error, protocol errors,
+     missing acknowledgements, deadline misses) and rest confirmed
+  6  ALARM: rest not confirmed (link lost, a drive faulted, stalled or off
+     its rest length; the message names the winches and their offsets)
+  1  bad input or IO error
+  2  usage error";
+
+const WINCH_SIM_HELP: &str = "\
+Example:
+  cspr plan examples/3dof-horizontal-line.json -o out
+  cspr winch-sim --plan out/plan.json --once --path-file pty.txt &
+  cspr run out/plan.json --transport serial:$(cat pty.txt)
+      the whole chain without hardware.
+
+Exit status:
+  0  the emulator ended (a session closed with --once)
+  3  the pseudo-terminal could not be set up
+  1  bad input (a --plan that does not read, a malformed fault flag)
+  2  usage error";
+
+const IMPORT_HELP: &str = "\
+Example:
+  cspr import wirex crates/cspr-plan/tests/fixtures/frame8.wcrfx -o robot.json
+      then use it in a spec as \"robot\": {\"file\": \"robot.json\"}.
+
+Exit status:
+  0  robot written (notes on what was approximated go to stderr)
+  1  bad input or IO error: an element cspr cannot represent is named
+  2  usage error";
+
+const IMPORT_CASPR_HELP: &str = "\
+Example:
+  cspr import caspr --bodies crates/cspr-plan/tests/fixtures/cogiro_bodies.xml \\
+      --cables crates/cspr-plan/tests/fixtures/cogiro_cables.xml -o robot.json
+
+Exit status:
+  0  robot written
+  1  bad input or IO error (the message names the XML element)
+  2  usage error";
+
+const IMPORT_WIREX_HELP: &str = "\
+Example:
+  cspr import wirex crates/cspr-plan/tests/fixtures/frame8.wcrfx -o robot.json
+
+Exit status:
+  0  robot written
+  1  bad input or IO error (the message names the element)
+  2  usage error";
 
 /// A failure with its exit code.
 #[derive(Debug)]
@@ -673,8 +777,11 @@ fn main() -> ExitCode {
             grid,
             swings,
             quiet,
-        } => region_request(after, z, &axes, grid, swings)
-            .and_then(|req| run_region(&spec, &req, &out, quiet)),
+        } => {
+            progress::install(quiet);
+            region_request(after, z, &axes, grid, swings)
+                .and_then(|req| run_region(&spec, &req, &out, quiet))
+        }
         Command::Schema => {
             let schema = cspr_plan::schema::spec_schema();
             print!("{}", String::from_utf8_lossy(&output::json_bytes(&schema)));

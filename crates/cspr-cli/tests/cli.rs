@@ -184,19 +184,23 @@ fn redundant_robot_plans_with_max_margin_tensions() {
     );
 }
 
+/// Run `cspr plan SPEC -o OUT`.
+fn plan_into(spec: &Path, out: &Path) -> std::process::Output {
+    cspr()
+        .arg("plan")
+        .arg(spec)
+        .arg("-o")
+        .arg(out)
+        .output()
+        .unwrap()
+}
+
 /// Run `plan` on a spec given as JSON text; return (exit code, stderr, temp dir).
 fn plan_text(text: &str) -> (i32, String, tempfile::TempDir) {
     let dir = tempfile::tempdir().unwrap();
     let spec = dir.path().join("bad-spec.json");
     std::fs::write(&spec, text).unwrap();
-    let out = dir.path().join("out");
-    let o = cspr()
-        .arg("plan")
-        .arg(&spec)
-        .arg("-o")
-        .arg(&out)
-        .output()
-        .unwrap();
+    let o = plan_into(&spec, &dir.path().join("out"));
     (
         o.status.code().unwrap_or(-1),
         String::from_utf8_lossy(&o.stderr).into_owned(),
@@ -344,13 +348,7 @@ fn a_plan_without_a_verified_lead_in_reports_runnable_from_rest_false() {
         "sample_rate_hz": 1000, "min_tension_n": 0.42182});
     std::fs::write(&spec, text.to_string()).unwrap();
     let out = dir.path().join("out");
-    let o = cspr()
-        .arg("plan")
-        .arg(&spec)
-        .arg("-o")
-        .arg(&out)
-        .output()
-        .unwrap();
+    let o = plan_into(&spec, &out);
     let stdout = String::from_utf8_lossy(&o.stdout);
     assert_eq!(o.status.code(), Some(0), "{stdout}");
     assert!(stdout.contains("from rest   not runnable"), "{stdout}");
@@ -376,12 +374,7 @@ fn a_plan_without_a_verified_lead_in_reports_runnable_from_rest_false() {
 }
 
 fn listing(dir: &Path) -> Vec<String> {
-    let mut v: Vec<String> = std::fs::read_dir(dir)
-        .unwrap()
-        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
-        .collect();
-    v.sort();
-    v
+    cspr_plan::output::staging::listing(dir).unwrap()
 }
 
 /// A sequence, then a periodic plan into the same folder: only the second
@@ -455,4 +448,171 @@ fn a_plan_failing_after_streaming_leaves_the_folder_untouched() {
     assert_eq!(o.status.code(), Some(1), "{stderr}");
     assert!(stderr.contains("anchor"), "{stderr}");
     assert_eq!(listing(&out), ["old.txt"]);
+}
+
+/// Every subcommand's `--help` has a worked example and its exit codes
+/// (issue 12), and the files its examples name exist in the repository.
+#[test]
+fn every_subcommand_help_has_an_example_and_exit_codes() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../..");
+    let subcommands: &[&[&str]] = &[
+        &["plan"],
+        &["region"],
+        &["schema"],
+        &["run"],
+        &["winch-sim"],
+        &["import"],
+        &["import", "caspr"],
+        &["import", "wirex"],
+    ];
+    for sub in subcommands {
+        let o = cspr().args(*sub).arg("--help").output().unwrap();
+        assert_eq!(o.status.code(), Some(0), "{sub:?}");
+        let help = String::from_utf8_lossy(&o.stdout);
+        let example = help
+            .find("\nExample")
+            .map(|i| &help[i..])
+            .unwrap_or_else(|| panic!("{sub:?} --help has no Example section:\n{help}"));
+        let exit = example
+            .find("\nExit status:")
+            .unwrap_or_else(|| panic!("{sub:?} --help has no Exit status section:\n{help}"));
+        let (example, exit) = example.split_at(exit);
+        assert!(
+            exit.contains("\n  0  ") && exit.contains("\n  2  usage error"),
+            "{sub:?}: {exit}"
+        );
+        // The worked example starts with the subcommand itself (after a
+        // `cspr plan` that makes its input) and its input files exist.
+        assert!(
+            example.contains(&format!("cspr {}", sub.join(" "))),
+            "{sub:?}: {example}"
+        );
+        let files: Vec<&str> = example
+            .split_whitespace()
+            .filter(|w| w.starts_with("examples/") || w.starts_with("crates/"))
+            .collect();
+        assert!(
+            !files.is_empty(),
+            "{sub:?}: the example names no shipped file"
+        );
+        for f in files {
+            assert!(root.join(f).is_file(), "{sub:?}: {f} does not exist");
+        }
+    }
+    // `plan` documents exit 2, `run` its quiet flag and miss window.
+    let run = cspr().args(["run", "--help"]).output().unwrap();
+    let run = String::from_utf8_lossy(&run.stdout);
+    for flag in ["-q, --quiet", "--miss-window-s <"] {
+        let line = run
+            .lines()
+            .skip_while(|l| !l.trim_start().starts_with(flag))
+            .nth(1)
+            .unwrap_or("");
+        assert!(
+            !line.trim().is_empty() && !line.trim().starts_with('-'),
+            "{flag} undocumented:\n{run}"
+        );
+    }
+}
+
+/// The import examples of `cspr import --help` run as written.
+#[test]
+fn the_import_help_examples_run() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../..");
+    let out = tempfile::tempdir().unwrap();
+    let fixtures = root.join("crates/cspr-plan/tests/fixtures");
+    cspr()
+        .args(["import", "wirex"])
+        .arg(fixtures.join("frame8.wcrfx"))
+        .arg("-o")
+        .arg(out.path().join("wirex.json"))
+        .assert()
+        .code(0);
+    cspr()
+        .args(["import", "caspr", "--bodies"])
+        .arg(fixtures.join("cogiro_bodies.xml"))
+        .arg("--cables")
+        .arg(fixtures.join("cogiro_cables.xml"))
+        .arg("-o")
+        .arg(out.path().join("caspr.json"))
+        .assert()
+        .code(0);
+}
+
+/// Issue 12: an infeasible plan that holds the analytic guarantee (the
+/// natural line, whose tensions stay positive, with a minimum of 0.5 N
+/// the guarantee does not cover) says why instead of "guarantee yes", and
+/// lists every violated interval per cable — the first 10 of each, then
+/// how many more — in the summary and in report.json.
+#[test]
+fn an_infeasible_guaranteed_plan_lists_every_violated_interval() {
+    let ex = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../examples/3dof-horizontal-line.json");
+    let mut v = read_json(&ex);
+    v["min_tension_n"] = json!(0.5);
+    v["sample_rate_hz"] = json!(200);
+    v["trajectory"]["cycles"] = json!(12);
+    let dir = tempfile::tempdir().unwrap();
+    let spec = dir.path().join("line-0.5.json");
+    std::fs::write(&spec, v.to_string()).unwrap();
+    let o = plan_into(&spec, &dir.path().join("out"));
+    let stdout = String::from_utf8_lossy(&o.stdout);
+    assert_eq!(o.status.code(), Some(3), "{stdout}");
+    assert!(stdout.contains("INFEASIBLE"), "{stdout}");
+    assert!(!stdout.contains("guarantee   yes"), "{stdout}");
+    assert!(
+        stdout.contains("guarantee   tensions > 0 N only")
+            && stdout.contains("violates the minimum tension of 0.5000 N"),
+        "{stdout}"
+    );
+    let report = read_json(&dir.path().join("out/report.json"));
+    assert_eq!(report["guaranteed"], json!(true));
+    assert!(report["guarantee"]["infeasible_beyond_scope"].is_string());
+    let viol = &report["violations"];
+    let per_cable = viol["per_cable"].as_array().unwrap();
+    assert_eq!(per_cable.len(), 3, "every cable dips below 0.5 N: {viol}");
+    let mut total = 0;
+    for c in per_cable {
+        let (n, listed, more) = (
+            c["intervals"].as_u64().unwrap(),
+            c["listed"].as_array().unwrap(),
+            c["more"].as_u64().unwrap(),
+        );
+        // 12 cycles, one or two dips per cable per cycle.
+        assert!(n > 10, "{c}");
+        assert_eq!((listed.len() as u64, more), (10, n - 10), "{c}");
+        let cable = c["cable"].as_u64().unwrap();
+        for i in listed {
+            assert_eq!(
+                (i["cable"].as_u64(), i["bound"].as_str()),
+                (Some(cable), Some("min"))
+            );
+            let (a, b, w) = (
+                i["start_s"].as_f64().unwrap(),
+                i["end_s"].as_f64().unwrap(),
+                i["worst_at_s"].as_f64().unwrap(),
+            );
+            assert!(
+                a <= w && w <= b && i["worst_n"].as_f64().unwrap() < 0.5,
+                "{i}"
+            );
+        }
+        // In the summary: each listed interval, then "… and N more".
+        assert_eq!(
+            stdout.matches(&format!("  cable {cable}  ")).count(),
+            11,
+            "{stdout}"
+        );
+        assert!(
+            stdout.contains(&format!(
+                "cable {cable}  … and {more} more interval(s) below min"
+            )),
+            "{stdout}"
+        );
+        total += n;
+    }
+    assert_eq!(viol["intervals"].as_u64(), Some(total));
+    assert!(
+        stdout.contains(&format!("violations  {total} interval(s) on 3 cable(s):")),
+        "{stdout}"
+    );
 }

@@ -404,6 +404,66 @@ pub fn optimise(
     blend: Blend,
     opts: &SearchOptions,
 ) -> Result<OptimisedTransition, SearchError> {
+    optimise_reporting(
+        robot,
+        source,
+        source_period_s,
+        depart_base_s,
+        goal,
+        goal_period_s,
+        blend,
+        opts,
+        &|_| {},
+    )
+}
+
+/// The steps [`optimise_reporting`] reports for these periods: one per
+/// `(δ, γ)` point swept (the coarse joint sweep when `arrival_phases > 1`,
+/// the `δ` sweep at the chosen `γ` and the thesis' `γ = 0` sweep it is
+/// compared with), and one for the refinement and verification of the best.
+pub fn search_steps(
+    opts: &SearchOptions,
+    source_period_s: Option<Seconds>,
+    goal_period_s: Option<Seconds>,
+) -> u64 {
+    let (nd, ng) = phase_counts(opts, source_period_s, goal_period_s);
+    if ng > 1 {
+        (ng * nd.min(COARSE_PHASES) + 2 * nd + 1) as u64
+    } else {
+        nd as u64 + 1
+    }
+}
+
+/// Departure phases of the coarse joint sweep over `(δ, γ)`.
+const COARSE_PHASES: usize = 36;
+
+/// Departure and arrival phases swept (1 for a motion without a period).
+fn phase_counts(
+    opts: &SearchOptions,
+    source_period_s: Option<Seconds>,
+    goal_period_s: Option<Seconds>,
+) -> (usize, usize) {
+    (
+        source_period_s.map_or(1, |_| opts.departure_phases),
+        goal_period_s.map_or(1, |_| opts.arrival_phases),
+    )
+}
+
+/// [`optimise`], calling `on_steps(k)` as `k` more of its
+/// [`search_steps`] are done (e.g. to draw a progress bar); the steps
+/// reported add up to [`search_steps`] when the search succeeds.
+#[allow(clippy::too_many_arguments)]
+pub fn optimise_reporting(
+    robot: &Robot,
+    source: Arc<dyn Trajectory>,
+    source_period_s: Option<Seconds>,
+    depart_base_s: Seconds,
+    goal: Arc<dyn Trajectory>,
+    goal_period_s: Option<Seconds>,
+    blend: Blend,
+    opts: &SearchOptions,
+    on_steps: &dyn Fn(u64),
+) -> Result<OptimisedTransition, SearchError> {
     check_options(opts)?;
     let work = Work::new(opts);
     let template = |d: f64, g: f64| Transition {
@@ -414,16 +474,7 @@ pub fn optimise(
         duration_s: opts.min_duration_s,
         blend,
     };
-    let nd = if source_period_s.is_some() {
-        opts.departure_phases
-    } else {
-        1
-    };
-    let ng = if goal_period_s.is_some() {
-        opts.arrival_phases
-    } else {
-        1
-    };
+    let (nd, ng) = phase_counts(opts, source_period_s, goal_period_s);
     let at = |k: usize, n: usize, p: Option<Seconds>| p.map_or(0.0, |p| p * k as f64 / n as f64);
     let t_of = |d: f64, g: f64| {
         let tr = template(d, g);
@@ -450,12 +501,13 @@ pub fn optimise(
     // Arrival phase: coarse joint sweep to pick γ (thesis: γ = 0).
     let mut best_g = 0.0;
     if ng > 1 {
-        let coarse_d = nd.min(36);
+        let coarse_d = nd.min(COARSE_PHASES);
         let mut best = f64::INFINITY;
         for kg in 0..ng {
             let g = at(kg, ng, goal_period_s);
             for kd in 0..coarse_d {
                 let c = cost(&t_of(at(kd, coarse_d, source_period_s), g));
+                on_steps(1);
                 if c < best {
                     best = c;
                     best_g = g;
@@ -468,11 +520,13 @@ pub fn optimise(
         (0..nd)
             .map(|k| {
                 let d = at(k, nd, source_period_s);
+                let min_duration = t_of(d, g);
+                on_steps(1);
                 CurvePoint {
                     depart_s: d,
                     depart_phase_rad: phase(d, source_period_s),
                     goal_start_s: g,
-                    min_duration: t_of(d, g),
+                    min_duration,
                 }
             })
             .collect()
@@ -493,6 +547,9 @@ pub fn optimise(
             curve = thesis;
             best_g = 0.0;
         }
+    } else if ng > 1 {
+        // The sweep at the chosen γ was the thesis' sweep.
+        on_steps(nd as u64);
     }
     if work.exhausted() {
         return Err(budget());
@@ -535,6 +592,7 @@ pub fn optimise(
     if work.exhausted() {
         return Err(budget());
     }
+    on_steps(1);
     let (transition, verification) = verified.ok_or(SearchError::Infeasible {
         max_duration_s: opts.max_duration_s,
     })?;

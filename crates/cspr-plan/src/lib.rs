@@ -53,6 +53,7 @@ pub mod spec;
 pub mod svg_check;
 pub mod swing;
 pub mod view;
+pub mod violations;
 
 pub use document::PlanDoc;
 pub use resolve::{Planned, plan, prepare};

@@ -26,6 +26,7 @@
 
 use crate::svg_check::{CHAR_WIDTH_EM, is_negative_zero};
 use crate::view::{Marker, MarkerKind, View, WorkspaceSlice};
+use crate::violations::Violations;
 use cspr_core::feasibility::{Sample, Verification};
 use cspr_core::winch::WinchModel;
 use cspr_core::{PlatformKind, Robot};
@@ -794,32 +795,6 @@ fn legend_segments(legend: &mut Legend, v: &Verification) {
     }
 }
 
-/// Time intervals `[a, b]` of the series where a tension is below the
-/// admissible minimum, above its cable's limit, or undefined (singular pose).
-fn violations(series: &Series, robot: &Robot, min_n: f64) -> Vec<(f64, f64)> {
-    let bad = |f: &Option<Vec<f64>>| match f {
-        None => true,
-        Some(f) => f.iter().enumerate().any(|(j, &t)| {
-            t < min_n - 1e-9 * (1.0 + min_n.abs()) || t > robot.tension_limit_n(j) * (1.0 + 1e-9)
-        }),
-    };
-    let t = &series.t_s;
-    let mut out: Vec<(f64, f64)> = Vec::new();
-    for (i, f) in series.tension_n.iter().enumerate() {
-        if !bad(f) {
-            continue;
-        }
-        // Half a sample spacing each side, so a single sample shows.
-        let a = if i > 0 { 0.5 * (t[i - 1] + t[i]) } else { t[i] };
-        let b = t.get(i + 1).map_or(t[i], |n| 0.5 * (t[i] + n));
-        match out.last_mut() {
-            Some(last) if last.1 >= a => last.1 = b,
-            _ => out.push((a, b)),
-        }
-    }
-    out
-}
-
 /// One horizontal limit line across `x` at `f` [N]: the minimum in long
 /// red dashes, a maximum in dark magenta dots.
 fn draw_limit(chart: &mut Chart<'_, '_>, x: &Range<f64>, f: f64, max: bool) -> PlotResult {
@@ -849,6 +824,7 @@ pub fn tensions_svg(
     series: &Series,
     robot: &Robot,
     v: &Verification,
+    violations: &Violations,
     title: &str,
 ) -> PlotResult<String> {
     let mut out = String::new();
@@ -889,7 +865,7 @@ pub fn tensions_svg(
         let y = if lo < 0.0 { lo - pad } else { 0.0 }..hi + pad;
         let x = span(&series.t_s);
         let x = x.start.min(0.0)..x.end.max(v.duration_s.min(x.end + 1.0));
-        let bad = violations(series, robot, v.min_tension_limit_n);
+        let bad = violations.shaded();
         let mut legend = Legend::default();
         for j in 0..n {
             legend.add(
@@ -926,7 +902,10 @@ pub fn tensions_svg(
         }
         if !bad.is_empty() {
             legend.add(
-                format!("limit violated ({} intervals)", bad.len()),
+                format!(
+                    "limit violated ({} intervals, listed in report.json)",
+                    violations.count()
+                ),
                 Swatch::Fill(tint(VIOLATION_COLOR, 0.25)),
             );
         }
@@ -2175,13 +2154,20 @@ pub fn plan_plots(
     robot: &Robot,
     view: &View,
     v: &Verification,
+    violations: &Violations,
     winches: Option<&[WinchModel]>,
     name: &str,
 ) -> PlotResult<Vec<(String, String)>> {
     Ok(vec![
         (
             "tensions.svg".into(),
-            tensions_svg(series, robot, v, &format!("Cable tensions — {name}"))?,
+            tensions_svg(
+                series,
+                robot,
+                v,
+                violations,
+                &format!("Cable tensions — {name}"),
+            )?,
         ),
         (
             "motion.svg".into(),

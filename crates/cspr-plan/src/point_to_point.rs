@@ -202,19 +202,25 @@ const COARSE_STRIDE: usize = 8;
 /// ratio of the others from below; they are then screened fully in order of
 /// their bounds until no bound can beat the best ratio found.
 /// `legs(c)` gives a candidate's first leg, the end pose and the second
-/// leg's frequency.
+/// leg's frequency. Progress is shown as `label`, one step per candidate
+/// of the coarse pass (most of the work).
 pub fn best_pair<C: Sync>(
     robot: &Robot,
     cands: &[C],
     legs: impl Fn(&C) -> Option<(Leg, Pose, f64)> + Sync,
     opts: &VerifyOptions,
+    label: &str,
 ) -> Option<(usize, PairScore)> {
+    let task = crate::progress::task(label, cands.len() as u64);
     let mut bounds: Vec<(f64, usize)> = cands
         .par_iter()
         .enumerate()
         .filter_map(|(i, c)| {
-            let (first, end, w2) = legs(c)?;
-            screen_pair_every(robot, first, end, w2, opts, COARSE_STRIDE).map(|s| (s.ratio, i))
+            let bound = legs(c).and_then(|(first, end, w2)| {
+                screen_pair_every(robot, first, end, w2, opts, COARSE_STRIDE).map(|s| (s.ratio, i))
+            });
+            task.advance(1);
+            bound
         })
         .collect();
     bounds.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
@@ -434,6 +440,10 @@ pub fn best_intermediate_within(
             Some((Leg::new(*from, *c, w1, *accel), *to, w2))
         },
         opts,
+        &format!(
+            "intermediate point at z = {:.2} m",
+            candidates.first().map_or(0.0, |c| c.position_m.z)
+        ),
     )
 }
 
@@ -526,6 +536,7 @@ pub fn search_rest_point(
         &cands,
         |(c, wa, wb)| Some((Leg::new(*from, *c, *wa, *accel), *to, *wb)),
         &opts,
+        "rest point",
     )
     .map(|(_, s)| s)
 }

@@ -223,9 +223,11 @@ pub fn grid_region(
             .collect();
     }
     let from_z = h.from.position_m.z;
+    let task = crate::progress::task("region grid", values.len() as u64);
     Ok(values
         .par_iter()
         .map(|v| {
+            let _step = task.step();
             let (pose, coords) = candidate(robot, axes, v, z);
             let zc = pose.position_m.z;
             let (Ok(w1), w2) = (

@@ -4,6 +4,7 @@
 
 use crate::family::Guarantee;
 use crate::spec::Spec;
+use crate::violations::Violations;
 use cspr_core::feasibility::{Sample, Verification};
 use serde_json::{Value, json};
 use std::fmt::Write as _;
@@ -72,13 +73,61 @@ pub fn extremum_json(v: &Verification) -> Value {
     })
 }
 
-/// `report.json` (the DESIGN.md contract, plus details).
-pub fn report_json(v: &Verification, guarantee: &Guarantee, equilibrium_inside: bool) -> Value {
+/// What the analytic guarantee proves (thesis Sec. 2.3.2 / 4.3.1).
+pub const GUARANTEE_SCOPE: &str = "every tension stays positive (> 0 N) along the natural trajectory; it does not cover a \
+     minimum tension above 0 N, the maximum tension, winch limits or the family's own checks";
+
+/// What a plan that holds the guarantee and still fails violates, in words
+/// (`None` when it is feasible). `family_failed`: the family's own checks
+/// failed (its problems are listed with the plan's).
+pub fn beyond_guarantee(v: &Verification, family_failed: bool) -> Option<String> {
+    let mut what = Vec::new();
+    if !cspr_core::robot::within_lower(v.min_tension.value_n, v.min_tension_limit_n) {
+        what.push(if v.min_tension_limit_n > 0.0 {
+            format!(
+                "the minimum tension of {:.4} N (above the guaranteed 0 N)",
+                v.min_tension_limit_n
+            )
+        } else {
+            "positive tensions — a tension at or below 0 N contradicts the guarantee \
+             (please report it with the spec)"
+                .to_string()
+        });
+    }
+    if v.over_limit.is_some() {
+        what.push("the maximum tension".to_string());
+    }
+    if v.singular.is_some() {
+        what.push("a regular structure matrix".to_string());
+    }
+    if v.above_anchor.is_some() {
+        what.push("attachments below their anchors".to_string());
+    }
+    if family_failed && what.is_empty() {
+        what.push("the family's checks listed as problems".to_string());
+    }
+    (!what.is_empty()).then(|| what.join(", "))
+}
+
+/// `report.json` (the DESIGN.md contract, plus details). `v.feasible` is
+/// the plan's verdict (the verification's and the family's checks).
+pub fn report_json(
+    v: &Verification,
+    guarantee: &Guarantee,
+    equilibrium_inside: bool,
+    violations: &Violations,
+) -> Value {
+    let not_covered = guarantee
+        .holds
+        .then(|| beyond_guarantee(v, !v.feasible))
+        .flatten();
     json!({
         "feasible": v.feasible,
         "guaranteed": guarantee.holds,
         "guarantee": {
             "holds": guarantee.holds,
+            "scope": GUARANTEE_SCOPE,
+            "infeasible_beyond_scope": not_covered,
             "conditions": guarantee.conditions.iter().map(|(c, ok)| json!({"condition": c, "holds": ok})).collect::<Vec<_>>(),
         },
         "duration_s": v.duration_s,
@@ -101,6 +150,7 @@ pub fn report_json(v: &Verification, guarantee: &Guarantee, equilibrium_inside: 
         })).collect::<Vec<_>>(),
         "singular": v.singular.map(|s| json!({"t_s": s.t_s, "position_m": s.position_m, "pivot_ratio": s.pivot_ratio})),
         "problems": problems(v),
+        "violations": violations.json(),
     })
 }
 
@@ -147,9 +197,15 @@ pub fn robot_line(spec: &Spec) -> String {
     )
 }
 
-/// The summary lines every trajectory shares: verdict, problems,
-/// guarantee, static workspace.
-pub fn verification_lines(s: &mut String, g: &Guarantee, v: &Verification) {
+/// The summary lines every trajectory shares: verdict, problems, every
+/// violated interval per cable, guarantee, static workspace. `v.feasible`
+/// is the plan's verdict (the verification's and the family's checks).
+pub fn verification_lines(
+    s: &mut String,
+    g: &Guarantee,
+    v: &Verification,
+    violations: &Violations,
+) {
     let verdict = if v.feasible { "FEASIBLE" } else { "INFEASIBLE" };
     let _ = writeln!(
         s,
@@ -164,15 +220,18 @@ pub fn verification_lines(s: &mut String, g: &Guarantee, v: &Verification) {
     for p in problems(v) {
         let _ = writeln!(s, "  problem   {p}");
     }
-    let _ = writeln!(
-        s,
-        "guarantee   {}",
-        if g.holds {
-            "yes (natural trajectory, thesis Sec. 2.3.2 / 4.3.1)"
-        } else {
-            "no (numeric verification only)"
+    violations.lines(s);
+    let guarantee = match (g.holds, beyond_guarantee(v, !v.feasible)) {
+        (false, _) => "no (numeric verification only)".to_string(),
+        (true, None) => {
+            "yes: tensions > 0 N (natural trajectory, thesis Sec. 2.3.2 / 4.3.1)".into()
         }
-    );
+        (true, Some(what)) => format!(
+            "tensions > 0 N only (natural trajectory, thesis Sec. 2.3.2 / 4.3.1); \
+             the plan is INFEASIBLE because it violates {what}, which the guarantee does not cover"
+        ),
+    };
+    let _ = writeln!(s, "guarantee   {guarantee}");
     let _ = writeln!(
         s,
         "workspace   outside the static workspace {:.1} % of the time; cable speed ≤ {:.3} m/s",

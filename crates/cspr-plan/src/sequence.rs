@@ -17,7 +17,7 @@ use cspr_core::dynamics::static_tensions;
 use cspr_core::feasibility::VerifyOptions;
 use cspr_core::motion::Pose;
 use cspr_core::trajectory::{Piece, Piecewise, Rest, Trajectory, Transition};
-use cspr_core::transition_search::{SearchOptions, optimise};
+use cspr_core::transition_search::{SearchOptions, optimise_reporting, search_steps};
 use serde_json::json;
 use std::f64::consts::TAU;
 use std::sync::Arc;
@@ -136,7 +136,11 @@ pub fn prepare<'a>(spec: &'a Spec, seq: &'a SequenceSpec) -> Result<Prepared<'a>
         if let Some(t) = seq.search.max_duration_s {
             opts.max_duration_s = t;
         }
-        let found = optimise(
+        let task = crate::progress::task(
+            &format!("transition {}/{}", k + 1, n + 1),
+            search_steps(&opts, periods[k], periods[k + 1]),
+        );
+        let found = optimise_reporting(
             robot,
             motions[k].clone(),
             periods[k],
@@ -145,6 +149,7 @@ pub fn prepare<'a>(spec: &'a Spec, seq: &'a SequenceSpec) -> Result<Prepared<'a>
             periods[k + 1],
             seq.blend,
             &opts,
+            &|steps| task.advance(steps),
         )
         .map_err(|e| SpecError {
             path: "trajectory.search".into(),

@@ -290,11 +290,17 @@ pub fn search_chain(
             });
         }
         screened += work;
+        // One step per extension screened, then one per arrival tried.
+        let task = crate::progress::task(
+            &format!("swing point {depth}/{}", settings.max_swings),
+            work as u64,
+        );
         // Every feasible extension of every state, with its candidate index.
         let mut next: Vec<(usize, State)> = beam
             .par_iter()
             .flat_map_iter(|s| cands.iter().enumerate().map(move |(i, c)| (i, s, c)))
             .filter_map(|(i, s, c)| {
+                task.advance(1);
                 if (c.position_m - s.pose.position_m).norm() < 1e-9 {
                     return None;
                 }
@@ -330,10 +336,16 @@ pub fn search_chain(
             // ratios × tilts pairs; counted as two legs each.
             Arrival::Rest => tries * 2 * 105,
         };
+        task.set_total((work + tries) as u64);
         let finished: Vec<Chain> = next[..tries]
             .par_iter()
-            .filter_map(|(_, s)| finish(robot, s, to, arrival, grid, &opts, min_tension_n))
+            .filter_map(|(_, s)| {
+                let chain = finish(robot, s, to, arrival, grid, &opts, min_tension_n);
+                task.advance(1);
+                chain
+            })
             .collect();
+        drop(task);
         if let Some(best) = choose(finished, settings.choice) {
             return Ok(Chain {
                 legs_screened: screened,
@@ -471,6 +483,10 @@ pub fn reach_map(
     let mut frontier: Vec<(Pose, Vector3<f64>)> = vec![(*from, *accel)];
     for k in 0..=max_swings {
         let open: Vec<usize> = (0..cells.len()).filter(|&i| level[i].is_none()).collect();
+        let task = crate::progress::task(
+            &format!("reach map: {k} of {max_swings} swing(s)"),
+            open.len() as u64,
+        );
         let worst = open.len() * frontier.len();
         if screened + worst > MAX_REACH_LEGS {
             return Err(format!(
@@ -492,6 +508,7 @@ pub fn reach_map(
                     tried += 1;
                     (p.position_m - c.position_m).norm() > 1e-9 && feasible(p, pa, c)
                 });
+                task.advance(1);
                 (if hit { i } else { usize::MAX }, tried)
             })
             .collect();

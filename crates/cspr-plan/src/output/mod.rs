@@ -25,6 +25,7 @@ use crate::report;
 use crate::scene::TensionScale;
 use crate::spec::{Spec, SpecError};
 use crate::view::View;
+use crate::violations::Violations;
 use cspr_core::dynamics::tensions;
 use cspr_core::feasibility::{Verification, VerifyOptions, verify};
 use cspr_core::kinematics::cable_kinematics;
@@ -299,10 +300,12 @@ pub fn render(
     let mut series = Series::new(samples as usize);
     let task = crate::progress::task("verifying", samples);
     let mut pending = 0;
+    let mut violations = Violations::new(&spec.robot, spec.min_tension_n);
     let verification = verify(&spec.robot, traj.as_ref(), &opts, |s| {
         csv.push(s);
         recording.record(s);
         series.push(s);
+        violations.push(s);
         pending += 1;
         if pending == PROGRESS_STEP {
             task.advance(std::mem::take(&mut pending));
@@ -326,6 +329,7 @@ pub fn render(
             source: e,
         })?;
 
+    let violations = violations.finish(&verification);
     let docs = finish(&verification)?;
     let mut v = verification;
     v.feasible = docs.feasible;
@@ -335,6 +339,7 @@ pub fn render(
         &spec.robot,
         &view,
         &v,
+        &violations,
         spec.winches.as_deref(),
         &name,
     )
@@ -346,8 +351,8 @@ pub fn render(
         render_figure(fig, &name, store)?;
     }
 
-    let report = report_json(&v, &docs);
-    let summary = summary(spec, &v, &docs);
+    let report = report_json(&v, &docs, &violations);
+    let summary = summary(spec, &v, &docs, &violations);
     let plan = plan_doc(
         spec,
         spec_file,
@@ -456,8 +461,8 @@ pub fn curve_csv(curve: &[CurvePoint]) -> String {
 
 /// `report.json`: the common keys, the family's problems, keys and
 /// per-segment fields.
-fn report_json(v: &Verification, docs: &Documents) -> Value {
-    let mut r = report::report_json(v, &docs.guarantee, docs.equilibrium_inside);
+fn report_json(v: &Verification, docs: &Documents, violations: &Violations) -> Value {
+    let mut r = report::report_json(v, &docs.guarantee, docs.equilibrium_inside, violations);
     if let Some(segs) = r["segments"].as_array_mut() {
         for (seg, extra) in segs.iter_mut().zip(&docs.segments) {
             if let Some(seg) = seg.as_object_mut() {
@@ -476,7 +481,7 @@ fn report_json(v: &Verification, docs: &Documents) -> Value {
 
 /// The human summary: the robot, the family's description and problems,
 /// then the verdict lines every plan shares.
-fn summary(spec: &Spec, v: &Verification, docs: &Documents) -> String {
+fn summary(spec: &Spec, v: &Verification, docs: &Documents, violations: &Violations) -> String {
     let mut s = report::robot_line(spec);
     for line in &docs.description {
         s.push_str(line);
@@ -485,7 +490,7 @@ fn summary(spec: &Spec, v: &Verification, docs: &Documents) -> String {
     for p in &docs.problems {
         let _ = writeln!(s, "  problem   {p}");
     }
-    report::verification_lines(&mut s, &docs.guarantee, v);
+    report::verification_lines(&mut s, &docs.guarantee, v, violations);
     s
 }
 

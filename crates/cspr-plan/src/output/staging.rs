@@ -203,18 +203,23 @@ impl Drop for Staging {
     }
 }
 
+/// The names of the entries in `dir`, sorted (what a user sees in an
+/// output folder; the tests of the output stage and of `cspr` compare it).
+pub fn listing(dir: &Path) -> std::io::Result<Vec<String>> {
+    let mut v = std::fs::read_dir(dir)?
+        .map(|e| e.map(|e| e.file_name().to_string_lossy().into_owned()))
+        .collect::<std::io::Result<Vec<String>>>()?;
+    v.sort();
+    Ok(v)
+}
+
 #[cfg(test)]
 pub(crate) mod tests {
     use super::*;
 
-    /// The names in `dir`, sorted (shared by the output stage's tests).
+    /// [`super::listing`] of a folder the test made.
     pub(crate) fn listing(dir: &Path) -> Vec<String> {
-        let mut v: Vec<String> = std::fs::read_dir(dir)
-            .unwrap()
-            .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
-            .collect();
-        v.sort();
-        v
+        super::listing(dir).unwrap()
     }
 
     #[test]
