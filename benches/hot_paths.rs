@@ -6,7 +6,7 @@
 //! including the shipped `examples/8cable-rigid-ellipse.json` (its tension
 //! plateaus once made the extremum scan refine every interval).
 
-use criterion::{Criterion, criterion_group, criterion_main};
+use criterion::{Criterion, Throughput, criterion_group, criterion_main};
 use cspr_core::dynamics::{inverse_dynamics, inverse_dynamics_into};
 use cspr_core::feasibility::{VerifyOptions, verify};
 use cspr_core::kinematics::CableKinematics;
@@ -79,6 +79,7 @@ fn per_sample(c: &mut Criterion) {
         // stream, as verification and the runner keep them.
         let mut kin = CableKinematics::ZERO;
         let mut t = 0.0;
+        g.throughput(Throughput::Elements(1));
         g.bench_function(format!("evaluate+ik+id/in-place/{name}"), |b| {
             b.iter(|| {
                 t += 1e-3;
@@ -91,6 +92,32 @@ fn per_sample(c: &mut Criterion) {
                 )
             })
         });
+        // Verification's way: the 1 kHz grid's motions a block at a time
+        // (`Trajectory::motions_on_grid`, a recurrence for the periodic
+        // family), then the inverse dynamics of each in place. Per sample:
+        // the time over GRID.
+        const GRID: usize = 64;
+        let mut motions = [traj.motion(0.0); GRID];
+        let steps = (traj.duration_s() / 1e-3) as usize;
+        let mut first = 0;
+        g.throughput(Throughput::Elements(GRID as u64));
+        g.bench_function(format!("evaluate+ik+id/grid{GRID}/{name}"), |b| {
+            b.iter(|| {
+                if first + GRID > steps {
+                    first = 0;
+                }
+                traj.motions_on_grid(1e-3, black_box(first), &mut motions);
+                first += GRID;
+                let mut sum = 0.0;
+                for m in &motions {
+                    if let Ok(f) = inverse_dynamics_into(&robot, m, &mut kin) {
+                        sum += f.tension_n[0];
+                    }
+                }
+                black_box(sum)
+            })
+        });
+        g.throughput(Throughput::Elements(1));
     }
     g.finish();
 }

@@ -78,8 +78,12 @@ pub struct Singular {
 #[inline(always)]
 fn required_wrench(robot: &Robot, motion: &Motion) -> [f64; 6] {
     let f = (robot.gravity_mps2 - motion.acceleration_mps2) * robot.mass_kg;
+    let still = motion.angular_velocity_rps == Vector3::zeros()
+        && motion.angular_acceleration_rps2 == Vector3::zeros();
     let m = match robot.kind {
+        // No rotation (ω = ω̇ = 0): no moment is needed.
         PlatformKind::PointMass => Vector3::zeros(),
+        _ if still => Vector3::zeros(),
         PlatformKind::Planar | PlatformKind::Rigid => {
             let (w, dw) = (
                 motion.angular_velocity_rps,

@@ -123,6 +123,8 @@ impl OverLimit {
 }
 
 const REFINE_ITERATIONS: usize = 40;
+/// Samples of [`verify`]'s grid evaluated at once.
+const GRID_BLOCK: usize = 64;
 const FD_STEP_S: f64 = 1e-6;
 /// Bisection depth of the adaptive interval scan.
 const SCAN_DEPTH: u32 = 12;
@@ -444,10 +446,21 @@ fn verify_classified(
         tensions: None,
         outside_static_workspace: false,
     };
+    // The sample grid's motions a block at a time (by a recurrence where
+    // the family has one, `Trajectory::motions_on_grid`).
+    let mut grid = [sample.motion; GRID_BLOCK];
     for i in 0..=steps {
         let t = (i as f64 * dt).min(duration);
+        if i % GRID_BLOCK == 0 {
+            let k = GRID_BLOCK.min(steps + 1 - i);
+            traj.motions_on_grid(dt, i, &mut grid[..k]);
+        }
         sample.t_s = t;
-        sample.motion = traj.motion(t);
+        sample.motion = if i as f64 * dt > duration {
+            traj.motion(t)
+        } else {
+            grid[i % GRID_BLOCK]
+        };
         let motion = sample.motion;
         let ten = inverse_dynamics_into(robot, &motion, &mut sample.kin).ok();
         let kin = &sample.kin;

@@ -170,6 +170,35 @@ fn fill<const N: usize>(robot: &Robot, motion: &Motion, out: &mut CableKinematic
                 &motion.acceleration_mps2,
             );
         }
+    } else if motion.angular_velocity_rps == Vector3::zeros()
+        && motion.angular_acceleration_rps2 == Vector3::zeros()
+    {
+        // A translation at constant orientation (the periodic family, a
+        // rigid body at rest): ω = ω̇ = 0 makes ρ̇ = ṗ, ρ̈ = p̈, the general
+        // branch's values (its rotational terms are exact zeros).
+        let q = motion.pose.orientation.to_rotation_matrix();
+        for (j, cable) in cables.iter().enumerate() {
+            let qa = q * cable.attach_m;
+            if cable.pulley.is_some() {
+                let attach = motion.pose.position_m + qa;
+                out.set_pulley(
+                    j,
+                    cable,
+                    attach,
+                    qa,
+                    &motion.velocity_mps,
+                    &motion.acceleration_mps2,
+                );
+                continue;
+            }
+            out.set(
+                j,
+                motion.pose.position_m + qa - cable.base_m,
+                qa,
+                &motion.velocity_mps,
+                &motion.acceleration_mps2,
+            );
+        }
     } else {
         // Q once as a matrix: 15 flops per attachment instead of ~30 for q·a·q*.
         let q = motion.pose.orientation.to_rotation_matrix();

@@ -49,6 +49,16 @@ pub trait Trajectory: Send + Sync {
     /// Pose, velocity and acceleration at `t_s` (clamped to the domain by
     /// implementations that are not defined outside it).
     fn motion(&self, t_s: Seconds) -> Motion;
+    /// The motions on the sample grid `t_k = k·dt` (computed as
+    /// `k as f64 * dt_s`, as verification does) for `k = first, …,
+    /// first + out.len() − 1`, written into `out`. By default each is
+    /// [`Trajectory::motion`]; a family with a cheaper recurrence overrides
+    /// it, equal to the direct evaluation within ~1e-12 relative.
+    fn motions_on_grid(&self, dt_s: Seconds, first: usize, out: &mut [Motion]) {
+        for (i, m) in out.iter_mut().enumerate() {
+            *m = self.motion((first + i) as f64 * dt_s);
+        }
+    }
     /// The stretches that make up the trajectory, in time order.
     fn segments(&self) -> Vec<Segment>;
 }

@@ -23,10 +23,30 @@ pub struct Periodic {
     pub orientation: UnitQuaternion<f64>,
 }
 
+/// Samples evaluated by the rotation recurrence from one direct `sin_cos`
+/// ([`Trajectory::motions_on_grid`] of [`Periodic`]).
+pub const RECURRENCE_BLOCK: usize = 64;
+
 impl Periodic {
     /// Period `2π/ω` [s].
     pub fn period_s(&self) -> Seconds {
         TAU / self.omega_rps
+    }
+
+    /// The motion at the phase `(cos ωt, sin ωt) = (c, s)` (Eqs. 2.11–2.12):
+    /// `p = p_s + c⃗ c + s⃗ s`, `ṗ = ω(s⃗ c − c⃗ s)`, `p̈ = −ω²(p − p_s)`.
+    #[inline(always)]
+    fn at_phase(&self, c: f64, s: f64) -> Motion {
+        let w = self.omega_rps;
+        let d = self.cos_m * c + self.sin_m * s;
+        let v = (self.sin_m * c - self.cos_m * s) * w;
+        let mut m = Motion::rest(Pose {
+            position_m: self.center_m + d,
+            orientation: self.orientation,
+        });
+        m.velocity_mps = v;
+        m.acceleration_mps2 = -d * (w * w);
+        m
     }
 }
 
@@ -74,17 +94,26 @@ impl Trajectory for Periodic {
 
     #[inline]
     fn motion(&self, t_s: Seconds) -> Motion {
+        let (s, c) = (self.omega_rps * t_s).sin_cos();
+        self.at_phase(c, s)
+    }
+
+    /// One `sin_cos` per block of [`RECURRENCE_BLOCK`] samples, at the
+    /// block's first time (so the recurrence starts from the direct value
+    /// there), then the rotation by `δ = ω dt` from sample to sample,
+    /// `(c, s) ← (c cos δ − s sin δ, s cos δ + c sin δ)`: a few ulp of
+    /// round-off per block, no accumulation across blocks.
+    fn motions_on_grid(&self, dt_s: Seconds, first: usize, out: &mut [Motion]) {
         let w = self.omega_rps;
-        let (s, c) = (w * t_s).sin_cos();
-        let d = self.cos_m * c + self.sin_m * s;
-        let v = (self.sin_m * c - self.cos_m * s) * w;
-        let mut m = Motion::rest(Pose {
-            position_m: self.center_m + d,
-            orientation: self.orientation,
-        });
-        m.velocity_mps = v;
-        m.acceleration_mps2 = -d * (w * w);
-        m
+        let (sd, cd) = (w * dt_s).sin_cos();
+        for (b, block) in out.chunks_mut(RECURRENCE_BLOCK).enumerate() {
+            let k = first + b * RECURRENCE_BLOCK;
+            let (mut s, mut c) = (w * (k as f64 * dt_s)).sin_cos();
+            for m in block.iter_mut() {
+                *m = self.at_phase(c, s);
+                (c, s) = (c * cd - s * sd, s * cd + c * sd);
+            }
+        }
     }
 
     fn segments(&self) -> Vec<Segment> {
@@ -129,6 +158,41 @@ mod tests {
         let a = (p.motion(t + h).velocity_mps - p.motion(t - h).velocity_mps) / (2.0 * h);
         assert_relative_eq!(p.motion(t).velocity_mps, v, epsilon = 1e-8);
         assert_relative_eq!(p.motion(t).acceleration_mps2, a, epsilon = 1e-7);
+    }
+
+    /// The recurrence of `motions_on_grid` against the direct evaluation:
+    /// within 1e-12 of the motion's scale (amplitude, ω·amplitude,
+    /// ω²·amplitude), over grids longer than a block, from far-off starts.
+    #[test]
+    fn grid_recurrence_equals_direct_evaluation() {
+        for (w, dt, first) in [
+            (2.8592, 1e-3, 0),
+            (0.7, 1e-3, 123_457),
+            (11.0, 2e-3, 3),
+            (2.5573, 1e-4, 999_990),
+        ] {
+            let p = periodic(w);
+            let amp = p.cos_m.norm() + p.sin_m.norm();
+            let mut out = vec![p.motion(0.0); 3 * RECURRENCE_BLOCK + 5];
+            p.motions_on_grid(dt, first, &mut out);
+            for (i, m) in out.iter().enumerate() {
+                let d = p.motion((first + i) as f64 * dt);
+                let tol = 1e-12 * amp;
+                assert!(
+                    (m.pose.position_m - d.pose.position_m).norm() <= tol,
+                    "{w} {i}"
+                );
+                assert!(
+                    (m.velocity_mps - d.velocity_mps).norm() <= tol * w,
+                    "{w} {i}"
+                );
+                assert!(
+                    (m.acceleration_mps2 - d.acceleration_mps2).norm() <= tol * w * w,
+                    "{w} {i}"
+                );
+                assert_eq!(m.pose.orientation, d.pose.orientation);
+            }
+        }
     }
 
     #[test]
