@@ -50,6 +50,8 @@ pub mod scene;
 pub mod schema;
 pub mod sequence;
 pub mod spec;
+pub mod svg_check;
+pub mod swing;
 pub mod view;
 
 pub use document::PlanDoc;

@@ -18,7 +18,7 @@
 use crate::plots::{Region, regions_svg};
 use crate::point_to_point::{linspace, plan_legs, search_window, searched_orientation};
 use crate::spec::{PointToPointSpec, Spec, SpecError, TrajectorySpec};
-use crate::view::{Marker, MarkerKind};
+use crate::view::{Marker, MarkerKind, workspace_slices};
 use cspr_core::feasibility::{VerifyOptions, screen};
 use cspr_core::quat;
 use cspr_core::region::{Polygon, attainable_region, intermediate_region};
@@ -81,6 +81,10 @@ pub struct RegionRequest {
     pub axes: Vec<Axis>,
     /// Candidates per axis; default: the spec's `search.grid`.
     pub grid: Option<Vec<usize>>,
+    /// `--swings K`: instead, the reach map — where the platform can be
+    /// brought to rest from point `after` with at most `K` swing points
+    /// ([`crate::swing::reach_map`]).
+    pub swings: Option<usize>,
 }
 
 /// The files `cspr region` writes and its summary.
@@ -302,6 +306,121 @@ fn marker(kind: MarkerKind, p: &Pose, label: String) -> Marker {
     }
 }
 
+/// Colours of the attainable, intermediate-point and intersection regions
+/// (the intersection is drawn last, on top, in its own colour).
+const REGION_COLOURS: [(u8, u8, u8); 3] = [(31, 119, 180), (255, 127, 14), (148, 103, 189)];
+
+/// `region.svg`: the regions, the static workspace slice at height `z`
+/// (at the previous point's orientation), the previous point and the next target.
+fn region_picture(
+    robot: &Robot,
+    h: &History,
+    z: f64,
+    n: usize,
+    shapes: &[Region],
+    title: &str,
+) -> Result<String, SpecError> {
+    let at_z = |p: &Pose| Vector3::new(p.position_m.x, p.position_m.y, z);
+    let mut near = vec![at_z(&h.from)];
+    near.extend(h.next.as_ref().map(at_z));
+    let workspace: Vec<(f64, f64)> = workspace_slices(robot, &h.from.orientation, &near, None)
+        .first()
+        .map(|s| s.boundary_m.iter().map(|p| (p.x, p.y)).collect())
+        .unwrap_or_default();
+    let mut marks = vec![marker(MarkerKind::Previous, &h.from, format!("P{n}"))];
+    if let Some(next) = &h.next {
+        marks.push(marker(MarkerKind::Target, next, format!("P{}", n + 1)));
+    }
+    regions_svg(shapes, &marks, robot, &workspace, title)
+        .map_err(|e| request_error(format!("drawing region.svg: {e}")))
+}
+
+/// The screened grid as regions of cells in the `x, y` plane (each cell
+/// counted in the best outcome any of its other coordinates reaches):
+/// attainable only, reaching the next target only, both. `None` unless
+/// the grid spans `x` and `y`.
+fn grid_shapes(cells: &[GridCell], axes: &[Axis]) -> Option<Vec<Region>> {
+    if !(axes.contains(&Axis::X) && axes.contains(&Axis::Y)) {
+        return None;
+    }
+    let step = |k: usize| {
+        let mut v: Vec<f64> = cells.iter().map(|c| c.coords[k]).collect();
+        v.sort_by(f64::total_cmp);
+        v.dedup_by(|a, b| (*a - *b).abs() < 1e-12);
+        v.windows(2)
+            .map(|w| w[1] - w[0])
+            .fold(f64::INFINITY, f64::min)
+    };
+    let (dx, dy) = (step(0), step(1));
+    if !(dx.is_finite() && dy.is_finite()) {
+        return None;
+    }
+    // Best outcome per (x, y): 0 none, 1 reaches next only, 2 attainable only, 3 both.
+    let mut best: Vec<((f64, f64), u8)> = Vec::new();
+    let mut index: std::collections::HashMap<(u64, u64), usize> = Default::default();
+    for c in cells {
+        let score = match (c.attainable, c.reaches_next.unwrap_or(false)) {
+            (true, true) => 3,
+            (true, false) => 2,
+            (false, true) => 1,
+            (false, false) => 0,
+        };
+        // The grid's coordinates repeat exactly (one linspace per axis).
+        let key = (c.coords[0], c.coords[1]);
+        match index.entry((key.0.to_bits(), key.1.to_bits())) {
+            std::collections::hash_map::Entry::Occupied(e) => {
+                let s = &mut best[*e.get()].1;
+                *s = (*s).max(score);
+            }
+            std::collections::hash_map::Entry::Vacant(e) => {
+                e.insert(best.len());
+                best.push((key, score));
+            }
+        }
+    }
+    let square = |(x, y): (f64, f64)| {
+        vec![
+            (x - 0.5 * dx, y - 0.5 * dy),
+            (x + 0.5 * dx, y - 0.5 * dy),
+            (x + 0.5 * dx, y + 0.5 * dy),
+            (x - 0.5 * dx, y + 0.5 * dy),
+        ]
+    };
+    let with_next = cells.iter().any(|c| c.reaches_next.is_some());
+    let kinds: [(u8, &str, (u8, u8, u8)); 3] = [
+        (
+            2,
+            if with_next {
+                "attainable only"
+            } else {
+                "attainable"
+            },
+            REGION_COLOURS[0],
+        ),
+        (1, "reaches the next target only", REGION_COLOURS[1]),
+        (
+            3,
+            "attainable and reaches the next target",
+            REGION_COLOURS[2],
+        ),
+    ];
+    Some(
+        kinds
+            .into_iter()
+            .map(|(score, label, rgb)| Region {
+                label: label.into(),
+                polygons_m: best
+                    .iter()
+                    .filter(|(_, s)| *s == score)
+                    .map(|(k, _)| square(*k))
+                    .collect(),
+                rgb,
+            })
+            .filter(|r| !r.polygons_m.is_empty())
+            .collect(),
+    )
+}
+
 /// The regions for the target after point `req.after`.
 pub fn regions(
     spec: &Spec,
@@ -331,6 +450,9 @@ pub fn regions(
             .map_or(spec.min_tension_n, |t| t.min_tension_n),
     };
     let n = req.after;
+    if let Some(k) = req.swings {
+        return reach(spec, spec_file, p, &h, req, z, k, &opts);
+    }
     let mut summary = String::new();
     let _ = writeln!(
         summary,
@@ -410,24 +532,18 @@ pub fn regions(
                 .map(|(n, w, p)| polygon_json(n, w, p))
                 .collect::<Vec<_>>()
         );
-        let colours = [(31, 119, 180), (44, 160, 44), (255, 127, 14)];
         let shapes: Vec<Region> = polys
             .iter()
-            .zip(colours)
+            .zip(REGION_COLOURS)
             .filter(|((_, _, p), _)| !p.is_empty())
             .map(|((name, _, p), rgb)| Region {
                 label: name.to_string(),
-                boundary_m: p.vertices.iter().map(|v| (v.x, v.y)).collect(),
+                polygons_m: vec![p.vertices.iter().map(|v| (v.x, v.y)).collect()],
                 rgb,
             })
             .collect();
-        let mut marks = vec![marker(MarkerKind::Target, &h.from, format!("P{n}"))];
-        if let Some(next) = &h.next {
-            marks.push(marker(MarkerKind::Target, next, format!("P{}", n + 1)));
-        }
         let title = format!("regions after point {n} (z = {z:.2} m)");
-        let svg = regions_svg(&shapes, &marks, robot, &title)
-            .map_err(|e| request_error(format!("drawing region.svg: {e}")))?;
+        let svg = region_picture(robot, &h, z, n, &shapes, &title)?;
         files.push(("region.svg".into(), svg.into_bytes()));
     } else {
         let axes = if req.axes.is_empty() && robot.kind == PlatformKind::PointMass {
@@ -502,6 +618,11 @@ pub fn regions(
                 b.coords, b.ratio
             );
         }
+        if let Some(shapes) = grid_shapes(&cells, &axes) {
+            let title = format!("screened grid after point {n} (z = {z:.2} m)");
+            let svg = region_picture(robot, &h, z, n, &shapes, &title)?;
+            files.push(("region.svg".into(), svg.into_bytes()));
+        }
         doc["kind"] = json!("grid");
         doc["axes"] = json!(axes.iter().map(|a| a.name()).collect::<Vec<_>>());
         doc["counts"] = json!(counts);
@@ -517,4 +638,185 @@ pub fn regions(
     json_bytes.push(b'\n');
     files.push(("region.json".into(), json_bytes));
     Ok(RegionOutput { files, summary })
+}
+
+/// The convex hull of `points` (Andrew's monotone chain), counter-clockwise.
+fn convex_hull(points: &[(f64, f64)]) -> Vec<(f64, f64)> {
+    let mut pts = points.to_vec();
+    pts.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.total_cmp(&b.1)));
+    pts.dedup();
+    if pts.len() < 3 {
+        return pts;
+    }
+    let cross = |o: (f64, f64), a: (f64, f64), b: (f64, f64)| {
+        (a.0 - o.0) * (b.1 - o.1) - (a.1 - o.1) * (b.0 - o.0)
+    };
+    let mut hull: Vec<(f64, f64)> = Vec::with_capacity(2 * pts.len());
+    for pass in 0..2 {
+        let start = hull.len();
+        let iter: Box<dyn Iterator<Item = &(f64, f64)>> = if pass == 0 {
+            Box::new(pts.iter())
+        } else {
+            Box::new(pts.iter().rev())
+        };
+        for &p in iter {
+            while hull.len() >= start + 2
+                && cross(hull[hull.len() - 2], hull[hull.len() - 1], p) <= 0.0
+            {
+                hull.pop();
+            }
+            hull.push(p);
+        }
+        hull.pop();
+    }
+    hull
+}
+
+/// `cspr region --swings K`: the reach map from point `after` on its plane.
+#[allow(clippy::too_many_arguments)]
+fn reach(
+    spec: &Spec,
+    spec_file: &str,
+    p: &PointToPointSpec,
+    h: &History,
+    req: &RegionRequest,
+    z: f64,
+    k: usize,
+    opts: &VerifyOptions,
+) -> Result<RegionOutput, SpecError> {
+    let robot = &spec.robot;
+    let n = req.after;
+    if !crate::limits::SWINGS.contains(&k) && k != 0 {
+        return Err(request_error(format!(
+            "--swings {k}: give 0 to {}",
+            crate::limits::SWINGS.end()
+        )));
+    }
+    if req
+        .z_m
+        .is_some_and(|zr| (zr - h.from.position_m.z).abs() > 1e-12)
+    {
+        return Err(request_error(format!(
+            "--swings maps the plane of point {n} (z = {:.3} m): every leg has its natural frequency there, \
+             so a swing point's state is its position alone; remove --z or give --z {:.3}",
+            h.from.position_m.z, h.from.position_m.z
+        )));
+    }
+    let _ = z;
+    let counts = match &req.grid {
+        Some(g) if g.len() == 2 => [g[0], g[1]],
+        Some(g) => {
+            return Err(request_error(format!(
+                "--grid gives {} counts; the reach map takes two (n_x, n_y)",
+                g.len()
+            )));
+        }
+        None => [p.search.grid[0], p.search.grid[1]],
+    };
+    let (wx, wy) = search_window(robot);
+    let c = Vector2::new(0.5 * (wx[0] + wx[1]), 0.5 * (wy[0] + wy[1]));
+    // The anchors' radius × (1.2 + 1.4 k): one swing adds about 4/3 of the
+    // radius on the natural plane (Eqs. 5.36–5.37).
+    let radius = 0.5 * (wx[1] - wx[0]) / 1.2;
+    let r = radius * (1.2 + 1.4 * k as f64);
+    let from = h.from;
+    let cells: Vec<Pose> = linspace(c.x - r, c.x + r, counts[0])
+        .flat_map(|x| {
+            linspace(c.y - r, c.y + r, counts[1]).map(move |y| Pose {
+                position_m: Vector3::new(x, y, from.position_m.z),
+                orientation: from.orientation,
+            })
+        })
+        .collect();
+    let (map, screened) = crate::swing::reach_map(robot, &h.from, &h.accel, k, &cells, opts)
+        .map_err(request_error)?;
+    let mut csv = String::from("x_m,y_m,z_m,swings\n");
+    for cell in &map {
+        let q = cell.position_m;
+        let sw = cell.swings.map_or(String::new(), |s| s.to_string());
+        let _ = writeln!(csv, "{:.6},{:.6},{:.6},{sw}", q.x, q.y, q.z);
+    }
+    let per_level: Vec<usize> = (0..=k)
+        .map(|l| map.iter().filter(|c| c.swings == Some(l)).count())
+        .collect();
+    let mut summary = String::new();
+    let _ = writeln!(
+        summary,
+        "cspr region {spec_file} --after {n} --swings {k}: from {:.3?} m at rest ({:.3?} m/s² carried), plane z = {:.3} m",
+        h.from.position_m.as_slice(),
+        h.accel.as_slice(),
+        h.from.position_m.z
+    );
+    let _ = writeln!(
+        summary,
+        "reach         {} cells over ±{r:.3} m ({}×{}), {screened} legs screened",
+        map.len(),
+        counts[0],
+        counts[1]
+    );
+    let mut shapes = Vec::new();
+    let colours = [
+        (31, 119, 180),
+        (44, 160, 44),
+        (255, 127, 14),
+        (148, 103, 189),
+        (214, 39, 40),
+        (140, 86, 75),
+        (227, 119, 194),
+    ];
+    for (l, count) in per_level.iter().enumerate() {
+        let within: Vec<(f64, f64)> = map
+            .iter()
+            .filter(|c| c.swings.is_some_and(|s| s <= l))
+            .map(|c| (c.position_m.x, c.position_m.y))
+            .collect();
+        let farthest = within
+            .iter()
+            .map(|q| (Vector2::new(q.0, q.1) - from.position_m.xy()).norm())
+            .fold(0.0, f64::max);
+        let _ = writeln!(
+            summary,
+            "  {l} swing(s)  {count} new cells, {} within; farthest {farthest:.3} m from point {n}",
+            within.len()
+        );
+        if within.len() >= 3 {
+            shapes.push(Region {
+                label: format!("≤ {l} swing(s)"),
+                polygons_m: vec![convex_hull(&within)],
+                rgb: colours[l % colours.len()],
+            });
+        }
+    }
+    // Largest first, so the smaller sets are drawn on top.
+    shapes.reverse();
+    let title = format!(
+        "reach with up to {k} swing(s) from point {n} (z = {:.2} m)",
+        from.position_m.z
+    );
+    let svg = region_picture(robot, h, from.position_m.z, n, &shapes, &title)?;
+    let doc = json!({
+        "spec_file": spec_file,
+        "after_point": n,
+        "kind": "reach",
+        "height_m": from.position_m.z,
+        "previous": pose_json(&h.from),
+        "carried_accel_mps2": [h.accel.x, h.accel.y, h.accel.z],
+        "max_swings": k,
+        "counts": counts,
+        "half_width_m": r,
+        "legs_screened": screened,
+        "cells_per_swings": per_level,
+        "screen_sample_rate_hz": opts.sample_rate_hz,
+        "method": "breadth-first search over the grid on the plane of the point (every leg at that plane's natural frequency; the state at a point is its position), each leg screened",
+    });
+    let mut json_bytes = serde_json::to_vec_pretty(&doc).unwrap_or_default();
+    json_bytes.push(b'\n');
+    Ok(RegionOutput {
+        files: vec![
+            ("reach.csv".into(), csv.into_bytes()),
+            ("reach.svg".into(), svg.into_bytes()),
+            ("region.json".into(), json_bytes),
+        ],
+        summary,
+    })
 }
