@@ -102,14 +102,16 @@ fn required_wrench(robot: &Robot, motion: &Motion) -> [f64; 6] {
 }
 
 /// Solve `Σ_j f_j col_j = b` (an `N × N` system) by Gaussian elimination
-/// with partial pivoting, on the stack. `select` picks the `N` balanced rows
-/// of a 6-row wrench column. Returns the solution and the pivot ratio.
+/// with partial pivoting, on the stack, for `K` right-hand sides `b` at
+/// once (each solved by the operations a single one would see, so each
+/// solution is the same bit for bit). `select` picks the `N` balanced rows
+/// of a 6-row wrench column. Returns the solutions and the pivot ratio.
 #[inline(always)]
-fn solve<const N: usize>(
+fn solve<const N: usize, const K: usize>(
     kin: &CableKinematics,
-    wrench: &[f64; 6],
+    wrenches: [&[f64; 6]; K],
     select: impl Fn(&[f64; 6]) -> [f64; N],
-) -> ([f64; N], f64) {
+) -> ([[f64; N]; K], f64) {
     let mut a = [[0.0f64; N]; N];
     for j in 0..N {
         // Column j: [e_j; e_j × Qa_j] (moment rows in N·m, so the pivot
@@ -121,7 +123,7 @@ fn solve<const N: usize>(
             a[r][j] = col[r];
         }
     }
-    let mut b = select(wrench);
+    let mut b = wrenches.map(&select);
     let (mut pmin, mut pmax) = (f64::INFINITY, 0.0f64);
     // 1/pivot, reused by the back substitution (one division per row).
     let mut inv_pivot = [0.0f64; N];
@@ -133,14 +135,16 @@ fn solve<const N: usize>(
             if a[r][c].abs() > a[c][c].abs() {
                 let (top, rest) = a.split_at_mut(r);
                 std::mem::swap(&mut top[c], &mut rest[0]);
-                b.swap(c, r);
+                for b in &mut b {
+                    b.swap(c, r);
+                }
             }
         }
         let piv = a[c][c];
         pmin = pmin.min(piv.abs());
         pmax = pmax.max(piv.abs());
         if piv == 0.0 {
-            return ([f64::NAN; N], 0.0);
+            return ([[f64::NAN; N]; K], 0.0);
         }
         let inv = 1.0 / piv;
         inv_pivot[c] = inv;
@@ -152,40 +156,47 @@ fn solve<const N: usize>(
             for k in 0..N {
                 a[r][k] -= f * pivot_row[k];
             }
-            b[r] -= f * b[c];
+            for b in &mut b {
+                b[r] -= f * b[c];
+            }
         }
     }
-    let mut x = [0.0f64; N];
-    for c in (0..N).rev() {
-        // x[k] is still 0 for k ≤ c, so the full row sums only k > c.
-        let mut s = b[c];
-        for k in 0..N {
-            s -= a[c][k] * x[k];
+    let mut x = [[0.0f64; N]; K];
+    for (x, b) in x.iter_mut().zip(&b) {
+        for c in (0..N).rev() {
+            // x[k] is still 0 for k ≤ c, so the full row sums only k > c.
+            let mut s = b[c];
+            for k in 0..N {
+                s -= a[c][k] * x[k];
+            }
+            x[c] = s * inv_pivot[c];
         }
-        x[c] = s * inv_pivot[c];
     }
     (x, if pmax > 0.0 { pmin / pmax } else { 0.0 })
 }
 
-/// The fully actuated case `n = m`: one solution of the square system.
+/// The fully actuated case `n = m`: the solutions of the square system for
+/// `K` wrenches (one elimination), written into `out`.
 #[inline(always)]
-fn square(robot: &Robot, kin: &CableKinematics, wrench: &[f64; 6], out: &mut Tensions) {
+fn square<const K: usize>(
+    robot: &Robot,
+    kin: &CableKinematics,
+    wrenches: [&[f64; 6]; K],
+    out: &mut [Tensions; K],
+) {
+    fn store<const N: usize, const K: usize>(
+        (x, r): ([[f64; N]; K], f64),
+        out: &mut [Tensions; K],
+    ) {
+        for (out, x) in out.iter_mut().zip(&x) {
+            out.tension_n[..N].copy_from_slice(x);
+            out.pivot_ratio = r;
+        }
+    }
     match robot.kind {
-        PlatformKind::PointMass => {
-            let (x, r) = solve::<3>(kin, wrench, |c| [c[0], c[1], c[2]]);
-            out.tension_n[..3].copy_from_slice(&x);
-            out.pivot_ratio = r;
-        }
-        PlatformKind::Planar => {
-            let (x, r) = solve::<3>(kin, wrench, |c| [c[0], c[1], c[5]]);
-            out.tension_n[..3].copy_from_slice(&x);
-            out.pivot_ratio = r;
-        }
-        PlatformKind::Rigid => {
-            let (x, r) = solve::<6>(kin, wrench, |c| *c);
-            out.tension_n[..6].copy_from_slice(&x);
-            out.pivot_ratio = r;
-        }
+        PlatformKind::PointMass => store(solve::<3, K>(kin, wrenches, |c| [c[0], c[1], c[2]]), out),
+        PlatformKind::Planar => store(solve::<3, K>(kin, wrenches, |c| [c[0], c[1], c[5]]), out),
+        PlatformKind::Rigid => store(solve::<6, K>(kin, wrenches, |c| *c), out),
     }
 }
 
@@ -345,28 +356,64 @@ pub fn tensions(
     motion: &Motion,
 ) -> Result<Tensions, Singular> {
     let wrench = required_wrench(robot, motion);
-    let mut out = Tensions {
+    let mut out = [Tensions {
+        n: kin.n,
+        tension_n: [0.0; MAX_CABLES],
+        pivot_ratio: 0.0,
+    }];
+    if kin.n > robot.kind.dof() {
+        let (f, r) = redundant(robot, kin, &wrench);
+        out[0].tension_n = f;
+        out[0].pivot_ratio = r;
+    } else {
+        square(robot, kin, [&wrench], &mut out);
+    }
+    checked(out[0], motion)
+}
+
+/// `t`, or the singular pose it comes from (a pivot ratio below
+/// [`SINGULAR_PIVOT_RATIO`] or a tension that is not finite).
+#[inline(always)]
+fn checked(t: Tensions, motion: &Motion) -> Result<Tensions, Singular> {
+    if !(t.pivot_ratio >= SINGULAR_PIVOT_RATIO) || t.tension_n[..t.n].iter().any(|f| !f.is_finite())
+    {
+        let p = motion.pose.position_m;
+        return Err(Singular {
+            pivot_ratio: t.pivot_ratio,
+            position_m: [p.x, p.y, p.z],
+        });
+    }
+    Ok(t)
+}
+
+/// [`tensions`] at `motion` and [`holds_statically`] of its pose with the
+/// lower limit `min_tension_n`, the same answers; for a square robot from
+/// one elimination of the structure matrix (which depends on the pose
+/// only) with the two wrenches `[m(g − p̈); Q(Iω̇ + ω × Iω)]` and `[m g; 0]`
+/// (Eq. 4.5 and at rest), as verification needs both at every sample.
+#[inline(always)]
+pub fn tensions_and_static(
+    robot: &Robot,
+    kin: &CableKinematics,
+    motion: &Motion,
+    min_tension_n: f64,
+) -> (Result<Tensions, Singular>, bool) {
+    if kin.n != robot.kind.dof() {
+        let held = holds_statically(robot, kin, &motion.pose, min_tension_n);
+        return (tensions(robot, kin, motion), held);
+    }
+    let wrench = required_wrench(robot, motion);
+    let at_rest = required_wrench(robot, &Motion::rest(motion.pose));
+    let zero = Tensions {
         n: kin.n,
         tension_n: [0.0; MAX_CABLES],
         pivot_ratio: 0.0,
     };
-    if kin.n > robot.kind.dof() {
-        let (f, r) = redundant(robot, kin, &wrench);
-        out.tension_n = f;
-        out.pivot_ratio = r;
-    } else {
-        square(robot, kin, &wrench, &mut out);
-    }
-    if !(out.pivot_ratio >= SINGULAR_PIVOT_RATIO)
-        || out.tension_n[..out.n].iter().any(|f| !f.is_finite())
-    {
-        let p = motion.pose.position_m;
-        return Err(Singular {
-            pivot_ratio: out.pivot_ratio,
-            position_m: [p.x, p.y, p.z],
-        });
-    }
-    Ok(out)
+    let mut out = [zero; 2];
+    square(robot, kin, [&wrench, &at_rest], &mut out);
+    let held =
+        checked(out[1], motion).is_ok_and(|t| crate::robot::within_lower(t.min().1, min_tension_n));
+    (checked(out[0], motion), held)
 }
 
 /// [`inverse_dynamics`] with the kinematics written into `kin` (see
@@ -477,6 +524,52 @@ mod tests {
         // At rest, Σ k_j = −m g / z_s (Eq. 2.14), equally shared by symmetry.
         for kj in &k[..3] {
             assert_relative_eq!(*kj, 0.129 * 9.81 / 1.2 / 3.0, epsilon = 1e-12);
+        }
+    }
+
+    /// One elimination for the motion and the pose at rest answers as
+    /// `tensions` and `holds_statically` apart, bit for bit, for the
+    /// square robots (moving, rotating, singular, outside the static
+    /// workspace) and a redundant one.
+    #[test]
+    fn tensions_and_static_equal_the_two_solves() {
+        use crate::quat;
+        let mut four = Robot::laval_3dof();
+        four.cables.push(crate::robot::Cable::new(
+            Vector3::new(0.3, 0.3, 0.1),
+            Vector3::zeros(),
+        ));
+        let cases = [
+            (Robot::laval_3dof(), Vector3::new(0.1, 0.0, -1.0)),
+            (Robot::laval_3dof(), Vector3::new(-0.5, 0.0, -1.0)),
+            (Robot::laval_3dof(), Vector3::zeros()),
+            (Robot::laval_planar(1.0), Vector3::new(1.5, 0.2, 0.0)),
+            (Robot::laval_6dof(0.035), Vector3::new(0.1, -0.2, -1.4)),
+            (four, Vector3::new(0.1, 0.1, -1.0)),
+        ];
+        for (robot, p) in cases {
+            for k in 0..20 {
+                let t = k as f64 * 0.31;
+                let mut m = Motion::rest(Pose::at(p));
+                m.velocity_mps = Vector3::new(0.3 * t.cos(), 0.2, -0.1 * t);
+                m.acceleration_mps2 = Vector3::new(2.0 * t.sin(), -1.0, 3.0 * t.cos());
+                if robot.kind != PlatformKind::PointMass {
+                    let axis = if robot.kind == PlatformKind::Planar {
+                        Vector3::z()
+                    } else {
+                        Vector3::new(0.3, -0.5, 0.8).normalize()
+                    };
+                    m.pose.orientation = quat::axis_angle(&axis, 0.2 * t.sin());
+                    m.angular_velocity_rps = axis * (0.5 * t.cos());
+                    m.angular_acceleration_rps2 = axis * (-0.7 * t.sin());
+                }
+                let kin = cable_kinematics(&robot, &m);
+                for lower in [0.0, 0.3, -1.0] {
+                    let (ten, held) = tensions_and_static(&robot, &kin, &m, lower);
+                    assert_eq!(ten, tensions(&robot, &kin, &m), "{:?} {t}", robot.kind);
+                    assert_eq!(held, holds_statically(&robot, &kin, &m.pose, lower));
+                }
+            }
         }
     }
 

@@ -12,8 +12,9 @@
 //! The analytic guarantee (where one exists) is reported apart and never
 //! replaces this check.
 
-use crate::dynamics::{Tensions, holds_statically, inverse_dynamics_into};
+use crate::dynamics::{Tensions, inverse_dynamics_into, tensions, tensions_and_static};
 use crate::kinematics::CableKinematics;
+use crate::kinematics::cable_kinematics_into;
 use crate::motion::{Motion, Seconds};
 use crate::robot::{MAX_CABLES, Robot, within_lower, within_upper};
 use crate::trajectory::Trajectory;
@@ -462,9 +463,15 @@ fn verify_classified(
             grid[i % GRID_BLOCK]
         };
         let motion = sample.motion;
-        let ten = inverse_dynamics_into(robot, &motion, &mut sample.kin).ok();
+        cable_kinematics_into(robot, &motion, &mut sample.kin);
         let kin = &sample.kin;
-        let outside_static = classify_static && !holds_statically(robot, kin, &motion.pose, 0.0);
+        // The static check from the same elimination as the tensions.
+        let (ten, outside_static) = if classify_static {
+            let (ten, held) = tensions_and_static(robot, kin, &motion, 0.0);
+            (ten.ok(), !held)
+        } else {
+            (tensions(robot, kin, &motion).ok(), false)
+        };
         outside += outside_static as usize;
         for j in 0..n {
             speed_max = speed_max.max(kin.rate_mps[j].abs());
