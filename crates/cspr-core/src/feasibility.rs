@@ -12,8 +12,9 @@
 //! The analytic guarantee (where one exists) is reported apart and never
 //! replaces this check.
 
-use crate::dynamics::{Tensions, holds_statically, inverse_dynamics_into};
+use crate::dynamics::{Tensions, inverse_dynamics_into, tensions, tensions_and_static};
 use crate::kinematics::CableKinematics;
+use crate::kinematics::cable_kinematics_into;
 use crate::motion::{Motion, Seconds};
 use crate::robot::{MAX_CABLES, Robot, within_lower, within_upper};
 use crate::trajectory::Trajectory;
@@ -123,6 +124,8 @@ impl OverLimit {
 }
 
 const REFINE_ITERATIONS: usize = 40;
+/// Samples of [`verify`]'s grid evaluated at once.
+const GRID_BLOCK: usize = 64;
 const FD_STEP_S: f64 = 1e-6;
 /// Bisection depth of the adaptive interval scan.
 const SCAN_DEPTH: u32 = 12;
@@ -444,14 +447,31 @@ fn verify_classified(
         tensions: None,
         outside_static_workspace: false,
     };
+    // The sample grid's motions a block at a time (by a recurrence where
+    // the family has one, `Trajectory::motions_on_grid`).
+    let mut grid = [sample.motion; GRID_BLOCK];
     for i in 0..=steps {
         let t = (i as f64 * dt).min(duration);
+        if i % GRID_BLOCK == 0 {
+            let k = GRID_BLOCK.min(steps + 1 - i);
+            traj.motions_on_grid(dt, i, &mut grid[..k]);
+        }
         sample.t_s = t;
-        sample.motion = traj.motion(t);
+        sample.motion = if i as f64 * dt > duration {
+            traj.motion(t)
+        } else {
+            grid[i % GRID_BLOCK]
+        };
         let motion = sample.motion;
-        let ten = inverse_dynamics_into(robot, &motion, &mut sample.kin).ok();
+        cable_kinematics_into(robot, &motion, &mut sample.kin);
         let kin = &sample.kin;
-        let outside_static = classify_static && !holds_statically(robot, kin, &motion.pose, 0.0);
+        // The static check from the same elimination as the tensions.
+        let (ten, outside_static) = if classify_static {
+            let (ten, held) = tensions_and_static(robot, kin, &motion, 0.0);
+            (ten.ok(), !held)
+        } else {
+            (tensions(robot, kin, &motion).ok(), false)
+        };
         outside += outside_static as usize;
         for j in 0..n {
             speed_max = speed_max.max(kin.rate_mps[j].abs());
