@@ -10,6 +10,7 @@ use cspr_core::feasibility::{VerifyOptions, verify};
 use cspr_core::region::{Polygon, attainable_region};
 use cspr_core::trajectory::point_to_point::natural_frequency_rps;
 use cspr_core::{Pose, Robot};
+use cspr_plan::budget::Work;
 use cspr_plan::point_to_point::{best_intermediate, candidate_grid, plan_legs};
 use cspr_plan::spec::{PointSearch, Spec, TrajectorySpec, parse_json, validate};
 use nalgebra::Vector3;
@@ -65,7 +66,11 @@ fn intermediate_search(c: &mut Criterion) {
     let mut g = c.benchmark_group("point_to_point");
     g.sample_size(10).measurement_time(Duration::from_secs(15));
     g.bench_function("6dof_intermediate_search_40x40x20", |b| {
-        b.iter(|| black_box(best_intermediate(&robot, &from, &accel, &to, &cands, &opts).is_some()))
+        b.iter(|| {
+            let work = Work::new(u64::MAX);
+            let found = best_intermediate(&robot, &from, &accel, &to, &cands, &opts, &work);
+            black_box(found.is_ok_and(|f| f.is_some()))
+        })
     });
     g.finish();
 }

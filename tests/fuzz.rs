@@ -111,7 +111,11 @@ fn mutate(v: &mut Value, picks: &[(usize, usize, bool)]) {
 }
 
 /// Mutated examples: validation returns `Ok` or an error naming a path or
-/// position; a valid mutant plans (at a low sample rate) to a verdict.
+/// position; a valid mutant plans (at a low sample rate) to a verdict,
+/// its outputs written into a folder the way `cspr plan` writes them: all
+/// of them, or on an error none, and no staged temporary left behind. The
+/// slowest cases are printed (a hang shows up as the run not ending; the
+/// input of any case running for more than a minute is printed while it runs).
 #[test]
 fn mutated_specs_are_errors_or_plans_never_panics() {
     let examples = examples();
@@ -120,6 +124,9 @@ fn mutated_specs_are_errors_or_plans_never_panics() {
         (any::<usize>(), any::<usize>(), prop::bool::weighted(0.2)),
         1..4,
     );
+    let root = tempfile_dir().join("specs");
+    let slowest = std::sync::Mutex::new(Vec::<(f64, String)>::new());
+    let case = std::sync::atomic::AtomicUsize::new(0);
     runner
         .run(&(0..examples.len(), picks), |(e, picks)| {
             let mut v = examples[e].1.clone();
@@ -127,6 +134,9 @@ fn mutated_specs_are_errors_or_plans_never_panics() {
             v["sample_rate_hz"] = json!(25);
             mutate(&mut v, &picks);
             let text = v.to_string();
+            let k = case.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+            let started = std::time::Instant::now();
+            let watch = watchdog(&text);
             let dir = examples[e].0.parent().unwrap();
             match cspr_plan::parse_json(&text).and_then(|v| cspr_plan::validate_in(&v, dir)) {
                 Err(e) => {
@@ -134,14 +144,73 @@ fn mutated_specs_are_errors_or_plans_never_panics() {
                 }
                 Ok(spec) => {
                     // Planning either succeeds or names the problem.
-                    if let Err(e) = cspr_plan::plan(&spec, "fuzz.json") {
-                        prop_assert!(!e.message.is_empty(), "{text}");
+                    let out = root.join(format!("case-{k}"));
+                    match plan_into(&spec, &out) {
+                        Ok(()) => prop_assert!(
+                            out.join("plan.json").exists() && out.join("report.json").exists(),
+                            "{text}"
+                        ),
+                        Err(e) => {
+                            prop_assert!(!e.is_empty(), "{text}");
+                            prop_assert!(!out.exists(), "a failed plan left {out:?}: {text}");
+                        }
                     }
+                    prop_assert!(
+                        staged_leftovers(&out).is_empty(),
+                        "{text}: {:?}",
+                        staged_leftovers(&out)
+                    );
+                    let _ = std::fs::remove_dir_all(&out);
                 }
             }
+            drop(watch);
+            let mut s = slowest.lock().unwrap();
+            s.push((started.elapsed().as_secs_f64(), text));
+            s.sort_by(|a, b| b.0.total_cmp(&a.0));
+            s.truncate(3);
             Ok(())
         })
         .unwrap();
+    for (t, text) in slowest.into_inner().unwrap() {
+        eprintln!("slowest case: {t:.2} s: {text}");
+    }
+}
+
+/// Plan `spec` into `out` as `cspr plan` does (staged, then committed).
+fn plan_into(spec: &cspr_plan::Spec, out: &Path) -> Result<(), String> {
+    use cspr_plan::output::{Staging, render, write_documents};
+    let prepared = cspr_plan::prepare(spec).map_err(|e| e.to_string())?;
+    let mut staging = Staging::new(out).map_err(|e| e.to_string())?;
+    let rendered = render(spec, "fuzz.json", prepared, &mut staging).map_err(|e| e.to_string())?;
+    write_documents(&mut staging, &rendered).map_err(|e| e.to_string())?;
+    staging.commit().map(|_| ()).map_err(|e| e.to_string())
+}
+
+/// Staged temporaries (`.NAME.PID.tmp`) left in `dir`.
+fn staged_leftovers(dir: &Path) -> Vec<String> {
+    std::fs::read_dir(dir)
+        .map(|d| {
+            d.filter_map(|e| e.ok())
+                .map(|e| e.file_name().to_string_lossy().into_owned())
+                .filter(|n| n.ends_with(".tmp"))
+                .collect()
+        })
+        .unwrap_or_default()
+}
+
+/// Prints `text` if the case is still running after a minute (dropping the
+/// guard ends the watch).
+fn watchdog(text: &str) -> std::sync::mpsc::Sender<()> {
+    let (tx, rx) = std::sync::mpsc::channel::<()>();
+    let text = text.to_string();
+    std::thread::spawn(move || {
+        if let Err(std::sync::mpsc::RecvTimeoutError::Timeout) =
+            rx.recv_timeout(std::time::Duration::from_secs(60))
+        {
+            eprintln!("fuzz case still running after 60 s: {text}");
+        }
+    });
+    tx
 }
 
 /// Mutated plan documents: loading refuses every edit (the digest), and

@@ -15,6 +15,7 @@
 //!   one piecewise trajectory (Ch. 7);
 //! - [`point_to_point`]: planning point-to-point legs, rest and
 //!   intermediate points (Ch. 5–6);
+//! - [`budget`]: the work budget of those searches (screened samples);
 //! - [`path`]: a path through waypoints, time-optimal (TOPP-RA, beyond the thesis);
 //! - [`document`]: `plan.json`, a typed document that rebuilds the verified
 //!   trajectory (used by `cspr run`);
@@ -30,6 +31,7 @@
 //! - [`schema`]: the spec's JSON Schema (`cspr schema`);
 //! - [`progress`]: progress of long computations, shown where the program chose.
 
+pub mod budget;
 pub mod document;
 pub mod family;
 pub mod foxglove;

@@ -94,6 +94,15 @@ pub const SWINGS: std::ops::RangeInclusive<usize> = 1..=20;
 /// Most legs the multi-swing search screens for one target (each a few
 /// hundred inverse-dynamics solves at most): a few seconds of work.
 pub const MAX_SWING_LEGS: usize = 600_000;
+/// Most samples the searches for one target may screen (intermediate point,
+/// rest point and swing chain together, [`crate::budget`]): the default grid
+/// on the prototypes uses a few million, so this leaves room for large,
+/// slow robots while bounding the work to about a minute.
+pub const MAX_SCREENED_SAMPLES: u64 = 100_000_000;
+/// Most candidates per height of a point search grid (`n_x·n_y·n_tilt`).
+pub const MAX_CANDIDATES: usize = 200_000;
+/// Most heights a point search tries (`trajectory.search.heights_m`).
+pub const MAX_HEIGHTS: usize = 100;
 
 /// `None` when `duration_s × rate_hz` samples are within [`MAX_SAMPLES`];
 /// else the message naming both numbers and the fix.

@@ -10,6 +10,7 @@
 //! [`cspr_core::feasibility::screen`] in parallel; the whole plan is then
 //! verified by `verify` like any other trajectory.
 
+use crate::budget::{Spent, Work};
 use crate::document::{LegDoc, PointDoc, PointToPointDoc, TrajectoryDoc};
 use crate::family::{Documents, Guarantee, Prepared, check_below_anchors};
 use crate::spec::{LegTiming, PointSearch, PointToPointSpec, Spec, SpecError, TargetSpec};
@@ -159,10 +160,19 @@ pub fn screen_pair(
     omega_second: f64,
     opts: &VerifyOptions,
 ) -> Option<PairScore> {
-    screen_pair_every(robot, first, end, omega_second, opts, 1)
+    screen_pair_every(
+        robot,
+        first,
+        end,
+        omega_second,
+        opts,
+        1,
+        &Work::new(u64::MAX),
+    )
 }
 
-/// [`screen_pair`] on every `stride`-th sample (see [`screen_every`]).
+/// [`screen_pair`] on every `stride`-th sample (see [`screen_every`]), each
+/// leg charged to `work` before it is screened (`None` once it is spent).
 fn screen_pair_every(
     robot: &Robot,
     first: Leg,
@@ -170,12 +180,20 @@ fn screen_pair_every(
     omega_second: f64,
     opts: &VerifyOptions,
     stride: usize,
+    work: &Work,
 ) -> Option<PairScore> {
+    let rate = opts.sample_rate_hz;
+    if !work.charge(first.duration_s(), rate, stride) {
+        return None;
+    }
     let a = screen_every(robot, &first, opts, stride);
     if !a.feasible {
         return None;
     }
     let second = Leg::new(first.end, end, omega_second, first.end_accel_mps2());
+    if !work.charge(second.duration_s(), rate, stride) {
+        return None;
+    }
     let b = screen_every(robot, &second, opts, stride);
     if !b.feasible {
         return None;
@@ -202,21 +220,25 @@ const COARSE_STRIDE: usize = 8;
 /// ratio of the others from below; they are then screened fully in order of
 /// their bounds until no bound can beat the best ratio found.
 /// `legs(c)` gives a candidate's first leg, the end pose and the second
-/// leg's frequency.
+/// leg's frequency. Every screen is charged to `work`; [`Spent`] once it ran
+/// out (whichever thread's screen found it).
 pub fn best_pair<C: Sync>(
     robot: &Robot,
     cands: &[C],
     legs: impl Fn(&C) -> Option<(Leg, Pose, f64)> + Sync,
     opts: &VerifyOptions,
-) -> Option<(usize, PairScore)> {
+    work: &Work,
+) -> Result<Option<(usize, PairScore)>, Spent> {
     let mut bounds: Vec<(f64, usize)> = cands
         .par_iter()
         .enumerate()
         .filter_map(|(i, c)| {
             let (first, end, w2) = legs(c)?;
-            screen_pair_every(robot, first, end, w2, opts, COARSE_STRIDE).map(|s| (s.ratio, i))
+            screen_pair_every(robot, first, end, w2, opts, COARSE_STRIDE, work)
+                .map(|s| (s.ratio, i))
         })
         .collect();
+    work.check()?;
     bounds.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
     let chunk = 4 * rayon::current_num_threads().max(1);
     let mut best: Option<(usize, PairScore)> = None;
@@ -228,9 +250,10 @@ pub fn best_pair<C: Sync>(
             .par_iter()
             .filter_map(|&(_, i)| {
                 let (first, end, w2) = legs(&cands[i])?;
-                screen_pair(robot, first, end, w2, opts).map(|s| (i, s))
+                screen_pair_every(robot, first, end, w2, opts, 1, work).map(|s| (i, s))
             })
             .collect();
+        work.check()?;
         for (i, s) in found {
             let better = match &best {
                 None => true,
@@ -241,7 +264,7 @@ pub fn best_pair<C: Sync>(
             }
         }
     }
-    best
+    Ok(best)
 }
 
 /// The natural frequency of a leg between heights `z_a` and `z_b`, `None`
@@ -386,7 +409,7 @@ fn grid_in(
 
 /// The best (lowest tension ratio, then lowest index) of `candidates` as an
 /// intermediate point between `from` (carrying `accel`) and `to`, both legs
-/// at their natural frequencies. Screens in parallel.
+/// at their natural frequencies. Screens in parallel, charging `work`.
 pub fn best_intermediate(
     robot: &Robot,
     from: &Pose,
@@ -394,8 +417,9 @@ pub fn best_intermediate(
     to: &Pose,
     candidates: &[Pose],
     opts: &VerifyOptions,
-) -> Option<(usize, PairScore)> {
-    best_intermediate_within(robot, from, accel, to, candidates, opts, None)
+    work: &Work,
+) -> Result<Option<(usize, PairScore)>, Spent> {
+    best_intermediate_within(robot, from, accel, to, candidates, opts, None, work)
 }
 
 /// Scale the frequencies `(ω_a, ω_b)` of two legs so that together they
@@ -414,6 +438,7 @@ pub fn fit_duration(w_a: f64, w_b: f64, total_s: Option<f64>) -> (f64, f64) {
 /// [`best_intermediate`] with the two legs' natural frequencies scaled so
 /// that together they take `total_s` when given (a target's `duration_s` /
 /// `omega_rad_s` honoured across the inserted point).
+#[allow(clippy::too_many_arguments)]
 pub fn best_intermediate_within(
     robot: &Robot,
     from: &Pose,
@@ -422,7 +447,8 @@ pub fn best_intermediate_within(
     candidates: &[Pose],
     opts: &VerifyOptions,
     total_s: Option<f64>,
-) -> Option<(usize, PairScore)> {
+    work: &Work,
+) -> Result<Option<(usize, PairScore)>, Spent> {
     best_pair(
         robot,
         candidates,
@@ -434,6 +460,7 @@ pub fn best_intermediate_within(
             Some((Leg::new(*from, *c, w1, *accel), *to, w2))
         },
         opts,
+        work,
     )
 }
 
@@ -448,7 +475,8 @@ fn heights(search: &PointSearch, z_a: f64, z_b: f64, offsets: &[f64]) -> Vec<f64
 /// Search an intermediate point between `from` and `to`: the first height
 /// (in the order of [`PointSearch::heights_m`]) with a feasible candidate,
 /// and on it the candidate with the lowest tension ratio. With `total_s`
-/// the two legs together last that long.
+/// the two legs together last that long. Every screen is charged to `work`.
+#[allow(clippy::too_many_arguments)]
 pub fn search_intermediate(
     robot: &Robot,
     from: &Pose,
@@ -457,15 +485,19 @@ pub fn search_intermediate(
     search: &PointSearch,
     min_tension_n: f64,
     total_s: Option<f64>,
-) -> Option<PairScore> {
+    work: &Work,
+) -> Result<Option<PairScore>, Spent> {
     let opts = screen_opts(search, min_tension_n);
     let offsets = [0.0, -0.1, 0.1, -0.2, 0.2, -0.3, 0.3];
-    heights(search, from.position_m.z, to.position_m.z, &offsets)
-        .into_iter()
-        .find_map(|z| {
-            let cands = candidate_grid(robot, search, z);
-            best_intermediate_within(robot, from, accel, to, &cands, &opts, total_s).map(|(_, s)| s)
-        })
+    for z in heights(search, from.position_m.z, to.position_m.z, &offsets) {
+        let cands = candidate_grid(robot, search, z);
+        if let Some((_, s)) =
+            best_intermediate_within(robot, from, accel, to, &cands, &opts, total_s, work)?
+        {
+            return Ok(Some(s));
+        }
+    }
+    Ok(None)
 }
 
 /// Frequency ratios tried for the last leg when placing the rest point
@@ -477,7 +509,9 @@ const REST_FREQUENCY_RATIOS: [f64; 7] = [1.0, 0.8, 1.25, 0.7, 1.4, 0.6, 1.6];
 /// platform also each tilt `θ*` (tilt axis along `c*`, no torsion, Sec.
 /// 6.4.2). Returns the feasible choice with the lowest tension ratio. With
 /// `total_s` each pair of frequencies is scaled so the two legs together
-/// last that long (before `c*` is placed for it).
+/// last that long (before `c*` is placed for it). Every screen is charged
+/// to `work`.
+#[allow(clippy::too_many_arguments)]
 pub fn search_rest_point(
     robot: &Robot,
     from: &Pose,
@@ -486,7 +520,8 @@ pub fn search_rest_point(
     search: &PointSearch,
     min_tension_n: f64,
     total_s: Option<f64>,
-) -> Option<PairScore> {
+    work: &Work,
+) -> Result<Option<PairScore>, Spent> {
     let opts = screen_opts(search, min_tension_n);
     let offsets: Vec<f64> = linspace(-0.4, 0.3, 15).collect();
     let (za, zb) = (from.position_m.z, to.position_m.z);
@@ -526,8 +561,9 @@ pub fn search_rest_point(
         &cands,
         |(c, wa, wb)| Some((Leg::new(*from, *c, *wa, *accel), *to, *wb)),
         &opts,
+        work,
     )
-    .map(|(_, s)| s)
+    .map(|found| found.map(|(_, s)| s))
 }
 
 /// Plan the legs of `spec`. Errors name the spec field to fix.
@@ -559,16 +595,28 @@ pub fn plan_legs(robot: &Robot, spec: &PointToPointSpec) -> Result<PointToPointP
         // A chain of swings where neither the direct leg (or the rest point)
         // nor one inserted point reaches the target.
         let mut chain_needed = None;
+        // One work budget for every search towards this target.
+        let work = Work::new(crate::limits::MAX_SCREENED_SAMPLES);
         if spec.return_to_rest && k == last && direct.end_accel_mps2().norm() > 1e-9 {
-            match search_rest_point(robot, &from, &accel, &target.pose, &spec.search, margin, total_s) {
-                Some(pair) => inserted = Some((pair, PointOrigin::Rest)),
-                None if spec.auto_intermediate => chain_needed = Some(Arrival::Rest),
-                None => problems.push(format!(
+            match search_rest_point(
+                robot,
+                &from,
+                &accel,
+                &target.pose,
+                &spec.search,
+                margin,
+                total_s,
+                &work,
+            ) {
+                Ok(Some(pair)) => inserted = Some((pair, PointOrigin::Rest)),
+                Ok(None) if spec.auto_intermediate => chain_needed = Some(Arrival::Rest),
+                Ok(None) => problems.push(format!(
                     "no rest point before the last target (point {}) was found on the search grid: \
                      the trajectory ends with a non-zero acceleration; move the last target or the one before it, \
                      or widen `trajectory.search`",
                     k + 1
                 )),
+                Err(spent) => problems.push(spent.message(k + 1, &path)),
             }
         } else if spec.auto_intermediate
             && !screen(robot, &direct, &screen_opts(&spec.search, margin)).feasible
@@ -581,9 +629,11 @@ pub fn plan_legs(robot: &Robot, spec: &PointToPointSpec) -> Result<PointToPointP
                 &spec.search,
                 margin,
                 total_s,
+                &work,
             ) {
-                Some(pair) => inserted = Some((pair, PointOrigin::Intermediate)),
-                None => chain_needed = Some(Arrival::Leg(None)),
+                Ok(Some(pair)) => inserted = Some((pair, PointOrigin::Intermediate)),
+                Ok(None) => chain_needed = Some(Arrival::Leg(None)),
+                Err(spent) => problems.push(spent.message(k + 1, &path)),
             }
         }
         let mut new_legs: Vec<(Leg, Frequency, PointOrigin)> = Vec::new();
@@ -606,6 +656,7 @@ pub fn plan_legs(robot: &Robot, spec: &PointToPointSpec) -> Result<PointToPointP
                     &spec.search,
                     &spec.swings,
                     margin,
+                    &work,
                 ) {
                     Ok(chain) => {
                         let first_swing = swing_count + 1;
@@ -1032,9 +1083,40 @@ mod tests {
             &cands,
             &opts,
             Some(2.5),
-        ) {
+            &Work::new(u64::MAX),
+        )
+        .unwrap()
+        {
             assert!((pair.first.duration_s() + pair.second.duration_s() - 2.5).abs() < 1e-9);
         }
+    }
+
+    /// A search sized far beyond its budget (160,000 candidates per height
+    /// screened at 100 kHz towards a target out of reach) ends with the
+    /// budget named as the target's problem, without searching on: no swing
+    /// chain is tried after it.
+    #[test]
+    fn a_search_beyond_its_budget_names_it() {
+        let spec = validate(
+            &parse_json(
+                r#"{"robot": "laval-3dof", "trajectory": {"type": "point_to_point",
+                    "intermediate_points": "auto",
+                    "points": [{"position": [0, 0, -1.2]}, {"position": [2.5, 0, -1.2]}],
+                    "search": {"grid": [400, 400, 1], "sample_rate_hz": 100000}}}"#,
+            )
+            .unwrap(),
+        )
+        .unwrap();
+        let legs = plan_legs(&spec.robot, p2p(&spec)).unwrap();
+        assert_eq!(legs.problems.len(), 1, "{:?}", legs.problems);
+        let m = &legs.problems[0];
+        assert!(
+            m.contains("target 2")
+                && m.contains("work budget")
+                && m.contains("trajectory.search.grid"),
+            "{m}"
+        );
+        assert!(legs.swings.is_empty());
     }
 
     /// The screened, parallel search finds the same feasible candidates and
@@ -1054,7 +1136,22 @@ mod tests {
         };
         let cands = candidate_grid(&robot, &search, -1.5);
         let opts = screen_opts(&search, 0.0);
-        let fast = best_intermediate(&robot, &from, &accel, &to, &cands, &opts);
+        let work = Work::new(u64::MAX);
+        let fast = best_intermediate(&robot, &from, &accel, &to, &cands, &opts, &work).unwrap();
+        // The work charged decides the budget: any budget below it ends the
+        // search spent (whatever the threads' order), any at or above it
+        // gives the same answer.
+        let used = work.used();
+        for _ in 0..3 {
+            let short = Work::new(used - 1);
+            let spent = best_intermediate(&robot, &from, &accel, &to, &cands, &opts, &short);
+            assert_eq!(spent.unwrap_err().max, used - 1);
+        }
+        let exact = best_intermediate(&robot, &from, &accel, &to, &cands, &opts, &Work::new(used));
+        assert_eq!(
+            exact.unwrap().map(|(i, _)| i),
+            fast.as_ref().map(|(i, _)| *i)
+        );
         let mut brute: Vec<(usize, f64)> = Vec::new();
         let mut fast_feasible = Vec::new();
         // Every candidate fully screened: the bounded search must agree exactly.

@@ -573,7 +573,8 @@ struct RawTarget {
 #[serde(deny_unknown_fields)]
 #[schemars(rename = "Search")]
 struct RawPointSearch {
-    /// Candidates [n_x, n_y, n_tilt] (default [25, 25, 7]), each 1 to 400.
+    /// Candidates [n_x, n_y, n_tilt] (default [25, 25, 7]), each 1 to 400,
+    /// at most 200000 together (n_x·n_y·n_tilt).
     #[serde(default)]
     #[schemars(length(min = 3, max = 3), inner(range(min = 1, max = 400)))]
     grid: Option<Vec<usize>>,
@@ -581,9 +582,9 @@ struct RawPointSearch {
     #[serde(default)]
     #[schemars(range(min = 0, max = std::f64::consts::PI))]
     tilt_max_rad: Option<f64>,
-    /// Heights tried for inserted points [m] (default: around the neighbours' mid-height).
+    /// Heights tried for inserted points [m] (default: around the neighbours' mid-height), at most 100.
     #[serde(default)]
-    #[schemars(length(min = 1), inner(range(min = -limits::COORDINATE_M, max = limits::COORDINATE_M)))]
+    #[schemars(length(min = 1, max = limits::MAX_HEIGHTS), inner(range(min = -limits::COORDINATE_M, max = limits::COORDINATE_M)))]
     heights_m: Option<Vec<f64>>,
     /// Screening sample rate [Hz] (default 200; the plan is verified at `sample_rate_hz`).
     #[serde(default)]
@@ -1633,6 +1634,20 @@ fn search(raw: Option<&RawPointSearch>, path: &str) -> Result<PointSearch, SpecE
                 "expected 3 candidate counts [n_x, n_y, n_tilt], each between 1 and 400",
             );
         }
+        let candidates = g.iter().product::<usize>();
+        if candidates > limits::MAX_CANDIDATES {
+            return err(
+                p,
+                format!(
+                    "{} × {} × {} = {candidates} candidates per height, more than the {} a search screens; \
+                     lower one of the counts",
+                    g[0],
+                    g[1],
+                    g[2],
+                    limits::MAX_CANDIDATES
+                ),
+            );
+        }
         out.grid = [g[0], g[1], g[2]];
     }
     if let Some(t) = raw.tilt_max_rad {
@@ -1647,6 +1662,16 @@ fn search(raw: Option<&RawPointSearch>, path: &str) -> Result<PointSearch, SpecE
         let p = join(path, "heights_m");
         if h.is_empty() {
             return err(p, "give at least one height, or remove `heights_m`");
+        }
+        if h.len() > limits::MAX_HEIGHTS {
+            return err(
+                p,
+                format!(
+                    "{} heights, more than the {} a search tries; give fewer",
+                    h.len(),
+                    limits::MAX_HEIGHTS
+                ),
+            );
         }
         for (i, z) in h.iter().enumerate() {
             bounded(&format!("{p}[{i}]"), *z, limits::COORDINATE_M, "m")?;

@@ -50,6 +50,7 @@
 //! that the chosen chain is the best of all chains (the beam keeps the
 //! [`BEAM`] most promising states per depth).
 
+use crate::budget::Work;
 use crate::point_to_point::{
     PairScore, candidate_window_grid, natural_omega_opt, screen_opts, search_rest_point,
 };
@@ -147,7 +148,8 @@ pub struct SwingFailure {
     /// Swing points tried (the depth reached).
     pub swings: usize,
     pub legs_screened: usize,
-    /// True when [`crate::limits::MAX_SWING_LEGS`] stopped the search.
+    /// True when a budget stopped the search: [`crate::limits::MAX_SWING_LEGS`]
+    /// legs or the target's [`crate::budget::Work`] of screened samples.
     pub budget_reached: bool,
     /// The swing point closest to the target any chain reached, and its
     /// distance [m] (`None`: not even one swing leg was feasible).
@@ -159,8 +161,9 @@ impl SwingFailure {
     pub fn message(&self, target: usize, max_swings: usize) -> String {
         let why = if self.budget_reached {
             format!(
-                "the search budget of {} screened legs ran out after {} swing point(s)",
+                "the search budget ({} screened legs, {:.0e} screened samples) ran out after {} swing point(s)",
                 crate::limits::MAX_SWING_LEGS,
+                crate::limits::MAX_SCREENED_SAMPLES as f64,
                 self.swings
             )
         } else {
@@ -215,13 +218,18 @@ fn screened_leg(
     to: &Pose,
     omega: Option<f64>,
     opts: &VerifyOptions,
+    work: &Work,
 ) -> Option<(Leg, Screen)> {
     let w = match omega {
         Some(w) => w,
         None => natural_omega_opt(robot, state.pose.position_m.z, to.position_m.z)?,
     };
     let leg = Leg::new(state.pose, *to, w, state.accel);
-    if !screen_every(robot, &leg, opts, COARSE_STRIDE).feasible {
+    let (duration, rate) = (leg.duration_s(), opts.sample_rate_hz);
+    if !work.charge(duration, rate, COARSE_STRIDE)
+        || !screen_every(robot, &leg, opts, COARSE_STRIDE).feasible
+        || !work.charge(duration, rate, 1)
+    {
         return None;
     }
     let s = screen(robot, &leg, opts);
@@ -266,6 +274,7 @@ pub fn search_chain(
     grid: &PointSearch,
     settings: &SwingSearch,
     min_tension_n: f64,
+    work: &Work,
 ) -> Result<Chain, SwingFailure> {
     let opts = screen_opts(grid, min_tension_n);
     let budget = crate::limits::MAX_SWING_LEGS;
@@ -280,8 +289,8 @@ pub fn search_chain(
         max_n: f64::NEG_INFINITY,
     }];
     for depth in 1..=settings.max_swings {
-        let work = beam.len() * cands.len();
-        if screened + work > budget {
+        let legs = beam.len() * cands.len();
+        if screened + legs > budget {
             return Err(SwingFailure {
                 swings: depth - 1,
                 legs_screened: screened,
@@ -289,7 +298,7 @@ pub fn search_chain(
                 closest,
             });
         }
-        screened += work;
+        screened += legs;
         // Every feasible extension of every state, with its candidate index.
         let mut next: Vec<(usize, State)> = beam
             .par_iter()
@@ -298,10 +307,18 @@ pub fn search_chain(
                 if (c.position_m - s.pose.position_m).norm() < 1e-9 {
                     return None;
                 }
-                let (leg, sc) = screened_leg(robot, s, c, None, &opts)?;
+                let (leg, sc) = screened_leg(robot, s, c, None, &opts, work)?;
                 Some((i, s.extend(leg, &sc)))
             })
             .collect();
+        if work.check().is_err() {
+            return Err(SwingFailure {
+                swings: depth - 1,
+                legs_screened: screened,
+                budget_reached: true,
+                closest,
+            });
+        }
         if next.is_empty() {
             return Err(SwingFailure {
                 swings: depth,
@@ -332,8 +349,16 @@ pub fn search_chain(
         };
         let finished: Vec<Chain> = next[..tries]
             .par_iter()
-            .filter_map(|(_, s)| finish(robot, s, to, arrival, grid, &opts, min_tension_n))
+            .filter_map(|(_, s)| finish(robot, s, to, arrival, grid, &opts, min_tension_n, work))
             .collect();
+        if work.check().is_err() {
+            return Err(SwingFailure {
+                swings: depth,
+                legs_screened: screened,
+                budget_reached: true,
+                closest,
+            });
+        }
         if let Some(best) = choose(finished, settings.choice) {
             return Ok(Chain {
                 legs_screened: screened,
@@ -357,7 +382,9 @@ pub fn search_chain(
     })
 }
 
-/// The chain from `state` into `to`, if its arrival passes.
+/// The chain from `state` into `to`, if its arrival passes (`None` also
+/// once `work` is spent: the caller checks it).
+#[allow(clippy::too_many_arguments)]
 fn finish(
     robot: &Robot,
     state: &State,
@@ -366,10 +393,11 @@ fn finish(
     grid: &PointSearch,
     opts: &VerifyOptions,
     min_tension_n: f64,
+    work: &Work,
 ) -> Option<Chain> {
     let (legs, lo, hi) = match arrival {
         Arrival::Leg(w) => {
-            let (leg, s) = screened_leg(robot, state, to, w, opts)?;
+            let (leg, s) = screened_leg(robot, state, to, w, opts, work)?;
             (vec![leg], s.min_tension_n, s.max_tension_n)
         }
         Arrival::Rest => {
@@ -386,7 +414,9 @@ fn finish(
                 grid,
                 min_tension_n,
                 None,
-            )?;
+                work,
+            )
+            .ok()??;
             (vec![first, second], lo, ratio * lo)
         }
     };
@@ -652,6 +682,7 @@ mod tests {
                     choice,
                 },
                 0.0,
+                &Work::new(u64::MAX),
             )
             .unwrap()
         };
