@@ -176,6 +176,26 @@ fn mutated_specs_are_errors_or_plans_never_panics() {
     }
 }
 
+/// The valid specs whose searches once ran for minutes
+/// (tests/corpus/slow-specs.json) plan to a verdict: a plan, or an error
+/// that names what to change.
+#[test]
+fn slow_corpus_plans_to_a_verdict() {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/corpus/slow-specs.json");
+    let doc: Value = serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap();
+    let root = tempfile_dir().join("slow");
+    for (k, c) in doc["specs"].as_array().unwrap().iter().enumerate() {
+        let name = c["name"].as_str().unwrap();
+        let spec = cspr_plan::validate(&c["spec"]).unwrap_or_else(|e| panic!("{name}: {e}"));
+        let out = root.join(format!("case-{k}"));
+        if let Err(e) = plan_into(&spec, &out) {
+            assert!(e.contains('`'), "{name}: an error without a field: {e}");
+        }
+        assert!(staged_leftovers(&out).is_empty(), "{name}");
+    }
+    let _ = std::fs::remove_dir_all(root);
+}
+
 /// Plan `spec` into `out` as `cspr plan` does (staged, then committed).
 fn plan_into(spec: &cspr_plan::Spec, out: &Path) -> Result<(), String> {
     use cspr_plan::output::{Staging, render, write_documents};

@@ -79,6 +79,10 @@ pub const REACH_ROBOT_SIZES: f64 = 10.0;
 /// (robots with anchors close together, like the planar prototype's).
 pub const MIN_ROBOT_SIZE_M: f64 = 1.0;
 
+/// Largest magnitude of an orientation angle (tilt-and-torsion φ, θ, σ):
+/// two turns; anything beyond is a typo, not an orientation.
+pub const ANGLE_RAD: f64 = 4.0 * std::f64::consts::PI;
+
 /// Most verification samples of one plan (duration × sample rate): 2.8 h
 /// at 1 kHz. Outputs are streamed, so this bounds time and disk, not memory.
 pub const MAX_SAMPLES: f64 = 1e7;

@@ -434,7 +434,7 @@ struct RawOrientation {
     quaternion: Option<Vec<f64>>,
     /// Tilt-and-torsion angles [φ, θ, σ] [rad] (Eq. 6.45; rigid platforms).
     #[serde(default)]
-    #[schemars(length(min = 3, max = 3), inner(range(min = -1000, max = 1000)))]
+    #[schemars(length(min = 3, max = 3), inner(range(min = -limits::ANGLE_RAD, max = limits::ANGLE_RAD)))]
     tilt_torsion_rad: Option<Vec<f64>>,
     /// Platform angle θ [rad], |θ| ≤ π/2 (planar platforms, Eq. 3.3).
     #[serde(default)]
@@ -551,9 +551,9 @@ struct RawTarget {
     #[serde(default)]
     #[schemars(length(min = 4, max = 4), inner(range(min = -1.000001, max = 1.000001)))]
     quaternion: Option<Vec<f64>>,
-    /// Orientation as tilt-and-torsion angles [φ, θ, σ] (Eq. 6.45, rigid platforms).
+    /// Orientation as tilt-and-torsion angles [φ, θ, σ] (Eq. 6.45, rigid platforms), each within ±4π.
     #[serde(default)]
-    #[schemars(length(min = 3, max = 3))]
+    #[schemars(length(min = 3, max = 3), inner(range(min = -limits::ANGLE_RAD, max = limits::ANGLE_RAD)))]
     tilt_torsion_rad: Option<Vec<f64>>,
     /// Frequency of the leg into this point [rad/s] (default: natural, Eq. 5.30).
     #[serde(default)]
@@ -1309,7 +1309,7 @@ fn orientation(
         return err(p, format!("expected 3 angles [φ, θ, σ], got {}", tt.len()));
     }
     for (i, x) in tt.iter().enumerate() {
-        finite(&format!("{p}[{i}]"), *x)?;
+        bounded(&format!("{p}[{i}]"), *x, limits::ANGLE_RAD, "rad")?;
     }
     Ok(quat::from_tilt_torsion(tt[0], tt[1], tt[2]))
 }
