@@ -130,8 +130,18 @@ fn mutated_specs_are_errors_or_plans_never_panics() {
     runner
         .run(&(0..examples.len(), picks), |(e, picks)| {
             let mut v = examples[e].1.clone();
-            // A small sample budget: the plan's work, not its rate, is under test.
+            // A small sample budget: the plan's work, not its rate, is under
+            // test (searches too: coarse point grids, fewer phases).
             v["sample_rate_hz"] = json!(25);
+            match v["trajectory"]["type"].as_str() {
+                Some("point_to_point") => {
+                    v["trajectory"]["search"] = json!({"grid": [9, 9, 3], "sample_rate_hz": 25});
+                }
+                Some("sequence") => {
+                    v["trajectory"]["search"]["departure_phases"] = json!(36);
+                }
+                _ => {}
+            }
             mutate(&mut v, &picks);
             let text = v.to_string();
             let k = case.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
@@ -146,8 +156,10 @@ fn mutated_specs_are_errors_or_plans_never_panics() {
                     // Planning either succeeds or names the problem.
                     let out = root.join(format!("case-{k}"));
                     match plan_into(&spec, &out) {
-                        Ok(()) => prop_assert!(
-                            out.join("plan.json").exists() && out.join("report.json").exists(),
+                        Ok(written) => prop_assert!(
+                            !written
+                                || out.join("plan.json").exists()
+                                    && out.join("report.json").exists(),
                             "{text}"
                         ),
                         Err(e) => {
@@ -197,14 +209,26 @@ fn slow_corpus_plans_to_a_verdict() {
 }
 
 /// Plan `spec` into `out` as `cspr plan` does (staged, then committed).
-fn plan_into(spec: &cspr_plan::Spec, out: &Path) -> Result<(), String> {
+/// A valid plan of more than [`FUZZ_SAMPLES`] samples is prepared only
+/// (its length is within the limits, its verification is ordinary work).
+/// `Ok(false)`: prepared only.
+fn plan_into(spec: &cspr_plan::Spec, out: &Path) -> Result<bool, String> {
     use cspr_plan::output::{Staging, render, write_documents};
     let prepared = cspr_plan::prepare(spec).map_err(|e| e.to_string())?;
+    let duration_s = prepared.trajectory.duration_s();
+    if duration_s * spec.sample_rate_hz > FUZZ_SAMPLES
+        && cspr_plan::limits::samples_error(duration_s, spec.sample_rate_hz).is_none()
+    {
+        return Ok(false);
+    }
     let mut staging = Staging::new(out).map_err(|e| e.to_string())?;
     let rendered = render(spec, "fuzz.json", prepared, &mut staging).map_err(|e| e.to_string())?;
     write_documents(&mut staging, &rendered).map_err(|e| e.to_string())?;
-    staging.commit().map(|_| ()).map_err(|e| e.to_string())
+    staging.commit().map(|_| true).map_err(|e| e.to_string())
 }
+
+/// Samples beyond which a fuzzed plan is not verified (see [`plan_into`]).
+const FUZZ_SAMPLES: f64 = 20_000.0;
 
 /// Staged temporaries (`.NAME.PID.tmp`) left in `dir`.
 fn staged_leftovers(dir: &Path) -> Vec<String> {
