@@ -134,14 +134,25 @@ const SCAN_DEPTH: u32 = 12;
 const SCAN_TOLERANCE: f64 = 1e-6;
 
 /// The tensions at `t` (`None` where singular), the kinematics computed in
-/// a scratch value that is not moved.
-fn tensions_at(robot: &Robot, traj: &dyn Trajectory, t: Seconds) -> Option<Tensions> {
-    let mut kin = CableKinematics::ZERO;
-    inverse_dynamics_into(robot, &traj.motion(t), &mut kin).ok()
+/// the caller's scratch value `kin` (not moved, and not zeroed again for
+/// every evaluation: it is a kilobyte).
+fn tensions_at(
+    robot: &Robot,
+    traj: &dyn Trajectory,
+    t: Seconds,
+    kin: &mut CableKinematics,
+) -> Option<Tensions> {
+    inverse_dynamics_into(robot, &traj.motion(t), kin).ok()
 }
 
-fn tension_of(robot: &Robot, traj: &dyn Trajectory, t: Seconds, j: usize) -> f64 {
-    tensions_at(robot, traj, t).map_or(f64::NAN, |x| x.tension_n[j])
+fn tension_of(
+    robot: &Robot,
+    traj: &dyn Trajectory,
+    t: Seconds,
+    j: usize,
+    kin: &mut CableKinematics,
+) -> f64 {
+    tensions_at(robot, traj, t, kin).map_or(f64::NAN, |x| x.tension_n[j])
 }
 
 /// Tensions and their rates at one time: `(t, f, ḟ)`.
@@ -159,6 +170,7 @@ fn node(
     t: f64,
     f: Option<[f64; MAX_CABLES]>,
     duration: f64,
+    kin: &mut CableKinematics,
 ) -> Option<Node> {
     let f = f?;
     let th = if t + FD_STEP_S <= duration {
@@ -166,7 +178,7 @@ fn node(
     } else {
         t - FD_STEP_S
     };
-    let fh = tensions_at(robot, traj, th)?.tension_n;
+    let fh = tensions_at(robot, traj, th, kin)?.tension_n;
     let mut df = [0.0; MAX_CABLES];
     for j in 0..MAX_CABLES {
         df[j] = (fh[j] - f[j]) / (th - t);
@@ -185,9 +197,10 @@ fn scan(
     depth: u32,
     duration: f64,
     out: &mut Vec<Candidate>,
+    kin: &mut CableKinematics,
 ) {
     let tm = 0.5 * (a.t + b.t);
-    let Some(fm) = tensions_at(robot, traj, tm).map(|x| x.tension_n) else {
+    let Some(fm) = tensions_at(robot, traj, tm, kin).map(|x| x.tension_n) else {
         return;
     };
     let h = b.t - a.t;
@@ -197,9 +210,9 @@ fn scan(
     });
     if !smooth && depth > 0 {
         // The midpoint's rate is only needed to split the interval.
-        if let Some(m) = node(robot, traj, tm, Some(fm), duration) {
-            scan(robot, traj, n, a, &m, depth - 1, duration, out);
-            scan(robot, traj, n, &m, b, depth - 1, duration, out);
+        if let Some(m) = node(robot, traj, tm, Some(fm), duration, kin) {
+            scan(robot, traj, n, a, &m, depth - 1, duration, out, kin);
+            scan(robot, traj, n, &m, b, depth - 1, duration, out, kin);
         }
         return;
     }
@@ -217,8 +230,9 @@ fn scan(
 /// Golden-section search for the extremum of cable `j` on `[a, b]`;
 /// `sign = 1` for a minimum, `-1` for a maximum. Returns `(t, f)`.
 fn refine(robot: &Robot, traj: &dyn Trajectory, j: usize, a: f64, b: f64, sign: f64) -> (f64, f64) {
+    let mut kin = CableKinematics::ZERO;
     let (t, v) = golden_section_min(
-        |t: f64| sign * tension_of(robot, traj, t, j),
+        |t: f64| sign * tension_of(robot, traj, t, j, &mut kin),
         a,
         b,
         REFINE_ITERATIONS,
@@ -450,6 +464,8 @@ fn verify_classified(
     // The sample grid's motions a block at a time (by a recurrence where
     // the family has one, `Trajectory::motions_on_grid`).
     let mut grid = [sample.motion; GRID_BLOCK];
+    // The kinematics of evaluations between samples (rates, midpoints).
+    let mut scratch = CableKinematics::ZERO;
     for i in 0..=steps {
         let t = (i as f64 * dt).min(duration);
         if i % GRID_BLOCK == 0 {
@@ -530,7 +546,7 @@ fn verify_classified(
                 max = e;
             }
         }
-        let cur = node(robot, traj, t, Some(f), duration);
+        let cur = node(robot, traj, t, Some(f), duration, &mut scratch);
         if let (Some(a), Some(b)) = (prev, cur) {
             scan(
                 robot,
@@ -541,6 +557,7 @@ fn verify_classified(
                 SCAN_DEPTH,
                 duration,
                 &mut candidates,
+                &mut scratch,
             );
         }
         prev = cur;
@@ -577,7 +594,7 @@ fn verify_classified(
     // Segment minima also see the exact boundary of each segment.
     for (s, seg) in segments.iter().enumerate() {
         for t in [seg.start_s, (seg.start_s + seg.duration_s).min(duration)] {
-            if let Some(ten) = tensions_at(robot, traj, t) {
+            if let Some(ten) = tensions_at(robot, traj, t, &mut scratch) {
                 let (j, v) = ten.min();
                 if v < seg_min[s].value_n {
                     seg_min[s] = Extremum {
