@@ -3,8 +3,12 @@
 //! (a verified stop every 100 ms), for the 8-cable and the 6-DOF examples
 //! (target: under 1 s each). Nothing is cached across iterations.
 //!
+//! The planar translation line has a 23 s lead-in (and lead-out): its
+//! stops join the lead-out, so the stop table verifies short blends
+//! instead of ~20 s stops to rest.
+//!
 //! The 8-cable stop table is bound by the max-margin LP of every sample
-//! (tension_distribution) and takes minutes on a loaded 2-core machine:
+//! (tension_distribution), several seconds on a loaded 2-core machine:
 //! its full preparation runs only with `CSPR_BENCH_8CABLE_FULL=1`; its
 //! lead-in and lead-out always.
 
@@ -36,6 +40,7 @@ fn prepare(c: &mut Criterion) {
             "6dof-constant-orientation-ellipse.json",
         ),
         ("6dof_tilt_combined", "6dof-tilt-combined.json"),
+        ("planar_translation_line", "planar-translation-line.json"),
     ] {
         let l = loaded(example);
         let full =

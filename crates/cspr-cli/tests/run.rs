@@ -6,6 +6,9 @@
 //! - slcan + CiA 402 (emulated drives from factory settings): every tick's
 //!   targets arrive once, in order; exit 0; `--canopen FILE` and its errors;
 //! - eight winches (the largest frames) over both protocols;
+//! - every shipped example over both protocols, several at a time, from
+//!   rest to rest with rest confirmed (the ones `cspr run` refuses today:
+//!   refused before moving, saying why);
 //! - faults: link drop (exit 6, alarm, `link_lost` in the log), drive fault
 //!   (stop trajectory; the faulted drive cannot confirm rest: exit 6,
 //!   `rest_alarm`), SIGINT mid-trajectory (stop, rest confirmed, exit 4),
@@ -402,6 +405,121 @@ fn eight_winches_end_to_end_over_serial_and_slcan() {
             assert_eq!(counts.len(), 8);
             assert_eq!(&r[3..], &counts[..], "{kind}");
         }
+    }
+}
+
+/// Shipped examples `cspr run` refuses today, with the reason: the sweep
+/// checks that each is refused before moving (exit 3) for that reason, so
+/// a fix fails here until the example moves into the sweep.
+const REFUSED_EXAMPLES: &[(&str, &str)] = &[(
+    // A time-optimal path leaves no margin for a Ch. 7 blend to rest: no
+    // stop departs for 4.2 s, more than --max-stop-wait-s (issue 9).
+    "3dof-star-path.json",
+    "no verified stop to rest departs between t = 0.100 s and t = 4.300 s",
+)];
+
+/// Examples whose stop table (stops from a time-optimal path, each a long
+/// Ch. 7 blend verified across its acceleration steps) takes minutes in a
+/// test build: the sweep gives them a 1 s stop grid (still verified, still
+/// within --max-stop-wait-s) to keep its time reasonable.
+const COARSE_STOP_GRID: &[&str] = &["6dof-19-point-path.json", "8cable-rigid-path.json"];
+
+/// Sessions of the sweep run at once (each a `cspr run` and a `winch-sim`;
+/// the loop sleeps between ticks, so more sessions than cores fit).
+const SWEEP_SESSIONS: usize = 4;
+
+/// One example of the sweep over `kind`: exit 0, completed, rest confirmed
+/// from the drives' feedback, and the emulator received every tick's
+/// setpoint once, in order, equal to the logged command (after the CiA 402
+/// start-up's SYNCs on slcan).
+fn sweep_one(spec: &Path, kind: &str) -> Result<(), String> {
+    let name = spec.file_name().unwrap().to_string_lossy();
+    // Noisy, loaded machine: generous acknowledgement and following times
+    // (a following error still needs the window exceeded for 2 s).
+    let mut run_args = vec!["--ack-timeout-ms", "5000", "--following-time-ms", "2000"];
+    if COARSE_STOP_GRID.iter().any(|n| name == *n) {
+        run_args.extend(["--stop-grid-ms", "1000"]);
+    }
+    let Session {
+        out, rows, log: l, ..
+    } = session_for(spec, kind, &[], &run_args);
+    let t = text(&out);
+    if out.status.code() != Some(0) || !t.contains("completed") || !t.contains("rest confirmed") {
+        return Err(format!("{name} over {kind}: {:?}\n{t}", out.status.code()));
+    }
+    let commands = topic(&l, "/cspr/command");
+    let startup = rows.len().checked_sub(commands.len()).ok_or(format!(
+        "{name} over {kind}: {} setpoints arrived, {} commanded",
+        rows.len(),
+        commands.len()
+    ))?;
+    if kind == "serial" && startup != 0 {
+        return Err(format!("{name} over serial: {startup} setpoints too many"));
+    }
+    for (i, (r, c)) in rows[startup..].iter().zip(&commands).enumerate() {
+        let counts: Vec<i64> = c["counts"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|x| x.as_i64().unwrap())
+            .collect();
+        if r[3..] != counts[..] || (kind == "serial" && r[0] != i as i64 + 1) {
+            return Err(format!(
+                "{name} over {kind}: setpoint {i} arrived as {r:?}, commanded {counts:?}"
+            ));
+        }
+    }
+    Ok(())
+}
+
+/// Every shipped example over serial against `cspr winch-sim` and over
+/// slcan against its CiA 402 drives (configured from factory settings),
+/// [`SWEEP_SESSIONS`] at a time: each runs from rest to rest with rest
+/// confirmed ([`sweep_one`]); the [`REFUSED_EXAMPLES`] are refused before
+/// moving, saying why.
+#[test]
+fn every_shipped_example_runs_over_serial_and_slcan() {
+    let dir = example().parent().unwrap().to_path_buf();
+    let mut specs: Vec<PathBuf> = std::fs::read_dir(&dir)
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.extension().is_some_and(|x| x == "json"))
+        .collect();
+    specs.sort();
+    assert!(specs.len() >= 20, "{} examples", specs.len());
+    let refused = |p: &Path| {
+        REFUSED_EXAMPLES
+            .iter()
+            .find(|(n, _)| p.file_name().is_some_and(|f| f == *n))
+    };
+    let jobs: Vec<(&PathBuf, &str)> = specs
+        .iter()
+        .filter(|p| refused(p).is_none())
+        .flat_map(|p| [(p, "serial"), (p, "slcan")])
+        .collect();
+    let next = std::sync::atomic::AtomicUsize::new(0);
+    let failures = std::sync::Mutex::new(Vec::new());
+    std::thread::scope(|s| {
+        for _ in 0..SWEEP_SESSIONS {
+            s.spawn(|| {
+                while let Some((spec, kind)) =
+                    jobs.get(next.fetch_add(1, std::sync::atomic::Ordering::Relaxed))
+                {
+                    if let Err(m) = sweep_one(spec, kind) {
+                        failures.lock().unwrap().push(m);
+                    }
+                }
+            });
+        }
+    });
+    let failures = failures.into_inner().unwrap();
+    assert!(failures.is_empty(), "{}", failures.join("\n\n"));
+    for spec in specs.iter().filter(|p| refused(p).is_some()) {
+        let (_, why) = refused(spec).unwrap();
+        let dir = tempfile::tempdir().unwrap();
+        let plan = plan(spec, dir.path());
+        let t = refused_against_winch_sim(dir.path(), &plan, &[]);
+        assert!(t.contains(why), "{}: {t}", spec.display());
     }
 }
 

@@ -152,8 +152,11 @@ fn run(plan: &Path, transport: &str, rate: &str, extra: &[&str]) -> Output {
         .arg("run")
         .arg(plan)
         .args(["--transport", transport, "--rate", rate])
-        // Noisy shared machines: misses are counted, not acted on.
+        // Noisy shared machines: misses are counted, not acted on; a
+        // following error needs the window exceeded for 1 s (a stalled
+        // winch stays stalled: the stall test still sees it).
         .args(["--miss-window-s", "0.000001", "--ack-timeout-ms", "5000"])
+        .args(["--following-time-ms", "1000"])
         .args(extra)
         .output()
         .unwrap()

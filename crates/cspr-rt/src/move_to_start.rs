@@ -14,7 +14,9 @@
 //! plan (inverse dynamics, winch limits); the stop table covers it too.
 
 use crate::program::{Program, Stop};
-use crate::supervisor::{PrepareOptions, Refusal, check_stop_wait, stop_grid, verify_with_winches};
+use crate::supervisor::{
+    PrepareOptions, Refusal, StopWays, check_stop_wait, stop_grid, verify_with_winches,
+};
 use cspr_core::Pose;
 use cspr_core::blend::Blend;
 use cspr_core::dynamics::is_statically_feasible;
@@ -183,12 +185,16 @@ pub fn prepend_move(
     .expect("two pieces");
     // Stops during the move: back to rest where the request departs (on the
     // path, so statically feasible), or at either end of the move.
+    let ways = StopWays {
+        candidates: &[from, to],
+        here_too: true,
+        join: None,
+    };
     let (mut stops, detail) = stop_grid(
         robot,
         &program.winches,
         &moving,
-        &[from, to],
-        true,
+        &ways,
         0.0,
         duration_s,
         opts,

@@ -31,6 +31,16 @@
 //! p_plan(d + t))` leaves from the plan's final state. Between them the
 //! plan plays unchanged, so the commanded lengths are the plan's.
 //!
+//! A plan with a lead-out has, in it, a verified way from its motion to
+//! rest: a stop first tries to join it (Eq. 7.8 from the departure to the
+//! lead-out at the time where the lead-out is in the closest state, then
+//! the rest of the lead-out, [`join_stop`]). For a periodic plan that is a
+//! short blend at the same phase and about the same amplitude, from the
+//! plan and from anywhere on its lead-in, so the stop table verifies a
+//! fraction of a period per departure where a stop straight to rest takes
+//! as long as the lead-out (tens of seconds for slow planar lead-ins).
+//! Where no join verifies, the stop goes straight to rest as above.
+//!
 //! Preparation uses every core (rayon): the plan's re-verification, the
 //! lead-in and the lead-out run side by side, then the stop departures in
 //! parallel. Each transition's duration is screened (uniform samples,
@@ -356,18 +366,55 @@ pub fn is_at_rest(m: &Motion) -> bool {
         && m.angular_acceleration_rps2.norm() < tol
 }
 
+/// Lengthenings of [`shortest_transition`] (5 % steps reach 3.2 × the screened duration).
+const LENGTHENINGS: usize = 24;
+
+/// Full verifications of one stop that may fail for another reason than a
+/// winch limit before its search gives up: a dip between the screen's
+/// samples is usually passed within a few 5 % lengthenings, and where it is
+/// not (a near-singular pose shortly after the departure, which a longer
+/// blend barely moves) more would verify long transitions in vain, for
+/// every such departure. Lead-ins and lead-outs (one each) use all
+/// [`LENGTHENINGS`].
+const MAX_FAILED_STOP_VERIFICATIONS: usize = 4;
+
+/// The duration grid of a [`shortest_transition`] and how many of its full
+/// verifications may fail (not for a winch limit) before it gives up.
+#[derive(Debug, Clone, Copy)]
+struct Lengthen {
+    grid_s: Option<f64>,
+    max_failed: usize,
+}
+
+impl Lengthen {
+    const LEAD_IN: Lengthen = Lengthen {
+        grid_s: Some(LEAD_IN_GRID_S),
+        max_failed: LENGTHENINGS,
+    };
+    const LEAD_OUT: Lengthen = Lengthen {
+        grid_s: None,
+        max_failed: LENGTHENINGS,
+    };
+    const STOP: Lengthen = Lengthen {
+        grid_s: None,
+        max_failed: MAX_FAILED_STOP_VERIFICATIONS,
+    };
+}
+
 /// The shortest verified transition of the family `transition(T)` that
 /// also fits the winches, up to `max_s`: the screened shortest `T`
-/// (rounded up to a multiple of `grid_s`, if given), screened again at
-/// the verification's sample rate and fully verified with the winch
-/// limits, lengthened by 5 % (25 % for a winch limit, which a slower
-/// transition relieves more) until it verifies (at most 24 times).
+/// (rounded up to a multiple of `lengthen.grid_s`, if given), screened
+/// again at the verification's sample rate and fully verified with the
+/// winch limits, lengthened by 5 % (25 % for a winch limit, which a slower
+/// transition relieves more) until it verifies (at most [`LENGTHENINGS`]
+/// times, and at most `lengthen.max_failed` failed verifications not due to
+/// a winch limit).
 fn shortest_transition(
     robot: &Robot,
     winches: &[WinchModel],
     transition: &dyn Fn(f64) -> Transition,
     max_s: f64,
-    grid_s: Option<f64>,
+    lengthen: Lengthen,
     opts: &PrepareOptions,
     what: &str,
 ) -> Result<(Transition, Verification), Refusal> {
@@ -379,11 +426,12 @@ fn shortest_transition(
     let Some(screened) = min_duration_of(robot, transition, &search) else {
         return Err(last);
     };
+    let grid_s = lengthen.grid_s;
     let on_grid = |t: f64| grid_s.map_or(t, |g| (t / g - 1e-9).ceil() * g);
     let mut t = on_grid(screened.duration_s);
     let mut first = true;
-    // Bounded: 24 lengthenings reach 3.2 × the screened duration (5 % steps).
-    for _ in 0..24 {
+    let mut failed = 0;
+    for _ in 0..LENGTHENINGS {
         if t > max_s * (1.0 + 1e-9) {
             break;
         }
@@ -404,6 +452,10 @@ fn shortest_transition(
                 }
                 Err(e) => {
                     last = e;
+                    failed += 1;
+                    if failed == lengthen.max_failed {
+                        break;
+                    }
                     1.05
                 }
             }
@@ -486,13 +538,12 @@ pub fn rest_to_rest(
             return Ok(None);
         }
         let family = |t: f64| Transition::from_rest(rest, plan.clone(), 0.0, t, opts.blend);
-        let grid = Some(LEAD_IN_GRID_S);
         shortest_transition(
             robot,
             winches,
             &family,
             max_s,
-            grid,
+            Lengthen::LEAD_IN,
             opts,
             "lead-in from rest",
         )
@@ -512,7 +563,7 @@ pub fn rest_to_rest(
             winches,
             &family,
             max_s,
-            None,
+            Lengthen::LEAD_OUT,
             opts,
             "lead-out to rest",
         )
@@ -621,16 +672,18 @@ pub fn prepare(
             candidates.push(*r);
         }
     }
-    let (stops, detail) = stop_grid(
-        robot,
-        winches,
-        &source,
-        &candidates,
-        false,
-        0.0,
-        stops_end_s,
-        opts,
-    );
+    // The lead-out is a verified way from the plan's motion to rest: a stop
+    // joins it where it is in the state of the departure ([`join_stop`]).
+    let lead_out: Option<Arc<dyn Trajectory>> = ends
+        .lead_out
+        .as_ref()
+        .map(|tr| Arc::new(tr.clone()) as Arc<dyn Trajectory>);
+    let ways = StopWays {
+        candidates: &candidates,
+        here_too: false,
+        join: lead_out.as_ref(),
+    };
+    let (stops, detail) = stop_grid(robot, winches, &source, &ways, 0.0, stops_end_s, opts);
     let program = Program {
         robot: robot.clone(),
         winches: winches.to_vec(),
@@ -645,19 +698,28 @@ pub fn prepare(
     Ok(program)
 }
 
+/// Where the stops of [`stop_grid`] may go.
+pub(crate) struct StopWays<'a> {
+    /// Equilibria to come to rest at (the nearest first).
+    pub candidates: &'a [Pose],
+    /// Also the departure pose when it is statically feasible.
+    pub here_too: bool,
+    /// A verified trajectory that ends at rest (the lead-out), which a stop
+    /// may join ([`join_stop`]) before the search for a stop to `candidates`.
+    pub join: Option<&'a Arc<dyn Trajectory>>,
+}
+
 /// The verified stops departing from `source` at the grid times
-/// `from_s + k·Δ < to_s`, each to the nearest of `candidates` (with
-/// `here_too`, also the departure pose when it is statically feasible)
-/// from which one verifies (a departure at rest halts there). Grid times without a
-/// verified stop are left out; the second value says why the last of them
-/// had none (a winch limit or range, if that was the reason).
-#[allow(clippy::too_many_arguments)]
+/// `from_s + k·Δ < to_s`, each joining `ways.join` or to the nearest of
+/// `ways.candidates` from which one verifies (a departure at rest halts
+/// there). Grid times without a verified stop are left out; the second
+/// value says why the last of them had none (a winch limit or range, if
+/// that was the reason).
 pub(crate) fn stop_grid(
     robot: &Robot,
     winches: &[WinchModel],
     source: &Arc<dyn Trajectory>,
-    candidates: &[Pose],
-    here_too: bool,
+    ways: &StopWays,
     from_s: f64,
     to_s: f64,
     opts: &PrepareOptions,
@@ -670,8 +732,7 @@ pub(crate) fn stop_grid(
                 robot,
                 winches,
                 source,
-                candidates,
-                here_too,
+                ways,
                 from_s + k as f64 * opts.stops.grid_s,
                 opts,
             )
@@ -694,8 +755,7 @@ fn stop_at(
     robot: &Robot,
     winches: &[WinchModel],
     source: &Arc<dyn Trajectory>,
-    candidates: &[Pose],
-    here_too: bool,
+    ways: &StopWays,
     depart_s: f64,
     opts: &PrepareOptions,
 ) -> (Option<Stop>, String) {
@@ -713,9 +773,15 @@ fn stop_at(
         };
         return (Some(stop), String::new());
     }
+    let what = format!("stop departing at t = {depart_s:.3} s");
+    if let Some(way) = ways.join
+        && let Some(stop) = join_stop(robot, winches, source, depart_s, way, opts, &what)
+    {
+        return (Some(stop), String::new());
+    }
     let p = here.pose.position_m;
-    let mut by_distance = candidates.to_vec();
-    if here_too && is_statically_feasible(robot, &here.pose, opts.verify.min_tension_n) {
+    let mut by_distance = ways.candidates.to_vec();
+    if ways.here_too && is_statically_feasible(robot, &here.pose, opts.verify.min_tension_n) {
         by_distance.push(here.pose);
     }
     by_distance.sort_by(|a, b| {
@@ -723,12 +789,11 @@ fn stop_at(
             .norm()
             .total_cmp(&(b.position_m - p).norm())
     });
-    let what = format!("stop departing at t = {depart_s:.3} s");
     let mut detail = String::new();
     let max_s = opts.stops.max_duration_s;
     for r in by_distance {
         let family = |t: f64| Transition::to_rest(source.clone(), depart_s, r, t, opts.blend);
-        match shortest_transition(robot, winches, &family, max_s, None, opts, &what) {
+        match shortest_transition(robot, winches, &family, max_s, Lengthen::STOP, opts, &what) {
             Ok((tr, _)) => {
                 let stop = Stop {
                     depart_s,
@@ -745,6 +810,128 @@ fn stop_at(
         }
     }
     (None, detail)
+}
+
+/// Longest blend of a stop into a verified way to rest ([`join_stop`]) [s].
+pub const JOIN_MAX_S: f64 = 4.0;
+/// Spacing of the scan for the joining time on the way to rest [s].
+const JOIN_SCAN_S: f64 = 0.005;
+/// Time scale of the state distance of [`closest_state`] [s]: velocities
+/// count as the distance they cover in it, accelerations as twice the
+/// distance they cover.
+const JOIN_STATE_S: f64 = 0.2;
+/// Joining times tried per departure ([`closest_states`]).
+const JOIN_CANDIDATES: usize = 3;
+
+/// A stop that joins `way`, a verified trajectory from the plan's motion to
+/// rest (the lead-out): Eq. 7.8 from `source` at `depart_s` to `way` at the
+/// local time `γ` where `way` is closest to the departure state
+/// ([`closest_state`]), `p(t) = p_src(δ + t) + U(t/T) (p_way(γ + t) − p_src(δ + t))`
+/// for `t ∈ [0, T]` (the shortest verified `T` up to [`JOIN_MAX_S`]), then
+/// the rest of `way` from `γ + T` to its end at rest. Only the blend is
+/// verified here: the rest of `way` is part of a trajectory verified as a
+/// whole (at the sample rate, with refinement, against the winches), and
+/// the blend arrives in its state at `γ + T` up to acceleration. For a
+/// periodic plan a departure anywhere on the plan or its lead-in meets the
+/// lead-out at its phase and at about its amplitude, so the blend is short
+/// (a fraction of a period) even where a stop straight to rest takes as
+/// long as the lead-out: the stop table verifies a few seconds per
+/// departure instead of tens.
+fn join_stop(
+    robot: &Robot,
+    winches: &[WinchModel],
+    source: &Arc<dyn Trajectory>,
+    depart_s: f64,
+    way: &Arc<dyn Trajectory>,
+    opts: &PrepareOptions,
+    what: &str,
+) -> Option<Stop> {
+    let radius_m = robot
+        .cables
+        .iter()
+        .map(|c| c.attach_m.norm())
+        .fold(0.0, f64::max);
+    let max_s = JOIN_MAX_S.min(opts.stops.max_duration_s);
+    let (gamma, tr) = closest_states(&source.motion(depart_s), &**way, radius_m)
+        .into_iter()
+        .find_map(|gamma| {
+            let family = |t: f64| Transition {
+                source: source.clone(),
+                goal: way.clone(),
+                depart_s,
+                goal_start_s: gamma,
+                duration_s: t,
+                blend: opts.blend,
+            };
+            shortest_transition(robot, winches, &family, max_s, Lengthen::STOP, opts, what)
+                .ok()
+                .map(|(tr, _)| (gamma, tr))
+        })?;
+    let rest = way.motion(way.duration_s()).pose;
+    let joined_s = gamma + tr.duration_s;
+    let remaining_s = way.duration_s() - joined_s;
+    if remaining_s <= 1e-9 {
+        // The blend met `way` at its end: it ends at rest itself.
+        return Some(Stop {
+            depart_s,
+            duration_s: tr.duration_s,
+            rest,
+            trajectory: Arc::new(tr),
+        });
+    }
+    let blend_s = tr.duration_s;
+    let trajectory = Piecewise::new(vec![
+        piece("stop joining the lead-out", Arc::new(tr), 0.0),
+        Piece {
+            kind: "lead-out to rest".into(),
+            trajectory: way.clone(),
+            local_start_s: joined_s,
+            duration_s: remaining_s,
+        },
+    ])?;
+    Some(Stop {
+        depart_s,
+        duration_s: blend_s + remaining_s,
+        rest,
+        trajectory: Arc::new(trajectory),
+    })
+}
+
+/// The local times `γ` of `way` (scanned every [`JOIN_SCAN_S`]) whose
+/// motions are closest to `m`, the closest first: the [`JOIN_CANDIDATES`]
+/// lowest local minima, at least [`JOIN_STATE_S`] apart, of
+/// `|Δp|² + (τ|Δv|)² + (τ²|Δa|)²/4` plus the same of the orientation and
+/// angular rates times `radius_m²` (the platform's size), `τ` = [`JOIN_STATE_S`].
+fn closest_states(m: &Motion, way: &dyn Trajectory, radius_m: f64) -> Vec<f64> {
+    let tau2 = JOIN_STATE_S * JOIN_STATE_S;
+    let r2 = radius_m * radius_m;
+    let distance = |w: &Motion| {
+        let dp = (w.pose.position_m - m.pose.position_m).norm_squared();
+        let dv = (w.velocity_mps - m.velocity_mps).norm_squared();
+        let da = (w.acceleration_mps2 - m.acceleration_mps2).norm_squared();
+        let dq = w.pose.orientation.angle_to(&m.pose.orientation).powi(2);
+        let dw = (w.angular_velocity_rps - m.angular_velocity_rps).norm_squared();
+        let dwa = (w.angular_acceleration_rps2 - m.angular_acceleration_rps2).norm_squared();
+        dp + tau2 * dv + tau2 * tau2 * da / 4.0 + r2 * (dq + tau2 * dw + tau2 * tau2 * dwa / 4.0)
+    };
+    let steps = (way.duration_s() / JOIN_SCAN_S).floor() as usize;
+    let d: Vec<f64> = (0..=steps)
+        .map(|i| distance(&way.motion(i as f64 * JOIN_SCAN_S)))
+        .collect();
+    let mut minima: Vec<usize> = (0..d.len())
+        .filter(|&i| (i == 0 || d[i] <= d[i - 1]) && (i + 1 == d.len() || d[i] < d[i + 1]))
+        .collect();
+    minima.sort_by(|&a, &b| d[a].total_cmp(&d[b]));
+    let mut picked: Vec<f64> = Vec::with_capacity(JOIN_CANDIDATES);
+    for g in minima.into_iter().map(|i| i as f64 * JOIN_SCAN_S) {
+        if picked.len() == JOIN_CANDIDATES {
+            break;
+        }
+        if picked.iter().all(|p| (p - g).abs() >= JOIN_STATE_S) {
+            picked.push(g);
+        }
+    }
+    picked
 }
 
 /// Refuse a program in which a stop request may have to wait longer than

@@ -6,7 +6,8 @@
 //!   precomputed stop to rest, departing at the next grid time;
 //! - drive fault, missing acknowledgements and link loss;
 //! - the commanded positions stay continuous through a stop;
-//! - every stop trajectory joins the main trajectory and ends at rest;
+//! - every stop trajectory joins the main trajectory and ends at rest; a
+//!   stop that joins the lead-out is continuous there and verifies whole;
 //! - refusals: unverified plan, winch speed limit, start pose mismatch;
 //! - [`stop_wait`]: a Ch. 7 sequence whose transitions have departures
 //!   without a verified stop: requests wait on the plan, bounded;
@@ -306,6 +307,45 @@ fn every_stop_joins_the_main_trajectory_and_ends_at_rest() {
         let end = s.trajectory.motion(s.duration_s);
         assert!(is_at_rest(&end));
         assert!((end.pose.position_m - s.rest.position_m).norm() < 1e-12);
+    }
+}
+
+#[test]
+fn stops_that_join_the_lead_out_are_continuous_and_verify_as_a_whole() {
+    let l = support::loaded(&support::circle_spec(0.5, 2.0, 3.0)).unwrap();
+    let stops = supervisor::StopOptions::default();
+    let p = session::prepare(&l, &stops).unwrap();
+    let verify = session::prepare_options(&l, &stops).verify;
+    let joined: Vec<_> = p
+        .stops
+        .iter()
+        .filter(|s| s.trajectory.segments()[0].kind == "stop joining the lead-out")
+        .collect();
+    assert!(
+        joined.len() >= 5,
+        "{} of {} stops join",
+        joined.len(),
+        p.stops.len()
+    );
+    for s in joined {
+        let segs = s.trajectory.segments();
+        assert_eq!(segs.len(), 2, "a blend, then the rest of the lead-out");
+        assert_eq!(segs[1].kind, "lead-out to rest");
+        // Continuous up to acceleration where the blend meets the lead-out.
+        let t = segs[1].start_s;
+        let (a, b) = (s.trajectory.motion(t - 1e-7), s.trajectory.motion(t + 1e-7));
+        assert!((a.pose.position_m - b.pose.position_m).norm() < 1e-6);
+        assert!((a.velocity_mps - b.velocity_mps).norm() < 1e-5);
+        assert!((a.acceleration_mps2 - b.acceleration_mps2).norm() < 1e-3);
+        // The lead-out's end is the program's rest.
+        let end = s.trajectory.motion(s.duration_s);
+        assert!(is_at_rest(&end));
+        assert!((end.pose.position_m - p.rest.position_m).norm() < 1e-12);
+        // Only the blend was verified in preparation (the rest is part of
+        // the verified lead-out): the whole stop verifies too.
+        let what = format!("stop at {}", s.depart_s);
+        supervisor::verify_with_winches(&p.robot, &p.winches, &*s.trajectory, &verify, &what)
+            .unwrap();
     }
 }
 
