@@ -434,7 +434,7 @@ struct RawOrientation {
     quaternion: Option<Vec<f64>>,
     /// Tilt-and-torsion angles [φ, θ, σ] [rad] (Eq. 6.45; rigid platforms).
     #[serde(default)]
-    #[schemars(length(min = 3, max = 3), inner(range(min = -1000, max = 1000)))]
+    #[schemars(length(min = 3, max = 3), inner(range(min = -limits::ANGLE_RAD, max = limits::ANGLE_RAD)))]
     tilt_torsion_rad: Option<Vec<f64>>,
     /// Platform angle θ [rad], |θ| ≤ π/2 (planar platforms, Eq. 3.3).
     #[serde(default)]
@@ -551,9 +551,9 @@ struct RawTarget {
     #[serde(default)]
     #[schemars(length(min = 4, max = 4), inner(range(min = -1.000001, max = 1.000001)))]
     quaternion: Option<Vec<f64>>,
-    /// Orientation as tilt-and-torsion angles [φ, θ, σ] (Eq. 6.45, rigid platforms).
+    /// Orientation as tilt-and-torsion angles [φ, θ, σ] (Eq. 6.45, rigid platforms), each within ±4π.
     #[serde(default)]
-    #[schemars(length(min = 3, max = 3))]
+    #[schemars(length(min = 3, max = 3), inner(range(min = -limits::ANGLE_RAD, max = limits::ANGLE_RAD)))]
     tilt_torsion_rad: Option<Vec<f64>>,
     /// Frequency of the leg into this point [rad/s] (default: natural, Eq. 5.30).
     #[serde(default)]
@@ -573,7 +573,8 @@ struct RawTarget {
 #[serde(deny_unknown_fields)]
 #[schemars(rename = "Search")]
 struct RawPointSearch {
-    /// Candidates [n_x, n_y, n_tilt] (default [25, 25, 7]), each 1 to 400.
+    /// Candidates [n_x, n_y, n_tilt] (default [25, 25, 7]), each 1 to 400,
+    /// at most 200000 together (n_x·n_y·n_tilt).
     #[serde(default)]
     #[schemars(length(min = 3, max = 3), inner(range(min = 1, max = 400)))]
     grid: Option<Vec<usize>>,
@@ -581,9 +582,9 @@ struct RawPointSearch {
     #[serde(default)]
     #[schemars(range(min = 0, max = std::f64::consts::PI))]
     tilt_max_rad: Option<f64>,
-    /// Heights tried for inserted points [m] (default: around the neighbours' mid-height).
+    /// Heights tried for inserted points [m] (default: around the neighbours' mid-height), at most 100.
     #[serde(default)]
-    #[schemars(length(min = 1), inner(range(min = -limits::COORDINATE_M, max = limits::COORDINATE_M)))]
+    #[schemars(length(min = 1, max = limits::MAX_HEIGHTS), inner(range(min = -limits::COORDINATE_M, max = limits::COORDINATE_M)))]
     heights_m: Option<Vec<f64>>,
     /// Screening sample rate [Hz] (default 200; the plan is verified at `sample_rate_hz`).
     #[serde(default)]
@@ -1308,7 +1309,7 @@ fn orientation(
         return err(p, format!("expected 3 angles [φ, θ, σ], got {}", tt.len()));
     }
     for (i, x) in tt.iter().enumerate() {
-        finite(&format!("{p}[{i}]"), *x)?;
+        bounded(&format!("{p}[{i}]"), *x, limits::ANGLE_RAD, "rad")?;
     }
     Ok(quat::from_tilt_torsion(tt[0], tt[1], tt[2]))
 }
@@ -1633,6 +1634,20 @@ fn search(raw: Option<&RawPointSearch>, path: &str) -> Result<PointSearch, SpecE
                 "expected 3 candidate counts [n_x, n_y, n_tilt], each between 1 and 400",
             );
         }
+        let candidates = g.iter().product::<usize>();
+        if candidates > limits::MAX_CANDIDATES {
+            return err(
+                p,
+                format!(
+                    "{} × {} × {} = {candidates} candidates per height, more than the {} a search screens; \
+                     lower one of the counts",
+                    g[0],
+                    g[1],
+                    g[2],
+                    limits::MAX_CANDIDATES
+                ),
+            );
+        }
         out.grid = [g[0], g[1], g[2]];
     }
     if let Some(t) = raw.tilt_max_rad {
@@ -1647,6 +1662,16 @@ fn search(raw: Option<&RawPointSearch>, path: &str) -> Result<PointSearch, SpecE
         let p = join(path, "heights_m");
         if h.is_empty() {
             return err(p, "give at least one height, or remove `heights_m`");
+        }
+        if h.len() > limits::MAX_HEIGHTS {
+            return err(
+                p,
+                format!(
+                    "{} heights, more than the {} a search tries; give fewer",
+                    h.len(),
+                    limits::MAX_HEIGHTS
+                ),
+            );
         }
         for (i, z) in h.iter().enumerate() {
             bounded(&format!("{p}[{i}]"), *z, limits::COORDINATE_M, "m")?;
