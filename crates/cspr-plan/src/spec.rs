@@ -301,6 +301,7 @@ struct RawPulley {
 ]))]
 #[schemars(extend("not" = {"required": ["omega_rad_s", "period_s"]}))]
 pub(crate) struct RawPeriodic {
+    /// `"periodic"`: a natural periodic motion (Ch. 2–4); every sequence item is one.
     #[serde(rename = "type")]
     _kind: String,
     /// Centre `p_s` [m] (the equilibrium of the natural motion).

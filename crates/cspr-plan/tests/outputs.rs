@@ -452,6 +452,52 @@ mod schema {
         jsonschema::validator_for(&cspr_plan::schema::spec_schema()).unwrap()
     }
 
+    /// Every field of the spec has its meaning in the schema (an editor
+    /// shows it): each property a description, its own or its definition's.
+    /// The `if`/`then` conditions that tie fields to the trajectory type are
+    /// constraints, not fields, and are skipped.
+    #[test]
+    fn every_field_has_a_description() {
+        let s = cspr_plan::schema::spec_schema();
+        let defs = s["$defs"].as_object().unwrap().clone();
+        let described = |p: &Value| {
+            p.get("description").is_some()
+                || p.get("$ref").and_then(Value::as_str).is_some_and(|r| {
+                    defs.get(r.rsplit('/').next().unwrap())
+                        .is_some_and(|d| d.get("description").is_some())
+                })
+        };
+        fn walk(v: &Value, at: &str, ok: &dyn Fn(&Value) -> bool, missing: &mut Vec<String>) {
+            match v {
+                Value::Object(m) => {
+                    for (k, x) in m {
+                        if k == "if" || k == "then" || k == "not" {
+                            continue;
+                        }
+                        if k == "properties" {
+                            for (name, p) in x.as_object().unwrap() {
+                                if !ok(p) {
+                                    missing.push(format!("{at}.{name}"));
+                                }
+                                walk(p, &format!("{at}.{name}"), ok, missing);
+                            }
+                        } else {
+                            walk(x, &format!("{at}/{k}"), ok, missing);
+                        }
+                    }
+                }
+                Value::Array(a) => a.iter().for_each(|x| walk(x, at, ok, missing)),
+                _ => {}
+            }
+        }
+        let mut missing = Vec::new();
+        walk(&s, "", &described, &mut missing);
+        assert!(
+            missing.is_empty(),
+            "fields without a description: {missing:?}"
+        );
+    }
+
     #[test]
     fn every_example_validates() {
         let v = validator();
