@@ -9,6 +9,8 @@
 //! - every shipped example over both protocols, several at a time, from
 //!   rest to rest with rest confirmed (the ones `cspr run` refuses today:
 //!   refused before moving, saying why);
+//! - the time-optimal star path on `sim`: from rest to rest, and stopped
+//!   mid-path by a stop that brakes along the path;
 //! - faults: link drop (exit 6, alarm, `link_lost` in the log), drive fault
 //!   (stop trajectory; the faulted drive cannot confirm rest: exit 6,
 //!   `rest_alarm`), SIGINT mid-trajectory (stop, rest confirmed, exit 4),
@@ -440,18 +442,15 @@ fn eight_winches_end_to_end_over_serial_and_slcan() {
 /// Shipped examples `cspr run` refuses today, with the reason: the sweep
 /// checks that each is refused before moving (exit 3) for that reason, so
 /// a fix fails here until the example moves into the sweep.
-const REFUSED_EXAMPLES: &[(&str, &str)] = &[(
-    // A time-optimal path leaves no margin for a Ch. 7 blend to rest: no
-    // stop departs for 4.2 s, more than --max-stop-wait-s (issue 9).
-    "3dof-star-path.json",
-    "no verified stop to rest departs between t = 0.100 s and t = 4.300 s",
-)];
+/// Examples `cspr run` refuses before moving, and why (none today: the
+/// time-optimal `3dof-star-path`, once refused for want of a Ch. 7 blend
+/// to rest, stops by braking along its path, issue 9).
+const REFUSED_EXAMPLES: &[(&str, &str)] = &[];
 
-/// Examples whose stop table (stops from a time-optimal path, each a long
-/// Ch. 7 blend verified across its acceleration steps) takes minutes in a
-/// test build: the sweep gives them a 1 s stop grid (still verified, still
-/// within --max-stop-wait-s) to keep its time reasonable.
-const COARSE_STOP_GRID: &[&str] = &["6dof-19-point-path.json", "8cable-rigid-path.json"];
+/// Examples whose stop table takes too long in a test build for the sweep
+/// (none today: the path examples' stops brake along the path, issue 9);
+/// the sweep gives them a 1 s stop grid.
+const COARSE_STOP_GRID: &[&str] = &[];
 
 /// Sessions of the sweep run at once (each a `cspr run` and a `winch-sim`;
 /// the loop sleeps between ticks, so more sessions than cores fit).
@@ -663,6 +662,50 @@ fn sigint_mid_trajectory_stops_safely() {
         t_dep >= t_req && t_dep <= t_req + 0.1 + 1e-6,
         "{t_req} {t_dep}"
     );
+    assert_eq!(
+        event_names(&l).last().map(String::as_str),
+        Some("rest_confirmed")
+    );
+}
+
+/// The time-optimal `3dof-star-path` (outside the static workspace half
+/// of the time, no margin for a blend to rest) runs on `sim` from rest to
+/// rest; stopped by SIGINT mid-path, its stop brakes along the path to
+/// rest (issue 9).
+#[test]
+fn the_star_path_runs_on_sim_and_its_stops_brake_along_the_path() {
+    let dir = tempfile::tempdir().unwrap();
+    let star = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../examples/3dof-star-path.json");
+    let plan = plan(&star, dir.path());
+    let log_path = dir.path().join("star.mcap");
+    let out = run_cmd(&plan, "sim", &log_path, &[]).output().unwrap();
+    let t = text(&out);
+    assert_eq!(out.status.code(), Some(0), "{t}");
+    assert!(
+        t.contains("completed") && t.contains("rest confirmed"),
+        "{t}"
+    );
+    let stopped_log = dir.path().join("stopped.mcap");
+    let mut child = run_cmd(&plan, "sim", &stopped_log, &[])
+        .stdout(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let end = Instant::now() + Duration::from_secs(120);
+    while !stopped_log.exists() {
+        assert!(Instant::now() < end);
+        std::thread::sleep(Duration::from_millis(10));
+    }
+    // Into the path (after its 0.2 s lead-in), well before its end (6.5 s).
+    std::thread::sleep(Duration::from_millis(2000));
+    let kill = Command::new("kill")
+        .args(["-INT", &child.id().to_string()])
+        .status()
+        .unwrap();
+    assert!(kill.success());
+    assert_eq!(child.wait().unwrap().code(), Some(4));
+    let l = log(&stopped_log);
+    let events = topic(&l, "/cspr/events");
+    assert!(events.iter().any(|e| e["event"] == "stop_departed"));
     assert_eq!(
         event_names(&l).last().map(String::as_str),
         Some("rest_confirmed")

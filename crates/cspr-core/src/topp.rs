@@ -176,6 +176,10 @@ pub enum ToppError {
     StartNotAtRest { min_speed: f64 },
     #[error("a grid needs at least 3 points, got {got}")]
     Grid { got: usize },
+    #[error(
+        "braking from s = {from_m:.4} m, no statically feasible point of the path up to s = {to_m:.4} m can be reached at rest within the limits"
+    )]
+    NoRestAhead { from_m: f64, to_m: f64 },
 }
 
 /// The tensions along the path at `pt` as `f(u, x) = A u + B x + C`
@@ -396,10 +400,32 @@ pub fn parameterize(
     points: usize,
 ) -> Result<Parameterization, ToppError> {
     let (s, cons) = grid_constraints(robot, path, limits, points)?;
+    let sets = controllable_sets(&s, &cons, path.length())?;
+    if sets[0][0] > 1e-9 {
+        return Err(ToppError::StartNotAtRest {
+            min_speed: sets[0][0].sqrt(),
+        });
+    }
+    let (x, active) = greedy_forward(&s, &cons, &sets, 0.0);
+    Ok(Parameterization {
+        s_m: s,
+        x,
+        controllable: sets,
+        active,
+    })
+}
+
+/// The backward pass: the controllable sets `K_i = [lo, hi]` of `x = ṡ²`
+/// on the grid `s` (constraints `cons` at its points) with `K_N = {0}`,
+/// rest at the last point (`length_m` is the path's, for the error).
+fn controllable_sets(
+    s: &[f64],
+    cons: &[PointConstraints],
+    length_m: f64,
+) -> Result<Vec<[f64; 2]>, ToppError> {
     let n = s.len() - 1;
     let mut rows = [BOX[0]; lp2::MAX_ROWS];
     let mut tags = [Constraint::Cap; lp2::MAX_ROWS];
-    // Backward pass.
     let mut sets = vec![[0.0, 0.0]; n + 1];
     for i in (0..n).rev() {
         let delta = s[i + 1] - s[i];
@@ -418,19 +444,29 @@ pub fn parameterize(
             _ => {
                 return Err(ToppError::NotControllable {
                     s_m: s[i],
-                    length_m: path.length(),
+                    length_m,
                     index: i,
                 });
             }
         }
     }
-    if sets[0][0] > 1e-9 {
-        return Err(ToppError::StartNotAtRest {
-            min_speed: sets[0][0].sqrt(),
-        });
-    }
-    // Forward pass: the largest u keeping x_{i+1} in K_{i+1}.
+    Ok(sets)
+}
+
+/// The forward pass from `x₀` (in `K_0`): on each step the largest `u_i`
+/// keeping `x_{i+1}` in `K_{i+1}` (a 1-D LP), time-optimal on the grid
+/// (Pham & Pham 2018, Thm. 2). The last `x` is 0 (`K_N = {0}`).
+fn greedy_forward(
+    s: &[f64],
+    cons: &[PointConstraints],
+    sets: &[[f64; 2]],
+    x0: f64,
+) -> (Vec<f64>, Vec<Active>) {
+    let n = s.len() - 1;
+    let mut rows = [BOX[0]; lp2::MAX_ROWS];
+    let mut tags = [Constraint::Cap; lp2::MAX_ROWS];
     let mut x = vec![0.0; n + 1];
+    x[0] = x0;
     let mut active = Vec::with_capacity(n);
     for i in 0..n {
         let delta = s[i + 1] - s[i];
@@ -488,10 +524,135 @@ pub fn parameterize(
         x[i + 1] = (xi + 2.0 * delta * u).clamp(sets[i + 1][0], sets[i + 1][1]);
     }
     x[n] = 0.0;
-    Ok(Parameterization {
-        s_m: s,
+    (x, active)
+}
+
+/// A braking timing along a path: from `(s_m[0], x[0])` to rest at
+/// `s_m[last]`, a statically feasible point ([`brake`]).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Braking {
+    /// Grid from the start to the rest point `s*` [m].
+    pub s_m: Vec<f64>,
+    /// `x = ṡ²` at each grid point; `x[0]` the start's, 0 at `s*`.
+    pub x: Vec<f64>,
+    /// The limit active on each step.
+    pub active: Vec<Active>,
+}
+
+/// A stop that brakes along the path: from `s = grid[0]` at `ṡ² = x0`,
+/// follow the path (the same limits as [`parameterize`]) to rest at the
+/// first grid point `s*` where the pose is statically feasible (tensions
+/// `≥` the largest `min_tension_n`) and rest can be reached, and get
+/// there as fast as the limits allow.
+///
+/// 1. Forward reachable sets (the mirror of the controllable sets):
+///    `R_0 = {x0}`, `R_{i+1} = {x + 2Δ_i u : x ∈ R_i, step i feasible at
+///    (u, x), x + 2Δ_i u ≥ 0}`, each an interval from two 2-variable LPs
+///    in `(u, x)` with the objective `x + 2Δ_i u`; `s*` is the first
+///    statically feasible point with `0 ∈ R_i` (its lower end is 0). The
+///    constraints are evaluated only up to `s*`: the work is the braking
+///    distance, not the path.
+/// 2. The controllable sets of the stretch with `K_{i*} = {0}` and the
+///    greedy forward pass from `x0` (as in [`parameterize`]): the
+///    time-optimal timing from the start state to rest at `s*`.
+///
+/// `grid` must increase and lie on the path. A start at rest (`x0 = 0`) at
+/// a statically feasible point is its own stop (one grid point).
+pub fn brake(
+    robot: &Robot,
+    path: &GeometricPath,
+    limits: &Limits,
+    grid: &[f64],
+    x0: f64,
+) -> Result<Braking, ToppError> {
+    let Some(&start) = grid.first() else {
+        return Err(ToppError::Grid { got: 0 });
+    };
+    let min_tension = limits.min_tension_n[..robot.cables.len()]
+        .iter()
+        .copied()
+        .fold(f64::NEG_INFINITY, f64::max);
+    let holds = |c: &PointConstraints, s: f64| {
+        // At rest (u = x = 0) every row reads 0 ≤ c.
+        c.rows().iter().all(|(h, _)| h.c >= 0.0)
+            && crate::dynamics::is_statically_feasible(robot, &path.point(s).pose, min_tension)
+    };
+    let first = point_constraints(robot, &path.point(start), limits, start)?;
+    if x0 <= 0.0 && holds(&first, start) {
+        return Ok(Braking {
+            s_m: vec![start],
+            x: vec![0.0],
+            active: Vec::new(),
+        });
+    }
+    let tol = 1e-9 * (1.0 + x0);
+    let mut cons = vec![first];
+    let mut reach = [x0, x0];
+    let mut rows = [BOX[0]; lp2::MAX_ROWS];
+    let mut tags = [Constraint::Cap; lp2::MAX_ROWS];
+    let mut end = None;
+    for i in 0..grid.len() - 1 {
+        let delta = grid[i + 1] - grid[i];
+        let next = point_constraints(robot, &path.point(grid[i + 1]), limits, grid[i + 1])?;
+        // x_{i+1} = x + 2Δu ∈ [0, X_CAP], and x ∈ R_i.
+        let mut m = step_rows(&cons[i], &next, delta, [0.0, X_CAP], &mut rows, &mut tags);
+        for h in [
+            HalfPlane {
+                a: 0.0,
+                b: 1.0,
+                c: reach[1],
+            },
+            HalfPlane {
+                a: 0.0,
+                b: -1.0,
+                c: -reach[0],
+            },
+        ] {
+            rows[m] = h;
+            m += 1;
+        }
+        let objective = (2.0 * delta, 1.0);
+        let value = |z: (f64, f64)| (z.1 + 2.0 * delta * z.0).max(0.0);
+        let (Some(lo), Some(hi)) = (
+            lp2::minimize(&rows[..m], objective),
+            lp2::maximize(&rows[..m], objective),
+        ) else {
+            return Err(ToppError::NotControllable {
+                s_m: grid[i],
+                length_m: path.length(),
+                index: i,
+            });
+        };
+        reach = [value(lo), value(hi).max(value(lo))];
+        let stops = reach[0] <= tol && holds(&next, grid[i + 1]);
+        cons.push(next);
+        if stops {
+            end = Some(i + 1);
+            break;
+        }
+    }
+    let Some(end) = end else {
+        return Err(ToppError::NoRestAhead {
+            from_m: start,
+            to_m: grid[grid.len() - 1],
+        });
+    };
+    let s = &grid[..=end];
+    let sets = controllable_sets(s, &cons, path.length())?;
+    // x0 ∈ K_0 since 0 ∈ R_end (up to rounding: clamp into it).
+    let x_start = x0.clamp(sets[0][0], sets[0][1].max(sets[0][0]));
+    if (x_start - x0).abs() > 1e-6 * (1.0 + x0) {
+        return Err(ToppError::NotControllable {
+            s_m: start,
+            length_m: path.length(),
+            index: 0,
+        });
+    }
+    let (mut x, active) = greedy_forward(s, &cons, &sets, x0);
+    x[0] = x0;
+    Ok(Braking {
+        s_m: s.to_vec(),
         x,
-        controllable: sets,
         active,
     })
 }

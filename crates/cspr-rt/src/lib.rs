@@ -7,6 +7,7 @@
 //! | the fixed-rate loop | [`runner`] |
 //! | clocks (monotonic, stepped) | [`clock`] |
 //! | safety checks before moving, stop trajectories | [`supervisor`] |
+//! | stops of a `path` plan that brake along the path | [`path_stop`] |
 //! | following error (reported vs commanded, per winch) | [`following`] |
 //! | rest confirmed from the drives' feedback | [`rest`] |
 //! | what runs: main trajectory + stops | [`program`] |
@@ -26,6 +27,7 @@ pub mod emulator;
 pub mod following;
 pub mod log;
 pub mod move_to_start;
+pub mod path_stop;
 pub mod program;
 pub mod protocol;
 pub mod rest;

@@ -774,6 +774,13 @@ fn stop_at(
         return (Some(stop), String::new());
     }
     let what = format!("stop departing at t = {depart_s:.3} s");
+    // A path plan: brake along the path (the blend search is the fallback).
+    if let Some((path, local_s)) = source.timed_path_at(depart_s)
+        && let Ok(stop) =
+            crate::path_stop::braking_stop(robot, winches, path, depart_s, local_s, opts, &what)
+    {
+        return (Some(stop), String::new());
+    }
     if let Some(way) = ways.join
         && let Some(stop) = join_stop(robot, winches, source, depart_s, way, opts, &what)
     {

@@ -13,7 +13,8 @@
 //!   without a verified stop: requests wait on the plan, bounded;
 //! - [`move_to_start`]: `--move-to-start` from a reported pose off the start;
 //! - [`feedback`]: following error (a silently stalling winch), rest
-//!   confirmed from the drives' feedback, exit statuses 0/4/5/6.
+//!   confirmed from the drives' feedback, exit statuses 0/4/5/6;
+//! - [`path_stop`]: stops of a `path` plan brake along the path.
 
 mod support;
 
@@ -21,6 +22,8 @@ mod support;
 mod feedback;
 #[path = "runner/move_to_start.rs"]
 mod move_to_start;
+#[path = "runner/path_stop.rs"]
+mod path_stop;
 #[path = "runner/stop_wait.rs"]
 mod stop_wait;
 

@@ -61,4 +61,11 @@ pub trait Trajectory: Send + Sync {
     }
     /// The stretches that make up the trajectory, in time order.
     fn segments(&self) -> Vec<Segment>;
+    /// The timed geometric path (a `path` plan) this trajectory follows at
+    /// `t_s`, and that path's own time there, when it follows one: a stop
+    /// departing then may brake along the path ([`crate::topp::brake`])
+    /// instead of blending away from it.
+    fn timed_path_at(&self, _t_s: Seconds) -> Option<(&TimedPath, Seconds)> {
+        None
+    }
 }

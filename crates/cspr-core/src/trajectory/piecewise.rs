@@ -2,7 +2,7 @@
 //! played from a chosen local start time. A sequence (Ch. 7) is a piecewise
 //! trajectory of rest, periodic and transition pieces.
 
-use super::{Segment, Trajectory};
+use super::{Segment, TimedPath, Trajectory};
 use crate::motion::{Motion, Seconds};
 use std::sync::Arc;
 
@@ -86,6 +86,19 @@ impl Trajectory for Piecewise {
         let p = &self.pieces[i];
         let local = (t - self.starts_s[i]).min(p.duration_s);
         p.trajectory.motion(p.local_start_s + local)
+    }
+
+    /// The path the piece playing at `t_s` follows, at its local time.
+    fn timed_path_at(&self, t_s: Seconds) -> Option<(&TimedPath, Seconds)> {
+        if !(0.0..=self.duration_s).contains(&t_s) {
+            return None;
+        }
+        let i = self.piece_at(t_s);
+        let p = &self.pieces[i];
+        let local = t_s - self.starts_s[i];
+        (local <= p.duration_s)
+            .then(|| p.trajectory.timed_path_at(p.local_start_s + local))
+            .flatten()
     }
 
     fn segments(&self) -> Vec<Segment> {

@@ -7,7 +7,14 @@
 //! ```
 //!
 //! exactly (the timing [`crate::topp::parameterize`] plans, and what is
-//! verified and run).
+//! verified and run). A whole path ([`TimedPath::new`]) runs from rest at
+//! `s = 0` to rest at its end; a stretch of it ([`TimedPath::from_state`])
+//! may start at any `s₀` in motion (`x₀ > 0`) and ends at rest at any
+//! `s* ≤ length` — a stop that brakes along the path
+//! ([`crate::topp::brake`]). `s̈` is constant on each step and jumps at
+//! grid points (the bang–bang of a time-optimal timing): the motion is
+//! continuous in position and velocity, its acceleration piecewise
+//! constant in `s̈`.
 
 use crate::geometric_path::GeometricPath;
 use crate::motion::{Motion, Seconds};
@@ -22,10 +29,12 @@ pub enum TimingError {
     )]
     Size { points: usize, values: usize },
     #[error(
-        "the grid must start at 0, end at the path length {length_m} m and increase (point {index})"
+        "the grid must increase within [0, {length_m}] m, and a whole path's must start at 0 and end at the length (point {index})"
     )]
     Grid { index: usize, length_m: f64 },
-    #[error("ṡ² must be finite and non-negative, and zero at both ends (point {index})")]
+    #[error(
+        "ṡ² must be finite and non-negative, and zero at the end (and at the start of a whole path) (point {index})"
+    )]
     Speed { index: usize },
     #[error("steps {index} and {next} are both at rest: the platform would never move on")]
     Stalled { index: usize, next: usize },
@@ -44,8 +53,39 @@ pub struct TimedPath {
 
 impl TimedPath {
     /// The timing `x` (ṡ² at each grid point `s_m`) of `path`; it must start
-    /// and end at rest.
+    /// at rest at `s = 0` and end at rest at the path's end.
     pub fn new(path: GeometricPath, s_m: Vec<f64>, x: Vec<f64>) -> Result<TimedPath, TimingError> {
+        let n = s_m.len();
+        let len = path.length();
+        let tol = 1e-9 * (1.0 + len);
+        if n >= 2 && x.len() == n {
+            if s_m[0].abs() > tol {
+                return Err(TimingError::Grid {
+                    index: 1,
+                    length_m: len,
+                });
+            }
+            if (s_m[n - 1] - len).abs() > tol {
+                return Err(TimingError::Grid {
+                    index: n,
+                    length_m: len,
+                });
+            }
+            if x[0] != 0.0 {
+                return Err(TimingError::Speed { index: 1 });
+            }
+        }
+        TimedPath::from_state(path, s_m, x)
+    }
+
+    /// The timing `x` of the stretch `[s_m[0], s_m[last]]` of `path`,
+    /// starting at `ṡ = √x[0]` (in motion, or at rest) and ending at rest
+    /// (`x[last] = 0`): time 0 is at `s_m[0]`.
+    pub fn from_state(
+        path: GeometricPath,
+        s_m: Vec<f64>,
+        x: Vec<f64>,
+    ) -> Result<TimedPath, TimingError> {
         let n = s_m.len();
         if n < 2 || x.len() != n {
             return Err(TimingError::Size {
@@ -57,8 +97,8 @@ impl TimedPath {
         let tol = 1e-9 * (1.0 + len);
         for i in 0..n {
             let bad = match i {
-                0 => s_m[0].abs() > tol,
-                _ => !(s_m[i] > s_m[i - 1]) || (i == n - 1 && (s_m[i] - len).abs() > tol),
+                0 => s_m[0] < -tol,
+                _ => !(s_m[i] > s_m[i - 1]) || s_m[i] > len + tol,
             };
             if bad || !s_m[i].is_finite() {
                 return Err(TimingError::Grid {
@@ -66,8 +106,7 @@ impl TimedPath {
                     length_m: len,
                 });
             }
-            let end = i == 0 || i == n - 1;
-            if !(x[i].is_finite() && x[i] >= 0.0) || (end && x[i] != 0.0) {
+            if !(x[i].is_finite() && x[i] >= 0.0) || (i == n - 1 && x[i] != 0.0) {
                 return Err(TimingError::Speed { index: i + 1 });
             }
         }
@@ -129,9 +168,10 @@ impl TimedPath {
         (s, (v0 + u * tau).max(0.0), u)
     }
 
-    /// The time at which the path coordinate reaches `s` [s].
+    /// The time at which the path coordinate reaches `s` [s] (clamped to
+    /// the grid).
     pub fn time_at(&self, s: f64) -> Seconds {
-        let s = s.clamp(0.0, self.path.length());
+        let s = s.clamp(self.s_m[0], self.s_m[self.s_m.len() - 1]);
         let last = self.u.len() - 1;
         let i = self
             .s_m
@@ -161,13 +201,21 @@ impl Trajectory for TimedPath {
         self.path.motion(s, ds, dds)
     }
 
-    /// One `path` segment per stretch between consecutive waypoints.
+    /// One `path` segment per stretch between consecutive waypoints (and
+    /// the grid's ends).
     fn segments(&self) -> Vec<Segment> {
-        let times: Vec<f64> = self
+        let (first, last) = (self.s_m[0], self.s_m[self.s_m.len() - 1]);
+        let tol = 1e-12 * (1.0 + last);
+        let inner = self
             .path
             .waypoint_s()
             .iter()
-            .map(|&s| self.time_at(s))
+            .copied()
+            .filter(|&s| s > first + tol && s < last - tol);
+        let times: Vec<f64> = std::iter::once(first)
+            .chain(inner)
+            .chain(std::iter::once(last))
+            .map(|s| self.time_at(s))
             .collect();
         times
             .windows(2)
@@ -177,6 +225,13 @@ impl Trajectory for TimedPath {
                 duration_s: w[1] - w[0],
             })
             .collect()
+    }
+
+    /// Itself, in `[0, duration)` (at its end it is at rest).
+    fn timed_path_at(&self, t_s: Seconds) -> Option<(&TimedPath, Seconds)> {
+        (0.0..self.duration_s())
+            .contains(&t_s)
+            .then_some((self, t_s))
     }
 }
 
