@@ -39,7 +39,16 @@
 //! plan and from anywhere on its lead-in, so the stop table verifies a
 //! fraction of a period per departure where a stop straight to rest takes
 //! as long as the lead-out (tens of seconds for slow planar lead-ins).
-//! Where no join verifies, the stop goes straight to rest as above.
+//! Where no join verifies, the stop goes straight to rest as above. The
+//! lead-out's states on the join's scan grid are evaluated once for all
+//! departures ([`JoinWay`]).
+//!
+//! A plan that repeats (the periodic families, [`Trajectory::repeat_period_s`])
+//! leaves, one period later, from the same states: the stops of its first
+//! period are searched and verified, and each departs again one, two, …
+//! periods later as the same verified trajectory wherever the main
+//! trajectory is checked to be in the same state ([`repeating_stop_grid`]).
+//! A 100-cycle plan prepares about as fast as a 1-cycle one.
 //!
 //! Preparation uses every core (rayon): the plan's re-verification, the
 //! lead-in and the lead-out run side by side, then the stop departures in
@@ -58,6 +67,7 @@ use cspr_core::robot::{MAX_CABLES, Robot};
 use cspr_core::trajectory::{Piece, Piecewise, Trajectory, Transition};
 use cspr_core::transition_search::{self, SearchOptions, min_duration_of};
 use cspr_core::winch::WinchModel;
+use nalgebra::Vector3;
 use rayon::prelude::*;
 use std::sync::Arc;
 
@@ -674,16 +684,27 @@ pub fn prepare(
     }
     // The lead-out is a verified way from the plan's motion to rest: a stop
     // joins it where it is in the state of the departure ([`join_stop`]).
-    let lead_out: Option<Arc<dyn Trajectory>> = ends
+    let lead_out = ends
         .lead_out
         .as_ref()
-        .map(|tr| Arc::new(tr.clone()) as Arc<dyn Trajectory>);
+        .map(|tr| JoinWay::new(Arc::new(tr.clone()), robot));
     let ways = StopWays {
         candidates: &candidates,
         here_too: false,
         join: lead_out.as_ref(),
     };
-    let (stops, detail) = stop_grid(robot, winches, &source, &ways, 0.0, stops_end_s, opts);
+    let (stops, detail) = match plan.repeat_period_s() {
+        Some(period_s) if plan_start_s + period_s < stops_end_s => repeating_stop_grid(
+            robot,
+            winches,
+            &source,
+            &ways,
+            (plan_start_s, period_s),
+            stops_end_s,
+            opts,
+        ),
+        _ => stop_grid(robot, winches, &source, &ways, 0.0, stops_end_s, opts),
+    };
     let program = Program {
         robot: robot.clone(),
         winches: winches.to_vec(),
@@ -706,7 +727,19 @@ pub(crate) struct StopWays<'a> {
     pub here_too: bool,
     /// A verified trajectory that ends at rest (the lead-out), which a stop
     /// may join ([`join_stop`]) before the search for a stop to `candidates`.
-    pub join: Option<&'a Arc<dyn Trajectory>>,
+    pub join: Option<&'a JoinWay>,
+}
+
+/// A verified way to rest that stops may join ([`join_stop`]), with its
+/// states on the scan grid of [`JoinWay::closest_states`], evaluated once
+/// for all the departures of a stop table.
+pub(crate) struct JoinWay {
+    way: Arc<dyn Trajectory>,
+    /// `way.motion(i·JOIN_SCAN_S)`, `i = 0, …, ⌊duration / JOIN_SCAN_S⌋`.
+    states: Vec<Motion>,
+    /// The platform's size (its farthest attachment from the reference
+    /// point) [m], the length scale of orientation differences.
+    radius_m: f64,
 }
 
 /// The verified stops departing from `source` at the grid times
@@ -747,6 +780,78 @@ pub(crate) fn stop_grid(
         stops.extend(stop);
     }
     (stops, detail)
+}
+
+/// [`stop_grid`] from 0 to `to_s` for a source that repeats with the
+/// period `T` from `start_s` on (`repeats = (start_s, T)`, a periodic plan
+/// after its lead-in): the stops departing before `start_s + T` (the
+/// lead-in and the plan's first period) are searched and verified; each
+/// of them departing in the first period, at `δ`, departs again at every
+/// `δ + kT < to_s` as the same verified trajectory (it runs on its own
+/// local time), where the source is checked to be in the same state as at
+/// `δ` ([`same_state`]: position, velocity, acceleration, orientation and
+/// its rates). A departure where it is not gets its own search. The stop
+/// table then verifies one period of the plan instead of all of it; the
+/// departures stay at most Δ apart (`δ + kT` fills each period as the
+/// first period's grid fills it).
+fn repeating_stop_grid(
+    robot: &Robot,
+    winches: &[WinchModel],
+    source: &Arc<dyn Trajectory>,
+    ways: &StopWays,
+    (start_s, period_s): (f64, f64),
+    to_s: f64,
+    opts: &PrepareOptions,
+) -> (Vec<Stop>, String) {
+    let first_end_s = (start_s + period_s).min(to_s);
+    let (mut stops, mut detail) = stop_grid(robot, winches, source, ways, 0.0, first_end_s, opts);
+    let mut copies = Vec::new();
+    let mut searched = Vec::new();
+    for stop in stops.iter().filter(|s| s.depart_s >= start_s) {
+        let here = source.motion(stop.depart_s);
+        for k in 1.. {
+            let depart_s = stop.depart_s + k as f64 * period_s;
+            if depart_s >= to_s {
+                break;
+            }
+            if same_state(&here, &source.motion(depart_s)) {
+                copies.push(Stop {
+                    depart_s,
+                    ..stop.clone()
+                });
+            } else {
+                searched.push(depart_s);
+            }
+        }
+    }
+    let found: Vec<(Option<Stop>, String)> = searched
+        .into_par_iter()
+        .map(|t| stop_at(robot, winches, source, ways, t, opts))
+        .collect();
+    for (stop, why) in found {
+        if !why.is_empty() {
+            detail = why;
+        }
+        stops.extend(stop);
+    }
+    stops.extend(copies);
+    stops.sort_by(|a, b| a.depart_s.total_cmp(&b.depart_s));
+    (stops, detail)
+}
+
+/// Whether two motions are the same state to round-off (1e-9 relative to
+/// each quantity's size, plus 1e-9 in SI units): where a verified stop
+/// leaving from `a` may leave from `b` as well.
+fn same_state(a: &Motion, b: &Motion) -> bool {
+    let close = |x: &Vector3<f64>, y: &Vector3<f64>| {
+        (x - y).norm() <= 1e-9 * (1.0 + x.norm().max(y.norm()))
+    };
+    close(&a.pose.position_m, &b.pose.position_m)
+        && close(&a.velocity_mps, &b.velocity_mps)
+        && close(&a.acceleration_mps2, &b.acceleration_mps2)
+        && a.pose.orientation.angle_to(&b.pose.orientation) <= 1e-9
+        && close(&a.angular_velocity_rps, &b.angular_velocity_rps)
+        && close(&a.angular_acceleration_rps2, &b.angular_acceleration_rps2)
 }
 
 /// The verified stop departing from `source` at `depart_s` (see
@@ -816,17 +921,17 @@ fn stop_at(
 pub const JOIN_MAX_S: f64 = 4.0;
 /// Spacing of the scan for the joining time on the way to rest [s].
 const JOIN_SCAN_S: f64 = 0.005;
-/// Time scale of the state distance of [`closest_state`] [s]: velocities
+/// Time scale of the state distance of [`JoinWay::closest_states`] [s]: velocities
 /// count as the distance they cover in it, accelerations as twice the
 /// distance they cover.
 const JOIN_STATE_S: f64 = 0.2;
-/// Joining times tried per departure ([`closest_states`]).
+/// Joining times tried per departure ([`JoinWay::closest_states`]).
 const JOIN_CANDIDATES: usize = 3;
 
 /// A stop that joins `way`, a verified trajectory from the plan's motion to
 /// rest (the lead-out): Eq. 7.8 from `source` at `depart_s` to `way` at the
 /// local time `γ` where `way` is closest to the departure state
-/// ([`closest_state`]), `p(t) = p_src(δ + t) + U(t/T) (p_way(γ + t) − p_src(δ + t))`
+/// ([`JoinWay::closest_states`]), `p(t) = p_src(δ + t) + U(t/T) (p_way(γ + t) − p_src(δ + t))`
 /// for `t ∈ [0, T]` (the shortest verified `T` up to [`JOIN_MAX_S`]), then
 /// the rest of `way` from `γ + T` to its end at rest. Only the blend is
 /// verified here: the rest of `way` is part of a trajectory verified as a
@@ -842,17 +947,14 @@ fn join_stop(
     winches: &[WinchModel],
     source: &Arc<dyn Trajectory>,
     depart_s: f64,
-    way: &Arc<dyn Trajectory>,
+    join: &JoinWay,
     opts: &PrepareOptions,
     what: &str,
 ) -> Option<Stop> {
-    let radius_m = robot
-        .cables
-        .iter()
-        .map(|c| c.attach_m.norm())
-        .fold(0.0, f64::max);
     let max_s = JOIN_MAX_S.min(opts.stops.max_duration_s);
-    let (gamma, tr) = closest_states(&source.motion(depart_s), &**way, radius_m)
+    let JoinWay { way, .. } = join;
+    let (gamma, tr) = join
+        .closest_states(&source.motion(depart_s))
         .into_iter()
         .find_map(|gamma| {
             let family = |t: f64| Transition {
@@ -897,41 +999,61 @@ fn join_stop(
     })
 }
 
-/// The local times `γ` of `way` (scanned every [`JOIN_SCAN_S`]) whose
-/// motions are closest to `m`, the closest first: the [`JOIN_CANDIDATES`]
-/// lowest local minima, at least [`JOIN_STATE_S`] apart, of
-/// `|Δp|² + (τ|Δv|)² + (τ²|Δa|)²/4` plus the same of the orientation and
-/// angular rates times `radius_m²` (the platform's size), `τ` = [`JOIN_STATE_S`].
-fn closest_states(m: &Motion, way: &dyn Trajectory, radius_m: f64) -> Vec<f64> {
-    let tau2 = JOIN_STATE_S * JOIN_STATE_S;
-    let r2 = radius_m * radius_m;
-    let distance = |w: &Motion| {
-        let dp = (w.pose.position_m - m.pose.position_m).norm_squared();
-        let dv = (w.velocity_mps - m.velocity_mps).norm_squared();
-        let da = (w.acceleration_mps2 - m.acceleration_mps2).norm_squared();
-        let dq = w.pose.orientation.angle_to(&m.pose.orientation).powi(2);
-        let dw = (w.angular_velocity_rps - m.angular_velocity_rps).norm_squared();
-        let dwa = (w.angular_acceleration_rps2 - m.angular_acceleration_rps2).norm_squared();
-        dp + tau2 * dv + tau2 * tau2 * da / 4.0 + r2 * (dq + tau2 * dw + tau2 * tau2 * dwa / 4.0)
-    };
-    let steps = (way.duration_s() / JOIN_SCAN_S).floor() as usize;
-    let d: Vec<f64> = (0..=steps)
-        .map(|i| distance(&way.motion(i as f64 * JOIN_SCAN_S)))
-        .collect();
-    let mut minima: Vec<usize> = (0..d.len())
-        .filter(|&i| (i == 0 || d[i] <= d[i - 1]) && (i + 1 == d.len() || d[i] < d[i + 1]))
-        .collect();
-    minima.sort_by(|&a, &b| d[a].total_cmp(&d[b]));
-    let mut picked: Vec<f64> = Vec::with_capacity(JOIN_CANDIDATES);
-    for g in minima.into_iter().map(|i| i as f64 * JOIN_SCAN_S) {
-        if picked.len() == JOIN_CANDIDATES {
-            break;
-        }
-        if picked.iter().all(|p| (p - g).abs() >= JOIN_STATE_S) {
-            picked.push(g);
+impl JoinWay {
+    /// `way` with its states on the scan grid (evaluated in parallel).
+    pub(crate) fn new(way: Arc<dyn Trajectory>, robot: &Robot) -> JoinWay {
+        let steps = (way.duration_s() / JOIN_SCAN_S).floor() as usize;
+        let states = (0..=steps)
+            .into_par_iter()
+            .map(|i| way.motion(i as f64 * JOIN_SCAN_S))
+            .collect();
+        let radius_m = robot
+            .cables
+            .iter()
+            .map(|c| c.attach_m.norm())
+            .fold(0.0, f64::max);
+        JoinWay {
+            way,
+            states,
+            radius_m,
         }
     }
-    picked
+
+    /// The local times `γ` of the way (scanned every [`JOIN_SCAN_S`]) whose
+    /// motions are closest to `m`, the closest first: the [`JOIN_CANDIDATES`]
+    /// lowest local minima, at least [`JOIN_STATE_S`] apart, of
+    /// `|Δp|² + (τ|Δv|)² + (τ²|Δa|)²/4` plus the same of the orientation and
+    /// angular rates times the platform's size squared, `τ` = [`JOIN_STATE_S`].
+    fn closest_states(&self, m: &Motion) -> Vec<f64> {
+        let tau2 = JOIN_STATE_S * JOIN_STATE_S;
+        let r2 = self.radius_m * self.radius_m;
+        let distance = |w: &Motion| {
+            let dp = (w.pose.position_m - m.pose.position_m).norm_squared();
+            let dv = (w.velocity_mps - m.velocity_mps).norm_squared();
+            let da = (w.acceleration_mps2 - m.acceleration_mps2).norm_squared();
+            let dq = w.pose.orientation.angle_to(&m.pose.orientation).powi(2);
+            let dw = (w.angular_velocity_rps - m.angular_velocity_rps).norm_squared();
+            let dwa = (w.angular_acceleration_rps2 - m.angular_acceleration_rps2).norm_squared();
+            dp + tau2 * dv
+                + tau2 * tau2 * da / 4.0
+                + r2 * (dq + tau2 * dw + tau2 * tau2 * dwa / 4.0)
+        };
+        let d: Vec<f64> = self.states.iter().map(distance).collect();
+        let mut minima: Vec<usize> = (0..d.len())
+            .filter(|&i| (i == 0 || d[i] <= d[i - 1]) && (i + 1 == d.len() || d[i] < d[i + 1]))
+            .collect();
+        minima.sort_by(|&a, &b| d[a].total_cmp(&d[b]));
+        let mut picked: Vec<f64> = Vec::with_capacity(JOIN_CANDIDATES);
+        for g in minima.into_iter().map(|i| i as f64 * JOIN_SCAN_S) {
+            if picked.len() == JOIN_CANDIDATES {
+                break;
+            }
+            if picked.iter().all(|p| (p - g).abs() >= JOIN_STATE_S) {
+                picked.push(g);
+            }
+        }
+        picked
+    }
 }
 
 /// Refuse a program in which a stop request may have to wait longer than

@@ -349,6 +349,56 @@ fn stops_that_join_the_lead_out_are_continuous_and_verify_as_a_whole() {
     }
 }
 
+/// A periodic plan repeats: the stops departing after its first period
+/// are that period's verified stops (the same trajectories), each departing
+/// where the main trajectory is in the state it starts from, the
+/// departures at most one grid step apart, up to where the stops end.
+#[test]
+fn stops_of_a_repeating_plan_repeat_with_its_period() {
+    let l = support::loaded(&support::circle_spec(0.5, 6.0, 3.0)).unwrap();
+    let stops = supervisor::StopOptions::default();
+    let p = session::prepare(&l, &stops).unwrap();
+    // Six cycles.
+    let period_s = (p.plan_end_s - p.plan_start_s) / 6.0;
+    let first_end_s = p.plan_start_s + period_s;
+    let first: Vec<_> = p
+        .stops
+        .iter()
+        .filter(|s| s.depart_s >= p.plan_start_s && s.depart_s < first_end_s)
+        .collect();
+    assert!(
+        first.len() >= 10,
+        "{} stops in the first period",
+        first.len()
+    );
+    let mut repeated = 0;
+    for s in p.stops.iter().filter(|s| s.depart_s >= first_end_s) {
+        let k = ((s.depart_s - p.plan_start_s) / period_s).floor();
+        let phase_s = s.depart_s - k * period_s;
+        let original = first
+            .iter()
+            .find(|f| (f.depart_s - phase_s).abs() < 1e-9)
+            .unwrap_or_else(|| {
+                panic!(
+                    "the stop at {} repeats none of the first period",
+                    s.depart_s
+                )
+            });
+        assert!(std::sync::Arc::ptr_eq(&original.trajectory, &s.trajectory));
+        let (a, b) = (p.main.motion(s.depart_s), s.trajectory.motion(0.0));
+        assert!((a.pose.position_m - b.pose.position_m).norm() < 1e-9);
+        assert!((a.velocity_mps - b.velocity_mps).norm() < 1e-9);
+        assert!((a.acceleration_mps2 - b.acceleration_mps2).norm() < 1e-8);
+        repeated += 1;
+    }
+    assert!(repeated >= 4 * first.len(), "{repeated} repeated stops");
+    let departures: Vec<f64> = p.stops.iter().map(|s| s.depart_s).collect();
+    for w in departures.windows(2) {
+        assert!(w[1] > w[0] && w[1] - w[0] <= stops.grid_s + 1e-9, "{w:?}");
+    }
+    assert!(p.stops_end_s - departures.last().unwrap() <= stops.grid_s + 1e-9);
+}
+
 #[test]
 fn unverified_plan_is_refused() {
     let s = cspr_plan::spec::validate(&support::circle_spec(0.5, 2.0, 3.0)).unwrap();

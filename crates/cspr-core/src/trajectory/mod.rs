@@ -61,4 +61,12 @@ pub trait Trajectory: Send + Sync {
     }
     /// The stretches that make up the trajectory, in time order.
     fn segments(&self) -> Vec<Segment>;
+    /// The period `T` of a motion that repeats, `motion(t + T) = motion(t)`
+    /// on its domain (the periodic families of Chs. 2–4), or `None` when it
+    /// does not repeat (or its period is not known). A hint for work that
+    /// repeats with the motion (`cspr run`'s stop table): users check the
+    /// states they rely on.
+    fn repeat_period_s(&self) -> Option<Seconds> {
+        None
+    }
 }

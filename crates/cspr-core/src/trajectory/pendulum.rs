@@ -170,7 +170,31 @@ impl Trajectory for PlanarPendulum {
     fn segments(&self) -> Vec<Segment> {
         Segment::whole("periodic", self.duration_s())
     }
+
+    /// The translation's period `2π/ω`, the rotation's `4K/ω₁`, or their
+    /// least common multiple when they are commensurate (`p·2π/ω = q·4K/ω₁`
+    /// for integers up to [`COMMENSURATE_MAX`], to 1e-12); `None` otherwise.
+    fn repeat_period_s(&self) -> Option<Seconds> {
+        let t = &self.translation;
+        let moves = t.cos_m != Vector3::zeros() || t.sin_m != Vector3::zeros();
+        let translation = if moves { t.repeat_period_s() } else { None };
+        let rotation = self.rotation_period_s();
+        let rotation = (self.amplitude_rad != 0.0 && rotation.is_finite() && rotation > 0.0)
+            .then_some(rotation);
+        match (translation, rotation) {
+            (Some(a), Some(b)) => (1..=COMMENSURATE_MAX).find_map(|p| {
+                let pa = p as f64 * a;
+                let q = (pa / b).round();
+                (q >= 1.0 && (pa - q * b).abs() <= 1e-12 * pa).then_some(pa)
+            }),
+            (a, b) => a.or(b),
+        }
+    }
 }
+
+/// Largest multiple of the translation period searched for a common
+/// period with the rotation ([`PlanarPendulum::repeat_period_s`]).
+const COMMENSURATE_MAX: u32 = 16;
 
 #[cfg(test)]
 mod tests {
@@ -187,6 +211,56 @@ mod tests {
                 orientation: UnitQuaternion::identity(),
             },
         )
+    }
+
+    /// The motion repeats with the translation's period, the rotation's,
+    /// or their common multiple, and `repeat_period_s` finds it.
+    #[test]
+    fn repeat_period_is_common_to_translation_and_rotation() {
+        let translation = |amplitude_m: f64, omega_rps: f64| Periodic {
+            center_m: Vector3::new(1.5, 0.0, 0.0),
+            cos_m: Vector3::zeros(),
+            sin_m: Vector3::new(amplitude_m, 0.0, 0.0),
+            omega_rps,
+            cycles: 4.0,
+            orientation: UnitQuaternion::identity(),
+        };
+        let pendulum = |amplitude_m: f64, omega_t: f64, amplitude_rad: f64| {
+            let mut p = PlanarPendulum {
+                translation: translation(amplitude_m, omega_t),
+                theta_center_rad: 0.0,
+                amplitude_rad,
+                omega_1_rps: 1.0,
+                start: PendulumStart::Zero,
+            };
+            // ω₁ so that the rotation's period is exactly 2 s.
+            p.omega_1_rps = 4.0 * complete_k((0.5 * amplitude_rad).sin().powi(2)) / 2.0;
+            p
+        };
+        let tau = std::f64::consts::TAU;
+        let check = |p: &PlanarPendulum, expected: Option<f64>| {
+            let got = p.repeat_period_s();
+            match (got, expected) {
+                (Some(g), Some(e)) => {
+                    assert_relative_eq!(g, e, max_relative = 1e-12);
+                    for t in [0.0, 0.37, 1.9] {
+                        let (a, b) = (p.motion(t), p.motion(t + g));
+                        assert!((a.pose.position_m - b.pose.position_m).norm() < 1e-9);
+                        assert!(a.pose.orientation.angle_to(&b.pose.orientation) < 1e-9);
+                        assert!((a.angular_velocity_rps - b.angular_velocity_rps).norm() < 1e-9);
+                    }
+                }
+                (g, e) => assert_eq!(g, e),
+            }
+        };
+        // Rotation only (no translation), translation only (no rotation).
+        check(&pendulum(0.0, 1.0, 1.0), Some(2.0));
+        check(&pendulum(0.2, tau / 3.0, 0.0), Some(3.0));
+        // 3 s and 2 s: common period 6 s; 2 s and 2 s: 2 s.
+        check(&pendulum(0.2, tau / 3.0, 1.0), Some(6.0));
+        check(&pendulum(0.2, tau / 2.0, 1.0), Some(2.0));
+        // Incommensurate (√2 s and 2 s): no period.
+        check(&pendulum(0.2, tau / 2f64.sqrt(), 1.0), None);
     }
 
     /// Sec. 3.4.2: x_s = 1.5 m → ω_n = 2.5573 rad/s, k₁ = k₂ = 2.616 N/m,

@@ -119,6 +119,11 @@ impl Trajectory for Periodic {
     fn segments(&self) -> Vec<Segment> {
         Segment::whole("periodic", self.duration_s())
     }
+
+    fn repeat_period_s(&self) -> Option<Seconds> {
+        let t = self.period_s();
+        (t.is_finite() && t > 0.0).then_some(t)
+    }
 }
 
 #[cfg(test)]

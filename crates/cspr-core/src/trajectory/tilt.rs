@@ -141,6 +141,11 @@ impl Trajectory for TiltPeriodic {
     fn segments(&self) -> Vec<Segment> {
         Segment::whole("periodic", self.duration_s())
     }
+
+    /// The azimuth turns once and the `2ω_n` circle twice per `2π/ω_n` (Eq. 4.56).
+    fn repeat_period_s(&self) -> Option<Seconds> {
+        self.translation.repeat_period_s()
+    }
 }
 
 #[cfg(test)]
