@@ -4,11 +4,12 @@
 //! robots (4-cable point mass, 8-cable rigid platform: the continuous
 //! tension distribution), and whole trajectory verification at 1 kHz,
 //! including the shipped `examples/8cable-rigid-ellipse.json` (its tension
-//! plateaus once made the extremum scan refine every interval).
+//! plateaus once made the extremum scan refine every interval), in one
+//! pass and split across the cores.
 
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
 use cspr_core::dynamics::{inverse_dynamics, inverse_dynamics_into};
-use cspr_core::feasibility::{VerifyOptions, verify};
+use cspr_core::feasibility::{VerifyOptions, verify, verify_parallel};
 use cspr_core::kinematics::CableKinematics;
 use cspr_core::trajectory::{Periodic, Trajectory, periodic};
 use cspr_core::{Robot, quat};
@@ -140,6 +141,10 @@ fn example_8cable() -> (Robot, Box<dyn Trajectory>, VerifyOptions) {
     (spec.robot, planned.plan.trajectory.build(), opts)
 }
 
+/// Whole verification at 1 kHz (throughput: per grid sample, so the
+/// time shown per element is what verification spends per sample, rates,
+/// midpoint scan and refinement included), in one pass and split across
+/// the cores (`verify_parallel`, same answers).
 fn whole_trajectory(c: &mut Criterion) {
     let mut g = c.benchmark_group("verify");
     g.sample_size(20);
@@ -147,14 +152,31 @@ fn whole_trajectory(c: &mut Criterion) {
         sample_rate_hz: 1000.0,
         min_tension_n: 0.0,
     };
+    let samples = |traj: &dyn Trajectory| (traj.duration_s() * 1000.0).ceil() as u64 + 1;
     for (name, robot, traj) in cases() {
+        g.throughput(Throughput::Elements(samples(&traj)));
         g.bench_function(format!("1kHz/{name}"), |b| {
             b.iter(|| black_box(verify(&robot, &traj, &opts, |_| {}).feasible))
         });
+        g.bench_function(format!("1kHz-parallel/{name}"), |b| {
+            b.iter(|| {
+                let (v, _) = verify_parallel(&robot, &traj, &opts, true, || (), |_, _| {});
+                black_box(v.feasible)
+            })
+        });
     }
     let (robot, traj, opts) = example_8cable();
+    g.throughput(Throughput::Elements(
+        (traj.duration_s() * opts.sample_rate_hz).ceil() as u64 + 1,
+    ));
     g.bench_function("1kHz/8cable-example", |b| {
         b.iter(|| black_box(verify(&robot, traj.as_ref(), &opts, |_| {}).feasible))
+    });
+    g.bench_function("1kHz-parallel/8cable-example", |b| {
+        b.iter(|| {
+            let (v, _) = verify_parallel(&robot, traj.as_ref(), &opts, true, || (), |_, _| {});
+            black_box(v.feasible)
+        })
     });
     g.finish();
 }

@@ -410,48 +410,84 @@ pub fn verify_dynamics(
     verify_classified(robot, traj, opts, false, on_sample)
 }
 
-fn verify_classified(
-    robot: &Robot,
-    traj: &dyn Trajectory,
-    opts: &VerifyOptions,
+/// What every part of one verification shares: the robot, the trajectory
+/// and its sample grid.
+struct Grid<'a> {
+    robot: &'a Robot,
+    traj: &'a dyn Trajectory,
+    duration: f64,
+    dt: f64,
+    /// The last sample index (samples `0..=steps`).
+    steps: usize,
     classify_static: bool,
-    mut on_sample: impl FnMut(&Sample),
-) -> Verification {
-    let duration = traj.duration_s();
-    let dt = 1.0 / opts.sample_rate_hz;
-    let steps = (duration / dt).ceil().max(1.0) as usize;
-    let n = robot.cables.len();
-    let down = robot.down();
-    let height_rule = height_rule_applies(robot);
-    let mut min = Extremum {
-        value_n: f64::INFINITY,
-        t_s: 0.0,
-        cable: 1,
-    };
-    let mut max = Extremum {
-        value_n: f64::NEG_INFINITY,
-        t_s: 0.0,
-        cable: 1,
-    };
-    let (mut speed_max, mut accel_max, mut outside) = (0.0f64, 0.0f64, 0usize);
-    let mut singular = None;
-    let mut above_anchor = None;
-    let mut over_limit: Option<OverLimit> = None;
-    let mut candidates: Vec<Candidate> = Vec::new();
-    let mut prev: Option<Node> = None;
-    let segments = traj.segments();
-    let unset = Extremum {
-        value_n: f64::INFINITY,
-        t_s: 0.0,
-        cable: 1,
-    };
-    let mut seg_min: Vec<Extremum> = vec![unset; segments.len().max(1)];
-    let seg_index = |t: f64| {
-        segments
+    segments: &'a [crate::trajectory::Segment],
+}
+
+impl Grid<'_> {
+    /// The segment holding `t` (its last segment starting at or before it).
+    fn segment_at(&self, t: f64) -> usize {
+        self.segments
             .iter()
             .rposition(|s| s.start_s <= t + 1e-12)
             .unwrap_or(0)
+    }
+}
+
+/// The result of verifying the samples `lo..=hi` of a [`Grid`] (and the
+/// intervals ending at them): the extremes over the samples, and the
+/// refined extrema of its brackets, kept apart because [`merge`] applies
+/// all the samples' values before any refined one (as one pass over the
+/// whole grid does).
+struct Part {
+    min: Extremum,
+    max: Extremum,
+    seg_min: Vec<Extremum>,
+    speed_max: f64,
+    accel_max: f64,
+    outside: usize,
+    singular: Option<SingularAt>,
+    above_anchor: Option<AboveAnchor>,
+    over_limit: Option<OverLimit>,
+    /// Refined brackets in time order: the extremum and whether it is a minimum.
+    refined: Vec<(Extremum, bool)>,
+}
+
+const UNSET_MIN: Extremum = Extremum {
+    value_n: f64::INFINITY,
+    t_s: 0.0,
+    cable: 1,
+};
+
+/// Verify the samples `lo..=hi` of `grid`, and the intervals between them
+/// and from sample `lo − 1` (evaluated, not counted), so that consecutive
+/// ranges cover every sample and every interval once. The grid's motions
+/// are evaluated in the same blocks (anchored at multiples of
+/// [`GRID_BLOCK`]) whatever the range, so a range's samples are the same
+/// bit for bit as in a single pass.
+fn verify_range(grid: &Grid, lo: usize, hi: usize, on_sample: &mut impl FnMut(&Sample)) -> Part {
+    let (robot, traj, duration, dt, steps) =
+        (grid.robot, grid.traj, grid.duration, grid.dt, grid.steps);
+    let n = robot.cables.len();
+    let down = robot.down();
+    let height_rule = height_rule_applies(robot);
+    let mut part = Part {
+        min: UNSET_MIN,
+        max: Extremum {
+            value_n: f64::NEG_INFINITY,
+            t_s: 0.0,
+            cable: 1,
+        },
+        seg_min: vec![UNSET_MIN; grid.segments.len().max(1)],
+        speed_max: 0.0,
+        accel_max: 0.0,
+        outside: 0,
+        singular: None,
+        above_anchor: None,
+        over_limit: None,
+        refined: Vec::new(),
     };
+    let mut candidates: Vec<Candidate> = Vec::new();
+    let mut prev: Option<Node> = None;
 
     // One sample value, updated in place (a sample is over a kilobyte).
     let mut sample = Sample {
@@ -463,38 +499,47 @@ fn verify_classified(
     };
     // The sample grid's motions a block at a time (by a recurrence where
     // the family has one, `Trajectory::motions_on_grid`).
-    let mut grid = [sample.motion; GRID_BLOCK];
+    let mut block = [sample.motion; GRID_BLOCK];
     // The kinematics of evaluations between samples (rates, midpoints).
     let mut scratch = CableKinematics::ZERO;
-    for i in 0..=steps {
+    let first = lo.saturating_sub(1);
+    for i in first..=hi {
         let t = (i as f64 * dt).min(duration);
-        if i % GRID_BLOCK == 0 {
-            let k = GRID_BLOCK.min(steps + 1 - i);
-            traj.motions_on_grid(dt, i, &mut grid[..k]);
+        if i % GRID_BLOCK == 0 || i == first {
+            let start = i - i % GRID_BLOCK;
+            let k = GRID_BLOCK.min(steps + 1 - start);
+            traj.motions_on_grid(dt, start, &mut block[..k]);
         }
         sample.t_s = t;
         sample.motion = if i as f64 * dt > duration {
             traj.motion(t)
         } else {
-            grid[i % GRID_BLOCK]
+            block[i % GRID_BLOCK]
         };
         let motion = sample.motion;
         cable_kinematics_into(robot, &motion, &mut sample.kin);
         let kin = &sample.kin;
         // The static check from the same elimination as the tensions.
-        let (ten, outside_static) = if classify_static {
+        let (ten, outside_static) = if grid.classify_static {
             let (ten, held) = tensions_and_static(robot, kin, &motion, 0.0);
             (ten.ok(), !held)
         } else {
             (tensions(robot, kin, &motion).ok(), false)
         };
-        outside += outside_static as usize;
+        if i < lo {
+            // The previous range's last sample: only the start of the
+            // interval to `lo`.
+            prev =
+                ten.and_then(|x| node(robot, traj, t, Some(x.tension_n), duration, &mut scratch));
+            continue;
+        }
+        part.outside += outside_static as usize;
         for j in 0..n {
-            speed_max = speed_max.max(kin.rate_mps[j].abs());
-            accel_max = accel_max.max(kin.accel_mps2[j].abs());
-            if height_rule && above_anchor.is_none() && is_above_anchor(kin, j, &down) {
+            part.speed_max = part.speed_max.max(kin.rate_mps[j].abs());
+            part.accel_max = part.accel_max.max(kin.accel_mps2[j].abs());
+            if height_rule && part.above_anchor.is_none() && is_above_anchor(kin, j, &down) {
                 let p = motion.pose.position_m;
-                above_anchor = Some(AboveAnchor {
+                part.above_anchor = Some(AboveAnchor {
                     t_s: t,
                     cable: j + 1,
                     position_m: [p.x, p.y, p.z],
@@ -505,12 +550,12 @@ fn verify_classified(
         sample.outside_static_workspace = outside_static;
         on_sample(&sample);
         let Some(ten) = ten else {
-            if singular.is_none() {
+            if part.singular.is_none() {
                 let p = motion.pose.position_m;
                 let pivot_ratio = crate::dynamics::inverse_dynamics(robot, &motion)
                     .err()
                     .map_or(0.0, |e| e.pivot_ratio);
-                singular = Some(SingularAt {
+                part.singular = Some(SingularAt {
                     t_s: t,
                     position_m: [p.x, p.y, p.z],
                     pivot_ratio,
@@ -520,30 +565,22 @@ fn verify_classified(
             continue;
         };
         let f = ten.tension_n;
-        let seg = seg_index(t);
+        let seg = grid.segment_at(t);
         for j in 0..n {
-            if f[j] < seg_min[seg].value_n {
-                seg_min[seg] = Extremum {
-                    value_n: f[j],
-                    t_s: t,
-                    cable: j + 1,
-                };
-            }
-            if f[j] < min.value_n {
-                min = Extremum {
-                    value_n: f[j],
-                    t_s: t,
-                    cable: j + 1,
-                };
-            }
             let e = Extremum {
                 value_n: f[j],
                 t_s: t,
                 cable: j + 1,
             };
-            over_limit = OverLimit::worst(over_limit, e, robot.tension_limit_n(j));
-            if f[j] > max.value_n {
-                max = e;
+            if f[j] < part.seg_min[seg].value_n {
+                part.seg_min[seg] = e;
+            }
+            if f[j] < part.min.value_n {
+                part.min = e;
+            }
+            part.over_limit = OverLimit::worst(part.over_limit, e, robot.tension_limit_n(j));
+            if f[j] > part.max.value_n {
+                part.max = e;
             }
         }
         let cur = node(robot, traj, t, Some(f), duration, &mut scratch);
@@ -562,37 +599,89 @@ fn verify_classified(
         }
         prev = cur;
     }
+    part.refined = candidates
+        .iter()
+        .map(|&(j, a, b, sign)| {
+            let (t, v) = refine(robot, traj, j, a, b, sign);
+            let e = Extremum {
+                value_n: v,
+                t_s: t,
+                cable: j + 1,
+            };
+            (e, sign > 0.0)
+        })
+        .collect();
+    part
+}
 
-    let mut consider = |e: Extremum, min: &mut Extremum, max: &mut Extremum, is_min: bool| {
+/// The verification of the whole grid from its ranges' parts, in time
+/// order: every value of a single pass, the same bit for bit (ties go to
+/// the earliest sample, then to the earliest refined bracket, as there).
+fn merge(grid: &Grid, opts: &VerifyOptions, parts: Vec<Part>) -> Verification {
+    let (robot, traj, duration, steps) = (grid.robot, grid.traj, grid.duration, grid.steps);
+    let mut parts = parts.into_iter();
+    let mut all = parts.next().expect("at least one range");
+    let mut refined = std::mem::take(&mut all.refined);
+    for p in parts {
+        if p.min.value_n < all.min.value_n {
+            all.min = p.min;
+        }
+        if p.max.value_n > all.max.value_n {
+            all.max = p.max;
+        }
+        for (s, e) in all.seg_min.iter_mut().zip(&p.seg_min) {
+            if e.value_n < s.value_n {
+                *s = *e;
+            }
+        }
+        all.speed_max = all.speed_max.max(p.speed_max);
+        all.accel_max = all.accel_max.max(p.accel_max);
+        all.outside += p.outside;
+        all.singular = all.singular.or(p.singular);
+        all.above_anchor = all.above_anchor.or(p.above_anchor);
+        all.over_limit = match (all.over_limit, p.over_limit) {
+            (Some(a), Some(b)) if b.tension.value_n - b.limit_n > a.tension.value_n - a.limit_n => {
+                Some(b)
+            }
+            (a, b) => a.or(b),
+        };
+        refined.extend(p.refined);
+    }
+    let Part {
+        mut min,
+        mut max,
+        mut seg_min,
+        speed_max,
+        accel_max,
+        outside,
+        singular,
+        above_anchor,
+        mut over_limit,
+        ..
+    } = all;
+    for (e, is_min) in refined {
+        if !is_min && e.value_n.is_finite() {
+            let j = e.cable - 1;
+            over_limit = OverLimit::worst(over_limit, e, robot.tension_limit_n(j));
+        }
         if !e.value_n.is_finite() {
-            return;
+            continue;
         }
         if is_min {
             if e.value_n < min.value_n {
-                *min = e;
+                min = e;
             }
-            let s = seg_index(e.t_s);
+            let s = grid.segment_at(e.t_s);
             if e.value_n < seg_min[s].value_n {
                 seg_min[s] = e;
             }
         } else if e.value_n > max.value_n {
-            *max = e;
+            max = e;
         }
-    };
-    for &(j, a, b, sign) in &candidates {
-        let (t, v) = refine(robot, traj, j, a, b, sign);
-        let e = Extremum {
-            value_n: v,
-            t_s: t,
-            cable: j + 1,
-        };
-        if sign < 0.0 && v.is_finite() {
-            over_limit = OverLimit::worst(over_limit, e, robot.tension_limit_n(j));
-        }
-        consider(e, &mut min, &mut max, sign > 0.0);
     }
     // Segment minima also see the exact boundary of each segment.
-    for (s, seg) in segments.iter().enumerate() {
+    let mut scratch = CableKinematics::ZERO;
+    for (s, seg) in grid.segments.iter().enumerate() {
         for t in [seg.start_s, (seg.start_s + seg.duration_s).min(duration)] {
             if let Some(ten) = tensions_at(robot, traj, t, &mut scratch) {
                 let (j, v) = ten.min();
@@ -621,11 +710,12 @@ fn verify_classified(
         cable_speed_max_mps: speed_max,
         cable_accel_max_mps2: accel_max,
         fraction_outside_static: outside as f64 / (steps + 1) as f64,
-        segments: segments
-            .into_iter()
+        segments: grid
+            .segments
+            .iter()
             .zip(seg_min)
             .map(|(s, m)| SegmentCheck {
-                kind: s.kind,
+                kind: s.kind.clone(),
                 start_s: s.start_s,
                 duration_s: s.duration_s,
                 min_tension: m,
@@ -639,9 +729,200 @@ fn verify_classified(
     }
 }
 
+/// The grid of `traj` at `opts`' sample rate.
+fn grid<'a>(
+    robot: &'a Robot,
+    traj: &'a dyn Trajectory,
+    opts: &VerifyOptions,
+    classify_static: bool,
+    segments: &'a [crate::trajectory::Segment],
+) -> Grid<'a> {
+    let duration = traj.duration_s();
+    let dt = 1.0 / opts.sample_rate_hz;
+    Grid {
+        robot,
+        traj,
+        duration,
+        dt,
+        steps: (duration / dt).ceil().max(1.0) as usize,
+        classify_static,
+        segments,
+    }
+}
+
+fn verify_classified(
+    robot: &Robot,
+    traj: &dyn Trajectory,
+    opts: &VerifyOptions,
+    classify_static: bool,
+    mut on_sample: impl FnMut(&Sample),
+) -> Verification {
+    let segments = traj.segments();
+    let grid = grid(robot, traj, opts, classify_static, &segments);
+    let part = verify_range(&grid, 0, grid.steps, &mut on_sample);
+    merge(&grid, opts, vec![part])
+}
+
+/// Samples per range of [`verify_parallel`] at least (shorter plans are
+/// verified in one pass: splitting them would not pay).
+const MIN_RANGE_SAMPLES: usize = 4 * GRID_BLOCK;
+
+/// [`verify`] (`classify_static`) or [`verify_dynamics`] split into
+/// consecutive ranges of the sample grid verified in parallel (rayon):
+/// the same [`Verification`], bit for bit, whatever the split. Each range
+/// starts its own observer state with `new_state` and passes it its samples
+/// in time order through `on_sample`; the states are returned in time
+/// order, for the caller to merge (the first violation is in the first
+/// state that has one).
+pub fn verify_parallel<S: Send>(
+    robot: &Robot,
+    traj: &dyn Trajectory,
+    opts: &VerifyOptions,
+    classify_static: bool,
+    new_state: impl Fn() -> S + Sync,
+    on_sample: impl Fn(&mut S, &Sample) + Sync,
+) -> (Verification, Vec<S>) {
+    let samples = (traj.duration_s() * opts.sample_rate_hz).ceil().max(1.0) as usize + 1;
+    let len = samples
+        .div_ceil(4 * rayon::current_num_threads())
+        .max(MIN_RANGE_SAMPLES);
+    verify_in_ranges(
+        robot,
+        traj,
+        opts,
+        classify_static,
+        len,
+        new_state,
+        on_sample,
+    )
+}
+
+/// [`verify_parallel`] in ranges of `len` samples (the last one shorter).
+fn verify_in_ranges<S: Send>(
+    robot: &Robot,
+    traj: &dyn Trajectory,
+    opts: &VerifyOptions,
+    classify_static: bool,
+    len: usize,
+    new_state: impl Fn() -> S + Sync,
+    on_sample: impl Fn(&mut S, &Sample) + Sync,
+) -> (Verification, Vec<S>) {
+    use rayon::prelude::*;
+    let segments = traj.segments();
+    let grid = grid(robot, traj, opts, classify_static, &segments);
+    let samples = grid.steps + 1;
+    let len = len.max(1);
+    let (parts, states): (Vec<Part>, Vec<S>) = (0..samples.div_ceil(len))
+        .into_par_iter()
+        .map(|r| {
+            let (lo, hi) = (r * len, ((r + 1) * len).min(samples) - 1);
+            let mut state = new_state();
+            let part = verify_range(&grid, lo, hi, &mut |s| on_sample(&mut state, s));
+            (part, state)
+        })
+        .unzip();
+    (merge(&grid, opts, parts), states)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// Verification split into ranges gives the single pass' answer bit
+    /// for bit (every field, ties included), and each range's observer sees
+    /// its samples in time order, together every sample once: periodic
+    /// motions of the 3- and 6-DOF robots and of a redundant one, feasible
+    /// and not (negative tensions, a tension limit, above the anchors), a
+    /// piecewise sequence of segments with rests, at sample counts that
+    /// split unevenly and across the grid's blocks.
+    #[test]
+    fn ranges_verify_as_one_pass() {
+        use crate::motion::Pose;
+        use crate::trajectory::{Periodic, Piece, Piecewise, Rest, periodic};
+        use nalgebra::{UnitQuaternion, Vector3};
+        use std::sync::Arc;
+        let ellipse = |center: Vector3<f64>, a: f64, w: f64, cycles: f64| {
+            let (c, s) = periodic::ellipse(a, 0.6 * a, 0.5, 0.3 * a);
+            Periodic {
+                center_m: center,
+                cos_m: c,
+                sin_m: s,
+                omega_rps: w,
+                cycles,
+                orientation: crate::quat::from_tilt_torsion(0.2, 0.1, 0.0),
+            }
+        };
+        let mut limited = Robot::laval_3dof();
+        limited.max_tension_n = 1.5;
+        let mut four = Robot::laval_3dof();
+        four.cables.push(crate::robot::Cable::new(
+            Vector3::new(0.3, 0.3, 0.1),
+            Vector3::zeros(),
+        ));
+        let c3 = Vector3::new(0.0, 0.0, -1.2);
+        let swing = ellipse(c3, 0.5, 2.86, 1.7);
+        let sequence = Piecewise::new(vec![
+            Piece {
+                kind: "rest".into(),
+                trajectory: Arc::new(Rest {
+                    pose: Pose::at(c3 + swing.cos_m),
+                    duration_s: 0.3337,
+                }),
+                local_start_s: 0.0,
+                duration_s: 0.3337,
+            },
+            Piece {
+                kind: "periodic".into(),
+                trajectory: Arc::new(swing),
+                local_start_s: 0.0,
+                duration_s: swing.duration_s(),
+            },
+        ])
+        .unwrap();
+        let mut flat = ellipse(c3, 0.9, 2.86, 1.3);
+        flat.orientation = UnitQuaternion::identity();
+        let cases: Vec<(Robot, Box<dyn Trajectory>)> = vec![
+            (Robot::laval_3dof(), Box::new(ellipse(c3, 0.6, 2.86, 2.2))),
+            (Robot::laval_3dof(), Box::new(flat)),
+            (limited, Box::new(ellipse(c3, 0.6, 2.86, 1.1))),
+            (Robot::laval_3dof(), Box::new(ellipse(c3, 1.5, 2.0, 0.9))),
+            (Robot::laval_3dof(), Box::new(sequence)),
+            (
+                Robot::laval_6dof(0.035),
+                Box::new(ellipse(Vector3::new(0.0, 0.0, -1.5), 0.8, 2.56, 1.4)),
+            ),
+            (four, Box::new(ellipse(c3, 0.4, 2.5, 1.2))),
+        ];
+        let opts = VerifyOptions {
+            sample_rate_hz: 997.0,
+            min_tension_n: 0.01,
+        };
+        let mut verdicts = [0, 0];
+        for (robot, traj) in &cases {
+            for classify in [true, false] {
+                let mut times = Vec::new();
+                let one =
+                    verify_classified(robot, traj.as_ref(), &opts, classify, |s| times.push(s.t_s));
+                verdicts[one.feasible as usize] += 1;
+                for len in [1, 2, 63, 64, 100, 1000, usize::MAX] {
+                    let (split, parts) = verify_in_ranges(
+                        robot,
+                        traj.as_ref(),
+                        &opts,
+                        classify,
+                        len,
+                        Vec::new,
+                        |v: &mut Vec<f64>, s| v.push(s.t_s),
+                    );
+                    assert_eq!(split, one, "ranges of {len}");
+                    assert_eq!(parts.len(), times.len().div_ceil(len));
+                    assert_eq!(parts.concat(), times, "ranges of {len}");
+                }
+            }
+        }
+        // Both verdicts are exercised.
+        assert!(verdicts[0] >= 4 && verdicts[1] >= 4, "{verdicts:?}");
+    }
 
     #[test]
     fn coarse_to_fine_visits_every_sample_once() {
