@@ -112,6 +112,54 @@ fn solve<const N: usize, const K: usize>(
     wrenches: [&[f64; 6]; K],
     select: impl Fn(&[f64; 6]) -> [f64; N],
 ) -> ([[f64; N]; K], f64) {
+    let (x, ratio, _) = solve_factored(kin, wrenches, select);
+    (x, ratio)
+}
+
+/// The factors `P A = L U` of [`solve`]'s elimination, for more right-hand
+/// sides later ([`Factors::solve`]).
+#[derive(Debug, Clone, Copy)]
+struct Factors<const N: usize> {
+    /// `U` on and above the diagonal (below: round-off, unused).
+    u: [[f64; N]; N],
+    /// The multipliers of `L` below the diagonal.
+    l: [[f64; N]; N],
+    /// Row `i` of `P A` is row `perm[i]` of `A`.
+    perm: [usize; N],
+    /// `1 / U_ii`.
+    inv_pivot: [f64; N],
+}
+
+impl<const N: usize> Factors<N> {
+    /// `x` with `A x = b`: the same operations as [`solve`]'s elimination
+    /// and back substitution applied to `b`.
+    #[inline(always)]
+    fn solve(&self, b: &[f64; N]) -> [f64; N] {
+        let mut y: [f64; N] = std::array::from_fn(|i| b[self.perm[i]]);
+        for c in 0..N {
+            for r in c + 1..N {
+                y[r] -= self.l[r][c] * y[c];
+            }
+        }
+        let mut x = [0.0f64; N];
+        for c in (0..N).rev() {
+            let mut s = y[c];
+            for k in 0..N {
+                s -= self.u[c][k] * x[k];
+            }
+            x[c] = s * self.inv_pivot[c];
+        }
+        x
+    }
+}
+
+/// [`solve`], also returning the factors.
+#[inline(always)]
+fn solve_factored<const N: usize, const K: usize>(
+    kin: &CableKinematics,
+    wrenches: [&[f64; 6]; K],
+    select: impl Fn(&[f64; 6]) -> [f64; N],
+) -> ([[f64; N]; K], f64, Factors<N>) {
     let mut a = [[0.0f64; N]; N];
     for j in 0..N {
         // Column j: [e_j; e_j × Qa_j] (moment rows in N·m, so the pivot
@@ -127,6 +175,10 @@ fn solve<const N: usize, const K: usize>(
     let (mut pmin, mut pmax) = (f64::INFINITY, 0.0f64);
     // 1/pivot, reused by the back substitution (one division per row).
     let mut inv_pivot = [0.0f64; N];
+    // The multipliers and the row order (unused, hence not computed, by
+    // callers that need no further right-hand side).
+    let mut l = [[0.0f64; N]; N];
+    let mut perm: [usize; N] = std::array::from_fn(|i| i);
     for c in 0..N {
         // Partial pivoting by compare-and-swap against each lower row: the
         // largest entry of column c ends on the diagonal, and with constant
@@ -135,6 +187,8 @@ fn solve<const N: usize, const K: usize>(
             if a[r][c].abs() > a[c][c].abs() {
                 let (top, rest) = a.split_at_mut(r);
                 std::mem::swap(&mut top[c], &mut rest[0]);
+                l.swap(c, r);
+                perm.swap(c, r);
                 for b in &mut b {
                     b.swap(c, r);
                 }
@@ -144,13 +198,20 @@ fn solve<const N: usize, const K: usize>(
         pmin = pmin.min(piv.abs());
         pmax = pmax.max(piv.abs());
         if piv == 0.0 {
-            return ([[f64::NAN; N]; K], 0.0);
+            let factors = Factors {
+                u: a,
+                l,
+                perm,
+                inv_pivot,
+            };
+            return ([[f64::NAN; N]; K], 0.0, factors);
         }
         let inv = 1.0 / piv;
         inv_pivot[c] = inv;
         let pivot_row = a[c];
         for r in c + 1..N {
             let f = a[r][c] * inv;
+            l[r][c] = f;
             // Whole fixed-length rows (the leading entries are already zero
             // or irrelevant): lets the compiler unroll and vectorise.
             for k in 0..N {
@@ -172,7 +233,13 @@ fn solve<const N: usize, const K: usize>(
             x[c] = s * inv_pivot[c];
         }
     }
-    (x, if pmax > 0.0 { pmin / pmax } else { 0.0 })
+    let factors = Factors {
+        u: a,
+        l,
+        perm,
+        inv_pivot,
+    };
+    (x, if pmax > 0.0 { pmin / pmax } else { 0.0 }, factors)
 }
 
 /// The fully actuated case `n = m`: the solutions of the square system for
@@ -416,6 +483,147 @@ pub fn tensions_and_static(
     (checked(out[0], motion), held)
 }
 
+/// [`tensions`] at `motion` with their time derivative `ḟ`, for a square
+/// robot without pulleys (`None` otherwise, and where singular), and, with
+/// `static_lower`, [`holds_statically`] of its pose at that lower limit
+/// (as [`tensions_and_static`]; `true` without). Differentiating
+/// `A f = w` (the column-normalised structure matrix `A`, columns
+/// `[e_j; e_j × Qa_j]`, Eqs. 4.4–4.5) gives `A ḟ = ẇ − Ȧ f`, solved with
+/// the factors of the same elimination, where
+///
+/// ```text
+/// ė_j = (ρ̇_j − e_j ρ̇_j)/ρ_j,   ρ̇_j = ṗ + ω_w × Qa_j,   d(Qa_j)/dt = ω_w × Qa_j,
+/// d(e_j × Qa_j)/dt = ė_j × Qa_j + e_j × (ω_w × Qa_j)
+/// ```
+///
+/// (`ω_w = Qω`), and `ẇ ≈ (w(later) − w(motion))/dt_s` from the motion
+/// `later` at `t + dt_s` (the wrench alone, no second kinematics or
+/// elimination). The tensions are [`tensions`]' bit for bit.
+#[inline(always)]
+pub fn tensions_with_rate(
+    robot: &Robot,
+    kin: &CableKinematics,
+    motion: &Motion,
+    later: &Motion,
+    dt_s: f64,
+    static_lower: Option<f64>,
+) -> (Result<Tensions, Singular>, bool, Option<[f64; MAX_CABLES]>) {
+    if kin.n != robot.kind.dof() || robot.cables.iter().any(|c| c.pulley.is_some()) {
+        let held =
+            static_lower.is_none_or(|lower| holds_statically(robot, kin, &motion.pose, lower));
+        return (tensions(robot, kin, motion), held, None);
+    }
+    let wrench = required_wrench(robot, motion);
+    let wrench_later = required_wrench(robot, later);
+    match robot.kind {
+        PlatformKind::PointMass => rated::<3>(
+            robot,
+            kin,
+            motion,
+            &wrench,
+            &wrench_later,
+            dt_s,
+            static_lower,
+            |c| [c[0], c[1], c[2]],
+        ),
+        PlatformKind::Planar => rated::<3>(
+            robot,
+            kin,
+            motion,
+            &wrench,
+            &wrench_later,
+            dt_s,
+            static_lower,
+            |c| [c[0], c[1], c[5]],
+        ),
+        PlatformKind::Rigid => rated::<6>(
+            robot,
+            kin,
+            motion,
+            &wrench,
+            &wrench_later,
+            dt_s,
+            static_lower,
+            |c| *c,
+        ),
+    }
+}
+
+/// [`tensions_with_rate`] for `N` cables and balanced rows `select`.
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+fn rated<const N: usize>(
+    robot: &Robot,
+    kin: &CableKinematics,
+    motion: &Motion,
+    wrench: &[f64; 6],
+    wrench_later: &[f64; 6],
+    dt_s: f64,
+    static_lower: Option<f64>,
+    select: impl Fn(&[f64; 6]) -> [f64; N],
+) -> (Result<Tensions, Singular>, bool, Option<[f64; MAX_CABLES]>) {
+    let zero = Tensions {
+        n: kin.n,
+        tension_n: [0.0; MAX_CABLES],
+        pivot_ratio: 0.0,
+    };
+    let mut out = [zero; 2];
+    let (ratio, factors, held) = match static_lower {
+        Some(lower) => {
+            let at_rest = required_wrench(robot, &Motion::rest(motion.pose));
+            let (x, ratio, factors) = solve_factored::<N, 2>(kin, [wrench, &at_rest], &select);
+            out[1].tension_n[..N].copy_from_slice(&x[1]);
+            out[1].pivot_ratio = ratio;
+            out[0].tension_n[..N].copy_from_slice(&x[0]);
+            let held =
+                checked(out[1], motion).is_ok_and(|t| crate::robot::within_lower(t.min().1, lower));
+            (ratio, factors, held)
+        }
+        None => {
+            let (x, ratio, factors) = solve_factored::<N, 1>(kin, [wrench], &select);
+            out[0].tension_n[..N].copy_from_slice(&x[0]);
+            (ratio, factors, true)
+        }
+    };
+    out[0].pivot_ratio = ratio;
+    let ten = checked(out[0], motion);
+    let Ok(t) = ten else {
+        return (ten, held, None);
+    };
+    // ẇ − Ȧ f in the balanced rows.
+    let inv_dt = 1.0 / dt_s;
+    let mut rhs = select(&std::array::from_fn(|i| {
+        (wrench_later[i] - wrench[i]) * inv_dt
+    }));
+    let point = robot.kind == PlatformKind::PointMass;
+    let w_world = if point || motion.angular_velocity_rps == Vector3::zeros() {
+        Vector3::zeros()
+    } else {
+        motion.pose.orientation * motion.angular_velocity_rps
+    };
+    for j in 0..N {
+        let (e, qa) = (kin.unit[j], kin.attach_world_m[j]);
+        let col = if point {
+            // ρ̇_j = ṗ, and no moment rows.
+            let e_dot = (motion.velocity_mps - e * kin.rate_mps[j]) * (1.0 / kin.free_length_m[j]);
+            select(&[e_dot.x, e_dot.y, e_dot.z, 0.0, 0.0, 0.0])
+        } else {
+            let wqa = w_world.cross(&qa);
+            let e_dot =
+                (motion.velocity_mps + wqa - e * kin.rate_mps[j]) * (1.0 / kin.free_length_m[j]);
+            let m_dot = e_dot.cross(&qa) + e.cross(&wqa);
+            select(&[e_dot.x, e_dot.y, e_dot.z, m_dot.x, m_dot.y, m_dot.z])
+        };
+        for i in 0..N {
+            rhs[i] -= t.tension_n[j] * col[i];
+        }
+    }
+    let rate = factors.solve(&rhs);
+    let mut f_dot = [0.0; MAX_CABLES];
+    f_dot[..N].copy_from_slice(&rate);
+    (ten, held, Some(f_dot))
+}
+
 /// [`inverse_dynamics`] with the kinematics written into `kin` (see
 /// [`crate::kinematics::cable_kinematics_into`]): nothing is moved, which
 /// for the square robots is a good part of a sample's cost.
@@ -571,6 +779,92 @@ mod tests {
                 }
             }
         }
+    }
+
+    /// The analytic tension rate of `tensions_with_rate` equals the
+    /// central difference of the tensions (to its truncation error) along
+    /// translating and rotating motions of the point-mass, planar and
+    /// rigid square robots; its tensions and static check are
+    /// `tensions_and_static`'s bit for bit; a robot it does not cover
+    /// (redundant) gets no rate.
+    #[test]
+    fn tension_rate_matches_central_difference() {
+        use crate::quat;
+        let motion_at = |kind: PlatformKind, p: Vector3<f64>, t: f64| {
+            // p(t) = p + a sin(1.3t), an orientation swinging about `axis`.
+            let a = Vector3::new(0.2, -0.1, 0.15);
+            let (s, c) = (1.3 * t).sin_cos();
+            let mut m = Motion::rest(Pose::at(p + a * s));
+            m.velocity_mps = a * (1.3 * c);
+            m.acceleration_mps2 = -a * (1.69 * s);
+            if kind != PlatformKind::PointMass {
+                let axis = if kind == PlatformKind::Planar {
+                    Vector3::z()
+                } else {
+                    Vector3::new(0.3, -0.5, 0.8).normalize()
+                };
+                m.pose.orientation = quat::axis_angle(&axis, 0.3 * (0.9 * t).sin());
+                m.angular_velocity_rps = axis * (0.27 * (0.9 * t).cos());
+                m.angular_acceleration_rps2 = axis * (-0.243 * (0.9 * t).sin());
+            }
+            m
+        };
+        let cases = [
+            (Robot::laval_3dof(), Vector3::new(0.1, 0.0, -1.1)),
+            (Robot::laval_planar(1.0), Vector3::new(1.5, 0.2, 0.0)),
+            (Robot::laval_6dof(0.035), Vector3::new(0.1, -0.2, -1.4)),
+        ];
+        let mut checked_rates = 0;
+        for (robot, p) in cases {
+            let f = |t: f64| {
+                let m = motion_at(robot.kind, p, t);
+                tensions(&robot, &cable_kinematics(&robot, &m), &m).unwrap()
+            };
+            for k in 0..40 {
+                let t = 0.173 * k as f64;
+                let (m, later) = (
+                    motion_at(robot.kind, p, t),
+                    motion_at(robot.kind, p, t + 1e-6),
+                );
+                let kin = cable_kinematics(&robot, &m);
+                for lower in [Some(0.0), Some(0.3), None] {
+                    let (ten, held, rate) =
+                        tensions_with_rate(&robot, &kin, &m, &later, 1e-6, lower);
+                    assert_eq!(ten, tensions(&robot, &kin, &m));
+                    let static_ok =
+                        lower.is_none_or(|l| holds_statically(&robot, &kin, &m.pose, l));
+                    assert_eq!(held, static_ok);
+                    let rate = rate.unwrap();
+                    let h = 1e-4;
+                    let (fp, fm) = (f(t + h), f(t - h));
+                    let scale = 1.0
+                        + ten.unwrap().tension_n[..kin.n]
+                            .iter()
+                            .fold(0.0f64, |s, v| s.max(v.abs()));
+                    for j in 0..kin.n {
+                        let fd = (fp.tension_n[j] - fm.tension_n[j]) / (2.0 * h);
+                        assert!(
+                            (rate[j] - fd).abs() <= 1e-5 * scale,
+                            "{:?} t {t} cable {j}: {} vs {fd}",
+                            robot.kind,
+                            rate[j]
+                        );
+                        checked_rates += 1;
+                    }
+                }
+            }
+        }
+        assert_eq!(checked_rates, 3 * 40 * (3 + 3 + 6));
+        let mut four = Robot::laval_3dof();
+        four.cables.push(crate::robot::Cable::new(
+            Vector3::new(0.3, 0.3, 0.1),
+            Vector3::zeros(),
+        ));
+        let m = motion_at(PlatformKind::PointMass, Vector3::new(0.1, 0.1, -1.0), 0.4);
+        let kin = cable_kinematics(&four, &m);
+        let (ten, _, rate) = tensions_with_rate(&four, &kin, &m, &m, 1e-6, None);
+        assert_eq!(ten, tensions(&four, &kin, &m));
+        assert!(rate.is_none());
     }
 
     #[test]

@@ -3,8 +3,12 @@
 //! so that a dip between samples is not missed.
 //!
 //! At every sample the tension rate `ḟ_j` is estimated by a forward
-//! difference. Each sample interval is then checked at its midpoint against
-//! the cubic Hermite interpolant of the end values and rates; where they
+//! difference: of the tensions for redundant robots and cables over
+//! pulleys; for the square robots, of the required wrench only, in the
+//! derivative of the balance `A ḟ = ẇ − Ȧ f` solved with the sample's own
+//! elimination ([`crate::dynamics::tensions_with_rate`]). Each sample
+//! interval is then checked at its midpoint against the cubic Hermite
+//! interpolant of the end values and rates; where they
 //! disagree (a feature narrower than the sampling, or a kink) the interval is
 //! bisected adaptively (down to `dt/2¹²`). In every resulting smooth
 //! sub-interval, a sign change of `ḟ_j` or a midpoint below (above) both ends
@@ -12,7 +16,9 @@
 //! The analytic guarantee (where one exists) is reported apart and never
 //! replaces this check.
 
-use crate::dynamics::{Tensions, inverse_dynamics_into, tensions, tensions_and_static};
+use crate::dynamics::{
+    Tensions, inverse_dynamics_into, tensions, tensions_and_static, tensions_with_rate,
+};
 use crate::kinematics::CableKinematics;
 use crate::kinematics::cable_kinematics_into;
 use crate::motion::{Motion, Seconds};
@@ -173,11 +179,7 @@ fn node(
     kin: &mut CableKinematics,
 ) -> Option<Node> {
     let f = f?;
-    let th = if t + FD_STEP_S <= duration {
-        t + FD_STEP_S
-    } else {
-        t - FD_STEP_S
-    };
+    let th = partner(t, duration);
     let fh = tensions_at(robot, traj, th, kin)?.tension_n;
     let mut df = [0.0; MAX_CABLES];
     for j in 0..MAX_CABLES {
@@ -186,11 +188,50 @@ fn node(
     Some(Node { t, f, df })
 }
 
+/// The time of the finite-difference partner of `t`: `t + FD_STEP_S`, or
+/// `t − FD_STEP_S` at the end of the trajectory.
+fn partner(t: f64, duration: f64) -> f64 {
+    if t + FD_STEP_S <= duration {
+        t + FD_STEP_S
+    } else {
+        t - FD_STEP_S
+    }
+}
+
+/// Whether [`tensions_with_rate`] gives `robot`'s tension rates (square,
+/// no pulleys): then a node needs the motion at `t ± FD_STEP_S` only, not
+/// a second kinematics and elimination.
+fn rates_analytic(robot: &Robot) -> bool {
+    robot.cables.len() == robot.kind.dof() && robot.cables.iter().all(|c| c.pulley.is_none())
+}
+
+/// The node at `t` by [`tensions_with_rate`] (a robot of [`rates_analytic`]):
+/// the tensions of [`tensions_at`], the rate from the derivative of
+/// `A f = w` with the wrench's forward difference.
+fn rated_node(
+    robot: &Robot,
+    traj: &dyn Trajectory,
+    t: f64,
+    duration: f64,
+    kin: &mut CableKinematics,
+) -> Option<Node> {
+    let motion = traj.motion(t);
+    let th = partner(t, duration);
+    cable_kinematics_into(robot, &motion, kin);
+    let (ten, _, rate) = tensions_with_rate(robot, kin, &motion, &traj.motion(th), th - t, None);
+    Some(Node {
+        t,
+        f: ten.ok()?.tension_n,
+        df: rate?,
+    })
+}
+
 /// Bracket every extremum of every cable inside `[a, b]` (see module docs).
 #[allow(clippy::too_many_arguments)]
 fn scan(
     robot: &Robot,
     traj: &dyn Trajectory,
+    rated: bool,
     n: usize,
     a: &Node,
     b: &Node,
@@ -210,9 +251,14 @@ fn scan(
     });
     if !smooth && depth > 0 {
         // The midpoint's rate is only needed to split the interval.
-        if let Some(m) = node(robot, traj, tm, Some(fm), duration, kin) {
-            scan(robot, traj, n, a, &m, depth - 1, duration, out, kin);
-            scan(robot, traj, n, &m, b, depth - 1, duration, out, kin);
+        let m = if rated {
+            rated_node(robot, traj, tm, duration, kin)
+        } else {
+            node(robot, traj, tm, Some(fm), duration, kin)
+        };
+        if let Some(m) = m {
+            scan(robot, traj, rated, n, a, &m, depth - 1, duration, out, kin);
+            scan(robot, traj, rated, n, &m, b, depth - 1, duration, out, kin);
         }
         return;
     }
@@ -470,6 +516,7 @@ fn verify_range(grid: &Grid, lo: usize, hi: usize, on_sample: &mut impl FnMut(&S
     let n = robot.cables.len();
     let down = robot.down();
     let height_rule = height_rule_applies(robot);
+    let rated = rates_analytic(robot);
     let mut part = Part {
         min: UNSET_MIN,
         max: Extremum {
@@ -520,17 +567,28 @@ fn verify_range(grid: &Grid, lo: usize, hi: usize, on_sample: &mut impl FnMut(&S
         cable_kinematics_into(robot, &motion, &mut sample.kin);
         let kin = &sample.kin;
         // The static check from the same elimination as the tensions.
-        let (ten, outside_static) = if grid.classify_static {
+        // With the rates where they are analytic (`rated`: the motion at
+        // the difference partner only).
+        let (ten, outside_static, rate) = if rated {
+            let th = partner(t, duration);
+            let lower = grid.classify_static.then_some(0.0);
+            let (ten, held, rate) =
+                tensions_with_rate(robot, kin, &motion, &traj.motion(th), th - t, lower);
+            (ten.ok(), !held, rate)
+        } else if grid.classify_static {
             let (ten, held) = tensions_and_static(robot, kin, &motion, 0.0);
-            (ten.ok(), !held)
+            (ten.ok(), !held, None)
         } else {
-            (tensions(robot, kin, &motion).ok(), false)
+            (tensions(robot, kin, &motion).ok(), false, None)
+        };
+        let node_at = |f: [f64; MAX_CABLES], scratch: &mut CableKinematics| match rate {
+            Some(df) => Some(Node { t, f, df }),
+            None => node(robot, traj, t, Some(f), duration, scratch),
         };
         if i < lo {
             // The previous range's last sample: only the start of the
             // interval to `lo`.
-            prev =
-                ten.and_then(|x| node(robot, traj, t, Some(x.tension_n), duration, &mut scratch));
+            prev = ten.and_then(|x| node_at(x.tension_n, &mut scratch));
             continue;
         }
         part.outside += outside_static as usize;
@@ -583,11 +641,12 @@ fn verify_range(grid: &Grid, lo: usize, hi: usize, on_sample: &mut impl FnMut(&S
                 part.max = e;
             }
         }
-        let cur = node(robot, traj, t, Some(f), duration, &mut scratch);
+        let cur = node_at(f, &mut scratch);
         if let (Some(a), Some(b)) = (prev, cur) {
             scan(
                 robot,
                 traj,
+                rated,
                 n,
                 &a,
                 &b,
