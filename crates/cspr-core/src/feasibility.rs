@@ -535,6 +535,8 @@ fn verify_range(grid: &Grid, lo: usize, hi: usize, on_sample: &mut impl FnMut(&S
     };
     let mut candidates: Vec<Candidate> = Vec::new();
     let mut prev: Option<Node> = None;
+    // One-sided tensions at the trajectory's acceleration jumps.
+    let mut at_jumps: Vec<(Extremum, bool)> = Vec::new();
 
     // One sample value, updated in place (a sample is over a kilobyte).
     let mut sample = Sample {
@@ -643,18 +645,30 @@ fn verify_range(grid: &Grid, lo: usize, hi: usize, on_sample: &mut impl FnMut(&S
         }
         let cur = node_at(f, &mut scratch);
         if let (Some(a), Some(b)) = (prev, cur) {
-            scan(
-                robot,
-                traj,
-                rated,
-                n,
-                &a,
-                &b,
-                SCAN_DEPTH,
-                duration,
-                &mut candidates,
-                &mut scratch,
-            );
+            let jumps = traj.acceleration_jumps(a.t, b.t);
+            if jumps.is_empty() {
+                scan(
+                    robot,
+                    traj,
+                    rated,
+                    n,
+                    &a,
+                    &b,
+                    SCAN_DEPTH,
+                    duration,
+                    &mut candidates,
+                    &mut scratch,
+                );
+            } else {
+                let mut scope = Scope {
+                    robot,
+                    traj,
+                    rated,
+                    n,
+                    duration,
+                };
+                scope.scan_across(&a, &b, jumps, &mut candidates, &mut at_jumps, &mut scratch);
+            }
         }
         prev = cur;
     }
@@ -670,7 +684,104 @@ fn verify_range(grid: &Grid, lo: usize, hi: usize, on_sample: &mut impl FnMut(&S
             (e, sign > 0.0)
         })
         .collect();
+    part.refined.extend(at_jumps);
     part
+}
+
+/// What [`scan`] needs besides the interval.
+struct Scope<'a> {
+    robot: &'a Robot,
+    traj: &'a dyn Trajectory,
+    rated: bool,
+    n: usize,
+    duration: f64,
+}
+
+impl Scope<'_> {
+    /// [`scan`] of `[a, b]` split at the acceleration jumps `jumps` inside
+    /// it: each smooth piece is scanned between the one-sided nodes at its
+    /// ends (the left limit from [`Trajectory::motion_before`] with a
+    /// backward difference, the right one as usual), and both one-sided
+    /// tensions at each jump are extremes to consider (`at_jumps`, as a
+    /// minimum and a maximum each). Bisecting across a jump instead would
+    /// go to full depth and refine brackets at every one of them.
+    fn scan_across(
+        &mut self,
+        a: &Node,
+        b: &Node,
+        jumps: &[f64],
+        out: &mut Vec<Candidate>,
+        at_jumps: &mut Vec<(Extremum, bool)>,
+        kin: &mut CableKinematics,
+    ) {
+        let (robot, traj) = (self.robot, self.traj);
+        let mut left = Some(*a);
+        let mut note = |t: f64, f: &[f64; MAX_CABLES]| {
+            for (j, &v) in f.iter().enumerate().take(self.n) {
+                let e = Extremum {
+                    value_n: v,
+                    t_s: t,
+                    cable: j + 1,
+                };
+                at_jumps.push((e, true));
+                at_jumps.push((e, false));
+            }
+        };
+        for &k in jumps {
+            // The left limit at k, its rate by a backward difference.
+            let before = inverse_dynamics_into(robot, &traj.motion_before(k), kin)
+                .ok()
+                .map(|x| x.tension_n);
+            let back_t = (k - FD_STEP_S).max(left.map_or(k, |l| l.t));
+            let back = (back_t < k)
+                .then(|| tensions_at(robot, traj, back_t, kin))
+                .flatten();
+            let end = match (before, back) {
+                (Some(f), Some(fb)) => {
+                    note(k, &f);
+                    let mut df = [0.0; MAX_CABLES];
+                    for j in 0..MAX_CABLES {
+                        df[j] = (f[j] - fb.tension_n[j]) / (k - back_t);
+                    }
+                    Some(Node { t: k, f, df })
+                }
+                _ => None,
+            };
+            if let (Some(l), Some(e)) = (left, end) {
+                scan(
+                    robot,
+                    traj,
+                    self.rated,
+                    self.n,
+                    &l,
+                    &e,
+                    SCAN_DEPTH,
+                    self.duration,
+                    out,
+                    kin,
+                );
+            }
+            // The right limit at k is the motion there.
+            left = tensions_at(robot, traj, k, kin).and_then(|x| {
+                note(k, &x.tension_n);
+                node(robot, traj, k, Some(x.tension_n), self.duration, kin)
+            });
+        }
+        if let Some(l) = left {
+            scan(
+                robot,
+                traj,
+                self.rated,
+                self.n,
+                &l,
+                b,
+                SCAN_DEPTH,
+                self.duration,
+                out,
+                kin,
+            );
+        }
+    }
 }
 
 /// The verification of the whole grid from its ranges' parts, in time

@@ -68,6 +68,20 @@ pub trait Trajectory: Send + Sync {
     fn timed_path_at(&self, _t_s: Seconds) -> Option<(&TimedPath, Seconds)> {
         None
     }
+    /// The times in `(a_s, b_s)`, ascending, where the acceleration jumps
+    /// (a timed path's grid points: `s̈` is constant on each step and
+    /// changes between steps). The verification checks the motion's
+    /// one-sided limits there ([`Trajectory::motion_before`] and
+    /// [`Trajectory::motion`]) instead of bisecting across the jump. None
+    /// for the smooth families.
+    fn acceleration_jumps(&self, _a_s: Seconds, _b_s: Seconds) -> &[Seconds] {
+        &[]
+    }
+    /// The motion's limit from the left at `t_s`: [`Trajectory::motion`]
+    /// except at an acceleration jump ([`Trajectory::acceleration_jumps`]).
+    fn motion_before(&self, t_s: Seconds) -> Motion {
+        self.motion(t_s)
+    }
     /// The period `T` of a motion that repeats, `motion(t + T) = motion(t)`
     /// on its domain (the periodic families of Chs. 2–4), or `None` when it
     /// does not repeat (or its period is not known). A hint for work that

@@ -227,6 +227,24 @@ impl Trajectory for TimedPath {
             .collect()
     }
 
+    /// The inner grid times (where `s̈` changes from `u_{i−1}` to `u_i`).
+    fn acceleration_jumps(&self, a_s: Seconds, b_s: Seconds) -> &[Seconds] {
+        let inner = &self.t_s[1..self.t_s.len() - 1];
+        let lo = inner.partition_point(|&t| t <= a_s);
+        let hi = inner.partition_point(|&t| t < b_s);
+        &inner[lo..hi.max(lo)]
+    }
+
+    /// At a grid time `t_i`: the end of step `i − 1` (`s̈ = u_{i−1}`).
+    fn motion_before(&self, t_s: Seconds) -> Motion {
+        match self.t_s.binary_search_by(|t| t.total_cmp(&t_s)) {
+            Ok(i) if i > 0 => self
+                .path
+                .motion(self.s_m[i], self.x[i].sqrt(), self.u[i - 1]),
+            _ => self.motion(t_s),
+        }
+    }
+
     /// Itself, in `[0, duration)` (at its end it is at rest).
     fn timed_path_at(&self, t_s: Seconds) -> Option<(&TimedPath, Seconds)> {
         (0.0..self.duration_s())
