@@ -239,9 +239,15 @@ fn scan(
     duration: f64,
     out: &mut Vec<Candidate>,
     kin: &mut CableKinematics,
+    mid: Option<&Motion>,
 ) {
     let tm = 0.5 * (a.t + b.t);
-    let Some(fm) = tensions_at(robot, traj, tm, kin).map(|x| x.tension_n) else {
+    // The midpoint's motion from the caller's grid where it has it.
+    let fm = match mid {
+        Some(m) => inverse_dynamics_into(robot, m, kin).ok(),
+        None => tensions_at(robot, traj, tm, kin),
+    };
+    let Some(fm) = fm.map(|x| x.tension_n) else {
         return;
     };
     let h = b.t - a.t;
@@ -257,8 +263,32 @@ fn scan(
             node(robot, traj, tm, Some(fm), duration, kin)
         };
         if let Some(m) = m {
-            scan(robot, traj, rated, n, a, &m, depth - 1, duration, out, kin);
-            scan(robot, traj, rated, n, &m, b, depth - 1, duration, out, kin);
+            scan(
+                robot,
+                traj,
+                rated,
+                n,
+                a,
+                &m,
+                depth - 1,
+                duration,
+                out,
+                kin,
+                None,
+            );
+            scan(
+                robot,
+                traj,
+                rated,
+                n,
+                &m,
+                b,
+                depth - 1,
+                duration,
+                out,
+                kin,
+                None,
+            );
         }
         return;
     }
@@ -547,6 +577,11 @@ fn verify_range(grid: &Grid, lo: usize, hi: usize, on_sample: &mut impl FnMut(&S
     // The sample grid's motions a block at a time (by a recurrence where
     // the family has one, `Trajectory::motions_on_grid`).
     let mut block = [sample.motion; GRID_BLOCK];
+    // On the same grid shifted: the rates' difference partners (for the
+    // analytic rates) and the midpoints of the intervals ending at each
+    // sample.
+    let mut partners = block;
+    let mut midpoints = block;
     // The kinematics of evaluations between samples (rates, midpoints).
     let mut scratch = CableKinematics::ZERO;
     let first = lo.saturating_sub(1);
@@ -556,6 +591,10 @@ fn verify_range(grid: &Grid, lo: usize, hi: usize, on_sample: &mut impl FnMut(&S
             let start = i - i % GRID_BLOCK;
             let k = GRID_BLOCK.min(steps + 1 - start);
             traj.motions_on_grid(dt, start, &mut block[..k]);
+            if rated {
+                traj.motions_on_shifted_grid(dt, start, FD_STEP_S, &mut partners[..k]);
+            }
+            traj.motions_on_shifted_grid(dt, start, -0.5 * dt, &mut midpoints[..k]);
         }
         sample.t_s = t;
         sample.motion = if i as f64 * dt > duration {
@@ -572,8 +611,12 @@ fn verify_range(grid: &Grid, lo: usize, hi: usize, on_sample: &mut impl FnMut(&S
         let (ten, outside_static, rate) = if rated {
             let th = partner(t, duration);
             let lower = grid.classify_static.then_some(0.0);
-            let (ten, held, rate) =
-                tensions_with_rate(robot, kin, &motion, &traj.motion(th), th - t, lower);
+            let later = if th > t && i as f64 * dt == t {
+                partners[i % GRID_BLOCK]
+            } else {
+                traj.motion(th)
+            };
+            let (ten, held, rate) = tensions_with_rate(robot, kin, &motion, &later, th - t, lower);
             (ten.ok(), !held, rate)
         } else if grid.classify_static {
             let (ten, held) = tensions_and_static(robot, kin, &motion, 0.0);
@@ -654,6 +697,8 @@ fn verify_range(grid: &Grid, lo: usize, hi: usize, on_sample: &mut impl FnMut(&S
                 duration,
                 &mut candidates,
                 &mut scratch,
+                // On the grid unless the last sample is clamped to the end.
+                (i as f64 * dt == t).then_some(&midpoints[i % GRID_BLOCK]),
             );
         }
         prev = cur;

@@ -59,6 +59,22 @@ pub trait Trajectory: Send + Sync {
             *m = self.motion((first + i) as f64 * dt_s);
         }
     }
+    /// [`Trajectory::motions_on_grid`] shifted by `shift_s`: the motions at
+    /// `k·dt + shift_s` (computed so) for `k = first, …`. By default each
+    /// is [`Trajectory::motion`]; a family with a recurrence overrides it,
+    /// equal to the direct evaluation within ~1e-12 relative (verification
+    /// evaluates the rates' partners and the interval midpoints so).
+    fn motions_on_shifted_grid(
+        &self,
+        dt_s: Seconds,
+        first: usize,
+        shift_s: Seconds,
+        out: &mut [Motion],
+    ) {
+        for (i, m) in out.iter_mut().enumerate() {
+            *m = self.motion((first + i) as f64 * dt_s + shift_s);
+        }
+    }
     /// The stretches that make up the trajectory, in time order.
     fn segments(&self) -> Vec<Segment>;
     /// The period `T` of a motion that repeats, `motion(t + T) = motion(t)`

@@ -104,11 +104,23 @@ impl Trajectory for Periodic {
     /// `(c, s) ← (c cos δ − s sin δ, s cos δ + c sin δ)`: a few ulp of
     /// round-off per block, no accumulation across blocks.
     fn motions_on_grid(&self, dt_s: Seconds, first: usize, out: &mut [Motion]) {
+        self.motions_on_shifted_grid(dt_s, first, 0.0, out)
+    }
+
+    /// As [`Trajectory::motions_on_grid`] (which is this with no shift:
+    /// `x + 0.0` is `x`), from the phase at each block's first time.
+    fn motions_on_shifted_grid(
+        &self,
+        dt_s: Seconds,
+        first: usize,
+        shift_s: Seconds,
+        out: &mut [Motion],
+    ) {
         let w = self.omega_rps;
         let (sd, cd) = (w * dt_s).sin_cos();
         for (b, block) in out.chunks_mut(RECURRENCE_BLOCK).enumerate() {
             let k = first + b * RECURRENCE_BLOCK;
-            let (mut s, mut c) = (w * (k as f64 * dt_s)).sin_cos();
+            let (mut s, mut c) = (w * (k as f64 * dt_s + shift_s)).sin_cos();
             for m in block.iter_mut() {
                 *m = self.at_phase(c, s);
                 (c, s) = (c * cd - s * sd, s * cd + c * sd);
@@ -178,24 +190,31 @@ mod tests {
         ] {
             let p = periodic(w);
             let amp = p.cos_m.norm() + p.sin_m.norm();
-            let mut out = vec![p.motion(0.0); 3 * RECURRENCE_BLOCK + 5];
-            p.motions_on_grid(dt, first, &mut out);
-            for (i, m) in out.iter().enumerate() {
-                let d = p.motion((first + i) as f64 * dt);
-                let tol = 1e-12 * amp;
-                assert!(
-                    (m.pose.position_m - d.pose.position_m).norm() <= tol,
-                    "{w} {i}"
-                );
-                assert!(
-                    (m.velocity_mps - d.velocity_mps).norm() <= tol * w,
-                    "{w} {i}"
-                );
-                assert!(
-                    (m.acceleration_mps2 - d.acceleration_mps2).norm() <= tol * w * w,
-                    "{w} {i}"
-                );
-                assert_eq!(m.pose.orientation, d.pose.orientation);
+            for shift in [0.0, 1e-6, -0.5 * dt] {
+                let mut out = vec![p.motion(0.0); 3 * RECURRENCE_BLOCK + 5];
+                p.motions_on_shifted_grid(dt, first, shift, &mut out);
+                if shift == 0.0 {
+                    let mut plain = out.clone();
+                    p.motions_on_grid(dt, first, &mut plain);
+                    assert_eq!(plain, out);
+                }
+                for (i, m) in out.iter().enumerate() {
+                    let d = p.motion((first + i) as f64 * dt + shift);
+                    let tol = 1e-12 * amp;
+                    assert!(
+                        (m.pose.position_m - d.pose.position_m).norm() <= tol,
+                        "{w} {i}"
+                    );
+                    assert!(
+                        (m.velocity_mps - d.velocity_mps).norm() <= tol * w,
+                        "{w} {i}"
+                    );
+                    assert!(
+                        (m.acceleration_mps2 - d.acceleration_mps2).norm() <= tol * w * w,
+                        "{w} {i}"
+                    );
+                    assert_eq!(m.pose.orientation, d.pose.orientation);
+                }
             }
         }
     }
