@@ -112,7 +112,7 @@ fn solve<const N: usize, const K: usize>(
     wrenches: [&[f64; 6]; K],
     select: impl Fn(&[f64; 6]) -> [f64; N],
 ) -> ([[f64; N]; K], f64) {
-    let (x, ratio, _) = solve_factored(kin, wrenches, select);
+    let (x, ratio, _) = solve_factored::<N, K, false>(kin, wrenches, select);
     (x, ratio)
 }
 
@@ -153,9 +153,10 @@ impl<const N: usize> Factors<N> {
     }
 }
 
-/// [`solve`], also returning the factors.
+/// [`solve`], also returning the factors if `FACTORS` (else their `L`
+/// and `P` are left unset, and the elimination is `solve`'s alone).
 #[inline(always)]
-fn solve_factored<const N: usize, const K: usize>(
+fn solve_factored<const N: usize, const K: usize, const FACTORS: bool>(
     kin: &CableKinematics,
     wrenches: [&[f64; 6]; K],
     select: impl Fn(&[f64; 6]) -> [f64; N],
@@ -187,8 +188,10 @@ fn solve_factored<const N: usize, const K: usize>(
             if a[r][c].abs() > a[c][c].abs() {
                 let (top, rest) = a.split_at_mut(r);
                 std::mem::swap(&mut top[c], &mut rest[0]);
-                l.swap(c, r);
-                perm.swap(c, r);
+                if FACTORS {
+                    l.swap(c, r);
+                    perm.swap(c, r);
+                }
                 for b in &mut b {
                     b.swap(c, r);
                 }
@@ -211,7 +214,9 @@ fn solve_factored<const N: usize, const K: usize>(
         let pivot_row = a[c];
         for r in c + 1..N {
             let f = a[r][c] * inv;
-            l[r][c] = f;
+            if FACTORS {
+                l[r][c] = f;
+            }
             // Whole fixed-length rows (the leading entries are already zero
             // or irrelevant): lets the compiler unroll and vectorise.
             for k in 0..N {
@@ -571,7 +576,8 @@ fn rated<const N: usize>(
     let (ratio, factors, held) = match static_lower {
         Some(lower) => {
             let at_rest = required_wrench(robot, &Motion::rest(motion.pose));
-            let (x, ratio, factors) = solve_factored::<N, 2>(kin, [wrench, &at_rest], &select);
+            let (x, ratio, factors) =
+                solve_factored::<N, 2, true>(kin, [wrench, &at_rest], &select);
             out[1].tension_n[..N].copy_from_slice(&x[1]);
             out[1].pivot_ratio = ratio;
             out[0].tension_n[..N].copy_from_slice(&x[0]);
@@ -580,7 +586,7 @@ fn rated<const N: usize>(
             (ratio, factors, held)
         }
         None => {
-            let (x, ratio, factors) = solve_factored::<N, 1>(kin, [wrench], &select);
+            let (x, ratio, factors) = solve_factored::<N, 1, true>(kin, [wrench], &select);
             out[0].tension_n[..N].copy_from_slice(&x[0]);
             (ratio, factors, true)
         }
