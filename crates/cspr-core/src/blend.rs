@@ -220,7 +220,24 @@ pub fn blend_motion(a: &Motion, b: &Motion, u: &BlendValue) -> Motion {
     let qa = a.pose.orientation;
     let qb = quat::shortest_arc(&qa, &b.pose.orientation);
     let d = qa.inverse() * qb;
-    let psi = quat::log(&d) * 2.0;
+    match common_axis(&d, a, b) {
+        Some(n) => coaxial_rotation(&mut m, a, b, &d, &n, u),
+        None => general_rotation(&mut m, a, b, &d, u),
+    }
+    m
+}
+
+/// [`blend_motion`]'s orientation in general (the header's closed form
+/// with the right Jacobian).
+fn general_rotation(
+    m: &mut Motion,
+    a: &Motion,
+    b: &Motion,
+    d: &UnitQuaternion<f64>,
+    u: &BlendValue,
+) {
+    let qa = a.pose.orientation;
+    let psi = quat::log(d) * 2.0;
     let (wa, dwa) = (a.angular_velocity_rps, a.angular_acceleration_rps2);
     let wa_in_d = d.inverse() * wa;
     let w_d = b.angular_velocity_rps - wa_in_d;
@@ -241,7 +258,58 @@ pub fn blend_motion(a: &Motion, b: &Motion, u: &BlendValue) -> Motion {
     m.pose.orientation = qa * r;
     m.angular_velocity_rps = wa_in_r + w_r;
     m.angular_acceleration_rps2 = r.inverse() * dwa - w_r.cross(&wa_in_r) + jr * ddphi + djr * dphi;
-    m
+}
+
+/// The axis `n` about which the relative rotation `D = Q_a* Q_b` and both
+/// sides' rates `ω_a, ω̇_a, ω_b, ω̇_b` all lie (to round-off: every component
+/// off `n` below 1e-12 of the vector's size plus 1e-15 in SI units; `n` is
+/// the direction of the largest), e.g. a planar platform's `z`;
+/// `None` when they do not share one.
+fn common_axis(d: &UnitQuaternion<f64>, a: &Motion, b: &Motion) -> Option<Vector3<f64>> {
+    let vectors = [
+        d.imag(),
+        a.angular_velocity_rps,
+        b.angular_velocity_rps,
+        a.angular_acceleration_rps2,
+        b.angular_acceleration_rps2,
+    ];
+    let n = vectors
+        .iter()
+        .max_by(|a, b| a.norm().total_cmp(&b.norm()))?;
+    if n.norm() == 0.0 {
+        return None;
+    }
+    let n = n.normalize();
+    vectors
+        .iter()
+        .all(|v| v.cross(&n).norm() <= 1e-12 * v.norm() + 1e-15)
+        .then_some(n)
+}
+
+/// [`blend_motion`]'s orientation for rotations about one axis `n`
+/// ([`common_axis`]): there `R_φᵀ ω_a = ω_a`, `J_r(ψ) n = n` and
+/// `J̇_r ψ̇ = 0`, so the quaternion blend is the blend of the angle about
+/// `n`, `φ = U ψ` with `ψ` the angle of `D`, `ψ̇ = (ω_b − ω_a)·n`,
+/// `ψ̈ = (ω̇_b − ω̇_a)·n` (Eq. 7.10 for one coordinate), `Q = Q_a Exp(φ n)`,
+/// `ω = ω_a + φ̇ n`, `ω̇ = ω̇_a + φ̈ n`: the same values as the general
+/// path (to round-off) without its Jacobians.
+fn coaxial_rotation(
+    m: &mut Motion,
+    a: &Motion,
+    b: &Motion,
+    d: &UnitQuaternion<f64>,
+    n: &Vector3<f64>,
+    u: &BlendValue,
+) {
+    let psi = 2.0 * d.imag().dot(n).atan2(d.w);
+    let dpsi = (b.angular_velocity_rps - a.angular_velocity_rps).dot(n);
+    let ddpsi = (b.angular_acceleration_rps2 - a.angular_acceleration_rps2).dot(n);
+    let phi = psi * u.u;
+    let dphi = psi * u.du + dpsi * u.u;
+    let ddphi = psi * u.ddu + dpsi * (2.0 * u.du) + ddpsi * u.u;
+    m.pose.orientation = a.pose.orientation * quat::exp(&(n * (0.5 * phi)));
+    m.angular_velocity_rps = a.angular_velocity_rps + n * dphi;
+    m.angular_acceleration_rps2 = a.angular_acceleration_rps2 + n * ddphi;
 }
 
 #[cfg(test)]
@@ -270,6 +338,60 @@ mod tests {
                 prev = v;
             }
         }
+    }
+
+    /// Rotations about one axis (a planar platform's z, and a tilted
+    /// axis): the coaxial path gives the general path's values.
+    #[test]
+    fn coaxial_rotation_equals_the_general_blend() {
+        let axes = [Vector3::z(), Vector3::new(0.3, -0.5, 0.8).normalize()];
+        let mut k = 0.0f64;
+        for n in axes {
+            for (theta_a, theta_b) in [(0.1, 1.2), (-2.5, 0.4), (3.0, -3.0), (0.7, 0.7)] {
+                k += 1.0;
+                let motion = |theta: f64, w: f64, dw: f64| {
+                    let mut m = Motion::rest(Pose {
+                        position_m: Vector3::new(0.2 * k, 0.0, -1.0),
+                        orientation: UnitQuaternion::from_axis_angle(
+                            &nalgebra::Unit::new_normalize(n),
+                            theta,
+                        ),
+                    });
+                    m.angular_velocity_rps = n * w;
+                    m.angular_acceleration_rps2 = n * dw;
+                    m
+                };
+                let a = motion(theta_a, 0.8 * k.sin(), -1.3);
+                let b = motion(theta_b, -0.4, 2.1 * k.cos());
+                for tau in [0.1, 0.35, 0.5, 0.9] {
+                    let u = Blend::Quintic.eval(tau, 1.7);
+                    let qa = a.pose.orientation;
+                    let d = qa.inverse() * quat::shortest_arc(&qa, &b.pose.orientation);
+                    let axis = common_axis(&d, &a, &b).expect("one axis");
+                    let (mut fast, mut general) = (a, a);
+                    coaxial_rotation(&mut fast, &a, &b, &d, &axis, &u);
+                    general_rotation(&mut general, &a, &b, &d, &u);
+                    assert!(fast.pose.orientation.angle_to(&general.pose.orientation) < 1e-12);
+                    assert_relative_eq!(
+                        fast.angular_velocity_rps,
+                        general.angular_velocity_rps,
+                        epsilon = 1e-11
+                    );
+                    assert_relative_eq!(
+                        fast.angular_acceleration_rps2,
+                        general.angular_acceleration_rps2,
+                        epsilon = 1e-10
+                    );
+                }
+            }
+        }
+        // Rates off the relative rotation's axis: the general path.
+        let mut a = Motion::rest(Pose::at(Vector3::zeros()));
+        a.pose.orientation = UnitQuaternion::from_euler_angles(0.0, 0.0, 0.5);
+        a.angular_velocity_rps = Vector3::new(0.1, 0.0, 0.3);
+        let b = Motion::rest(Pose::at(Vector3::zeros()));
+        let d = a.pose.orientation.inverse() * b.pose.orientation;
+        assert!(common_axis(&d, &a, &b).is_none());
     }
 
     #[test]

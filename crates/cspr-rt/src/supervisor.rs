@@ -39,7 +39,9 @@
 //! plan and from anywhere on its lead-in, so the stop table verifies a
 //! fraction of a period per departure where a stop straight to rest takes
 //! as long as the lead-out (tens of seconds for slow planar lead-ins).
-//! Where no join verifies, the stop goes straight to rest as above. The
+//! Where no join verifies, the stop goes straight to rest as above, where
+//! the stretch without a stop would otherwise be longer than half the
+//! allowed wait (at most 1 s; [`stop_grid`]). The
 //! lead-out's states on the join's scan grid are evaluated once for all
 //! departures ([`JoinWay`]).
 //!
@@ -743,11 +745,16 @@ pub(crate) struct JoinWay {
 }
 
 /// The verified stops departing from `source` at the grid times
-/// `from_s + k·Δ < to_s`, each joining `ways.join` or to the nearest of
-/// `ways.candidates` from which one verifies (a departure at rest halts
-/// there). Grid times without a verified stop are left out; the second
-/// value says why the last of them had none (a winch limit or range, if
-/// that was the reason).
+/// `from_s + k·Δ < to_s`, in two passes (each over every core): first the
+/// cheap ones, halting at rest or joining `ways.join` ([`halt_or_join`]);
+/// then, for the departures left without one inside a stretch without
+/// stops longer than [`JOIN_GAP`] × the longest allowed wait
+/// (`--max-stop-wait-s`, at most [`JOIN_GAP_MAX_S`]), a stop straight to the nearest of
+/// `ways.candidates` from which one verifies ([`stop_to_rest`]: tens of
+/// seconds of verification each, where a join verifies a short blend).
+/// Grid times without a verified stop are left out; the second value says
+/// why the last of them had none (a winch limit or range, if that was the
+/// reason).
 pub(crate) fn stop_grid(
     robot: &Robot,
     winches: &[WinchModel],
@@ -758,29 +765,54 @@ pub(crate) fn stop_grid(
     opts: &PrepareOptions,
 ) -> (Vec<Stop>, String) {
     let count = ((to_s - from_s) / opts.stops.grid_s).ceil() as usize;
-    let found: Vec<(Option<Stop>, String)> = (0..count)
+    let at = |k: usize| from_s + k as f64 * opts.stops.grid_s;
+    let cheap: Vec<Option<Stop>> = (0..count)
         .into_par_iter()
-        .map(|k| {
-            stop_at(
-                robot,
-                winches,
-                source,
-                ways,
-                from_s + k as f64 * opts.stops.grid_s,
-                opts,
-            )
-        })
+        .map(|k| halt_or_join(robot, winches, source, ways, at(k), opts))
         .collect();
-    let mut stops = Vec::with_capacity(found.len());
+    // The stretch between the cheap stops around each departure without one.
+    let longest_s = (JOIN_GAP * opts.stops.max_wait_s).min(JOIN_GAP_MAX_S);
+    let mut next_s = vec![to_s; count];
+    let mut next = to_s;
+    for (k, stop) in cheap.iter().enumerate().rev() {
+        if let Some(s) = stop {
+            next = s.depart_s;
+        }
+        next_s[k] = next;
+    }
+    let mut left = Vec::new();
+    let mut prev_s = from_s;
+    for (k, stop) in cheap.iter().enumerate() {
+        match stop {
+            Some(s) => prev_s = s.depart_s,
+            None if next_s[k] - prev_s > longest_s * (1.0 + 1e-9) => left.push(k),
+            None => {}
+        }
+    }
+    let searched: Vec<(Option<Stop>, String)> = left
+        .into_par_iter()
+        .map(|k| stop_to_rest(robot, winches, source, ways, at(k), opts))
+        .collect();
     let mut detail = String::new();
-    for (stop, why) in found {
+    let mut stops: Vec<Stop> = cheap.into_iter().flatten().collect();
+    for (stop, why) in searched {
         if !why.is_empty() {
             detail = why;
         }
         stops.extend(stop);
     }
+    stops.sort_by(|a, b| a.depart_s.total_cmp(&b.depart_s));
     (stops, detail)
 }
+
+/// A stretch of departures without a halting or joining stop is filled by
+/// stops straight to rest when it is longer than this fraction of the
+/// longest allowed wait for a stop, or than [`JOIN_GAP_MAX_S`] ([`stop_grid`]):
+/// a stop request there waits at most this long for the next join (with the
+/// default 2 s wait: 1 s).
+const JOIN_GAP: f64 = 0.5;
+/// See [`JOIN_GAP`] [s].
+const JOIN_GAP_MAX_S: f64 = 1.0;
 
 /// [`stop_grid`] from 0 to `to_s` for a source that repeats with the
 /// period `T` from `start_s` on (`repeats = (start_s, T)`, a periodic plan
@@ -864,10 +896,26 @@ fn stop_at(
     depart_s: f64,
     opts: &PrepareOptions,
 ) -> (Option<Stop>, String) {
+    match halt_or_join(robot, winches, source, ways, depart_s, opts) {
+        Some(stop) => (Some(stop), String::new()),
+        None => stop_to_rest(robot, winches, source, ways, depart_s, opts),
+    }
+}
+
+/// The cheap stops departing at `depart_s`: halting where the source is at
+/// rest, else joining `ways.join` ([`join_stop`]).
+fn halt_or_join(
+    robot: &Robot,
+    winches: &[WinchModel],
+    source: &Arc<dyn Trajectory>,
+    ways: &StopWays,
+    depart_s: f64,
+    opts: &PrepareOptions,
+) -> Option<Stop> {
     let here = source.motion(depart_s);
     if is_at_rest(&here) && is_statically_feasible(robot, &here.pose, opts.verify.min_tension_n) {
         // At rest (before the first tick): halting is the stop.
-        let stop = Stop {
+        return Some(Stop {
             depart_s,
             duration_s: 0.0,
             rest: here.pose,
@@ -875,15 +923,25 @@ fn stop_at(
                 pose: here.pose,
                 duration_s: 0.0,
             }),
-        };
-        return (Some(stop), String::new());
+        });
     }
     let what = format!("stop departing at t = {depart_s:.3} s");
-    if let Some(way) = ways.join
-        && let Some(stop) = join_stop(robot, winches, source, depart_s, way, opts, &what)
-    {
-        return (Some(stop), String::new());
-    }
+    join_stop(robot, winches, source, depart_s, ways.join?, opts, &what)
+}
+
+/// The verified stop straight to the nearest of `ways.candidates` (and the
+/// departure pose with `ways.here_too`) from which one verifies, departing
+/// from `source` at `depart_s`, or why there is none.
+fn stop_to_rest(
+    robot: &Robot,
+    winches: &[WinchModel],
+    source: &Arc<dyn Trajectory>,
+    ways: &StopWays,
+    depart_s: f64,
+    opts: &PrepareOptions,
+) -> (Option<Stop>, String) {
+    let here = source.motion(depart_s);
+    let what = format!("stop departing at t = {depart_s:.3} s");
     let p = here.pose.position_m;
     let mut by_distance = ways.candidates.to_vec();
     if ways.here_too && is_statically_feasible(robot, &here.pose, opts.verify.min_tension_n) {

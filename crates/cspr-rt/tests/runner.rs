@@ -327,6 +327,10 @@ fn stops_that_join_the_lead_out_are_continuous_and_verify_as_a_whole() {
         joined.len(),
         p.stops.len()
     );
+    // Departures where no join verifies get a stop straight to rest where
+    // the stretch without one would exceed 1 s: no request waits longer.
+    let w = p.longest_stop_wait();
+    assert!(w.wait_s <= 1.0 + 1e-9, "{w:?}");
     for s in joined {
         let segs = s.trajectory.segments();
         assert_eq!(segs.len(), 2, "a blend, then the rest of the lead-out");
