@@ -746,7 +746,8 @@ pub(crate) struct JoinWay {
 
 /// The verified stops departing from `source` at the grid times
 /// `from_s + k·Δ < to_s`, in two passes (each over every core): first the
-/// cheap ones, halting at rest or joining `ways.join` ([`halt_or_join`]);
+/// cheap ones, halting at rest, braking along a path or joining
+/// `ways.join` ([`halt_or_join`]);
 /// then, for the departures left without one inside a stretch without
 /// stops longer than [`JOIN_GAP`] × the longest allowed wait
 /// (`--max-stop-wait-s`, at most [`JOIN_GAP_MAX_S`]), a stop straight to the nearest of
@@ -903,7 +904,8 @@ fn stop_at(
 }
 
 /// The cheap stops departing at `depart_s`: halting where the source is at
-/// rest, else joining `ways.join` ([`join_stop`]).
+/// rest, else braking along the path of a path plan
+/// ([`crate::path_stop::braking_stop`]), else joining `ways.join` ([`join_stop`]).
 fn halt_or_join(
     robot: &Robot,
     winches: &[WinchModel],
@@ -926,6 +928,13 @@ fn halt_or_join(
         });
     }
     let what = format!("stop departing at t = {depart_s:.3} s");
+    // A path plan: brake along the path (the blend searches are the fallback).
+    if let Some((path, local_s)) = source.timed_path_at(depart_s)
+        && let Ok(stop) =
+            crate::path_stop::braking_stop(robot, winches, path, depart_s, local_s, opts, &what)
+    {
+        return Some(stop);
+    }
     join_stop(robot, winches, source, depart_s, ways.join?, opts, &what)
 }
 
