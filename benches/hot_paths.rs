@@ -6,6 +6,23 @@
 //! including the shipped `examples/8cable-rigid-ellipse.json` (its tension
 //! plateaus once made the extremum scan refine every interval), in one
 //! pass and split across the cores.
+//!
+//! Measured 2026-12-22 (2-core VM shared by four engineers, so wall-clock
+//! numbers are noisy; callgrind instructions per sample from
+//! `crates/cspr-core/examples/sample_cost.rs` are the A/B):
+//!
+//! | per sample            | 3-DOF | 6-DOF | 4-cable | 8-cable |
+//! |-----------------------|-------|-------|---------|---------|
+//! | grid64, instructions  | 549 → 548 | 1971 → 1972 | 2901 → 2909 | 19533 → 19547 |
+//! | verify, instructions  | 3343 → 2887 | 8549 → 7343 | 15640 → 15500 | 152320 → 152178 |
+//! | grid64, criterion     | 121 → 112 ns | 417 → 385 ns | 644 → 696 ns | 4.8 → 4.5 µs |
+//!
+//! (criterion before at load 12.7, after at load 7.3; verify after:
+//! 3-DOF 679 ns/sample, 6-DOF 1.48 µs one pass, 1.10 µs split across the
+//! cores with the other engineers' load on them.) The verify gain: the
+//! square robots' tension rates from the derivative of the balance instead
+//! of a second inverse dynamics at t + 1 µs, and the rate partners and
+//! interval midpoints from the grid recurrence instead of a `sin_cos` each.
 
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
 use cspr_core::dynamics::{inverse_dynamics, inverse_dynamics_into};
