@@ -6,9 +6,11 @@
 //! - slcan + CiA 402 (emulated drives from factory settings): every tick's
 //!   targets arrive once, in order; exit 0; `--canopen FILE` and its errors;
 //! - eight winches (the largest frames) over both protocols;
-//! - every shipped example over both protocols, several at a time, from
-//!   rest to rest with rest confirmed (the ones `cspr run` refuses today:
-//!   refused before moving, saying why);
+//! - examples of each kind (and, `#[ignore]`d for its time, every shipped
+//!   example) over both protocols, several at a time, from rest to rest
+//!   with rest confirmed, both processes exiting 0, every setpoint once, in
+//!   order, equal to the logged command (the ones `cspr run` refuses
+//!   today: refused before moving, saying why);
 //! - faults: link drop (exit 6, alarm, `link_lost` in the log), drive fault
 //!   (stop trajectory; the faulted drive cannot confirm rest: exit 6,
 //!   `rest_alarm`), SIGINT mid-trajectory (stop, rest confirmed, exit 4),
@@ -110,28 +112,33 @@ fn run_cmd(plan: &Path, transport: &str, log: &Path, extra: &[&str]) -> Command 
 }
 
 fn finish(sim: Sim) -> Vec<Vec<i64>> {
-    ended(sim).expect("winch-sim did not end")
+    let (status, rows) = ended(sim).expect("winch-sim did not end");
+    assert!(status.success(), "winch-sim: {status}");
+    rows
 }
 
-/// The setpoints `winch-sim` recorded once it ended (`None`: it did not
+/// How `winch-sim` ended and the setpoints it recorded (`None`: it did not
 /// end within 20 s, and was killed).
-fn ended(mut sim: Sim) -> Option<Vec<Vec<i64>>> {
+fn ended(mut sim: Sim) -> Option<(std::process::ExitStatus, Vec<Vec<i64>>)> {
     let end = Instant::now() + Duration::from_secs(20);
-    while sim.child.try_wait().unwrap().is_none() {
+    let status = loop {
+        if let Some(s) = sim.child.try_wait().unwrap() {
+            break s;
+        }
         if Instant::now() > end {
             let _ = sim.child.kill();
             let _ = sim.child.wait();
             return None;
         }
         std::thread::sleep(Duration::from_millis(20));
-    }
+    };
     let text = std::fs::read_to_string(&sim.record).unwrap_or_default();
     let rows = text
         .lines()
         .skip(1)
         .map(|l| l.split(',').map(|x| x.parse().unwrap()).collect())
         .collect();
-    Some(rows)
+    Some((status, rows))
 }
 
 fn log(path: &Path) -> Vec<(String, Value)> {
@@ -204,25 +211,40 @@ fn session_or(
     args.extend_from_slice(sim_args);
     let sim = winch_sim(dir.path(), &plan, &args);
     let log_path = dir.path().join("run.mcap");
-    // CAN: the machines stall for half a second at times; a heartbeat
-    // consumer time of 5 s (instead of 350 ms) keeps that from being a
-    // lost drive, as --ack-timeout-ms does for the acknowledgements.
+    // CAN: the machines stall for a second or two at times (the emulator
+    // not scheduled); a heartbeat consumer time of 5 s (instead of 350 ms)
+    // keeps that from being a lost drive, as --ack-timeout-ms does for the
+    // acknowledgements, and 5 s SDO, state and boot timeouts (instead of
+    // 500, 1000 and 2000 ms) keep it from refusing the start-up.
     let net = dir.path().join("net.json");
     let mut run_args = run_args.to_vec();
     if kind == "slcan" && !run_args.contains(&"--canopen") {
-        std::fs::write(&net, r#"{"heartbeat_timeout_ms": 5000}"#).unwrap();
+        std::fs::write(
+            &net,
+            r#"{"heartbeat_timeout_ms": 5000, "sdo_timeout_ms": 5000, "state_timeout_ms": 5000,
+                "boot_timeout_ms": 5000}"#,
+        )
+        .unwrap();
         run_args.extend(["--canopen", net.to_str().unwrap()]);
     }
     let out = run_cmd(&plan, &format!("{kind}:{}", sim.path), &log_path, &run_args)
         .output()
         .unwrap();
-    let rows = match out.status.success() {
-        true => finish(sim),
-        false => match ended(sim) {
-            Some(rows) => rows,
-            None => return Err(format!("winch-sim did not end; cspr run: {}", text(&out))),
-        },
+    let Some((sim_status, rows)) = ended(sim) else {
+        return Err(format!(
+            "winch-sim did not end within 20 s of cspr run ({:?}): {}",
+            out.status.code(),
+            text(&out)
+        ));
     };
+    // winch-sim ends with 0 at the end of its session (BYE / slcan close,
+    // or an injected link drop), non-zero on an error.
+    if out.status.success() && !sim_status.success() {
+        return Err(format!(
+            "winch-sim ended with {sim_status} after cspr run completed: {}",
+            text(&out)
+        ));
+    }
     if !log_path.exists() {
         return Err(format!("no log; cspr run: {}", text(&out)));
     }
@@ -457,11 +479,24 @@ const COARSE_STOP_GRID: &[&str] = &["6dof-19-point-path.json", "8cable-rigid-pat
 /// the loop sleeps between ticks, so more sessions than cores fit).
 const SWEEP_SESSIONS: usize = 4;
 
-/// One example of the sweep over `kind`: exit 0, completed, rest confirmed
-/// from the drives' feedback, and the emulator received every tick's
-/// setpoint once, in order, equal to the logged command (after the CiA 402
-/// start-up's SYNCs on slcan).
-fn sweep_one(spec: &Path, kind: &str) -> Result<(), String> {
+/// How a sweep session failed: `Stalled` when `cspr run` itself reported
+/// that the emulator stopped reading (setpoints dropped, exit 5), which on
+/// a loaded machine means the emulator was not scheduled for a second or
+/// more (the send queue and the pty buffer hold ~1.5 s of 6-cable
+/// setpoints at 200 Hz); the session is then run once more.
+enum SweepFailure {
+    Stalled(String),
+    Failed(String),
+}
+
+/// One example of the sweep over `kind`: `cspr run` exits 0, completed,
+/// rest confirmed from the drives' feedback; `winch-sim` exits 0; the
+/// emulator received every tick's setpoint once, in order, equal to the
+/// logged command (serial: sequence numbers 1, 2, … and `t_us` equal to
+/// the tick's time; slcan: after the CiA 402 start-up's SYNCs, one SYNC
+/// per tick, none missing).
+fn sweep_one(spec: &Path, kind: &str) -> Result<(), SweepFailure> {
+    use SweepFailure::Failed;
     let name = spec.file_name().unwrap().to_string_lossy();
     // Noisy, loaded machine: generous acknowledgement and following times
     // (a following error still needs the window exceeded for 2 s).
@@ -471,29 +506,123 @@ fn sweep_one(spec: &Path, kind: &str) -> Result<(), String> {
     }
     let Session {
         out, rows, log: l, ..
-    } = session_or(spec, kind, &[], &run_args).map_err(|e| format!("{name} over {kind}: {e}"))?;
+    } = session_or(spec, kind, &[], &run_args)
+        .map_err(|e| Failed(format!("{name} over {kind}: {e}")))?;
     let t = text(&out);
+    let ev = event_names(&l);
+    if out.status.code() == Some(5)
+        && t.contains("did not fit into the link and was dropped (the winches are not reading)")
+        && ev.iter().any(|e| e == "send_dropped")
+    {
+        return Err(SweepFailure::Stalled(format!("{name} over {kind}: {t}")));
+    }
     if out.status.code() != Some(0) || !t.contains("completed") || !t.contains("rest confirmed") {
-        return Err(format!("{name} over {kind}: {:?}\n{t}", out.status.code()));
+        return Err(Failed(format!(
+            "{name} over {kind}: {:?}\n{t}",
+            out.status.code()
+        )));
     }
     let commands = topic(&l, "/cspr/command");
-    let startup = rows.len().checked_sub(commands.len()).ok_or(format!(
-        "{name} over {kind}: {} setpoints arrived, {} commanded",
-        rows.len(),
-        commands.len()
-    ))?;
+    let startup = rows
+        .len()
+        .checked_sub(commands.len())
+        .ok_or(Failed(format!(
+            "{name} over {kind}: {} setpoints arrived, {} commanded; events {ev:?}\n{t}",
+            rows.len(),
+            commands.len(),
+        )))?;
     if kind == "serial" && startup != 0 {
-        return Err(format!("{name} over serial: {startup} setpoints too many"));
+        return Err(Failed(format!(
+            "{name} over serial: {startup} setpoints too many"
+        )));
     }
+    let first_sync = rows.get(startup).map_or(0, |r| r[0]);
     for (i, (r, c)) in rows[startup..].iter().zip(&commands).enumerate() {
         let counts = command_counts(c);
-        if r[3..] != counts[..] || (kind == "serial" && r[0] != i as i64 + 1) {
-            return Err(format!(
-                "{name} over {kind}: setpoint {i} arrived as {r:?}, commanded {counts:?}"
-            ));
+        let t_us = (c["t_s"].as_f64().unwrap() * 1e6).round() as i64;
+        let in_order = match kind {
+            "serial" => r[0] == i as i64 + 1 && r[1] == t_us,
+            _ => r[0] == first_sync + i as i64,
+        };
+        if r[3..] != counts[..] || !in_order {
+            return Err(Failed(format!(
+                "{name} over {kind}: setpoint {i} arrived as {r:?}, commanded {counts:?} at \
+                 {t_us} µs"
+            )));
         }
     }
     Ok(())
+}
+
+/// Run `jobs` ([`sweep_one`]) [`SWEEP_SESSIONS`] at a time; a session the
+/// emulator's stall ended ([`SweepFailure::Stalled`]) runs once more.
+/// Returns the failures, and prints the reruns.
+fn sweep(jobs: &[(&Path, &str)]) -> Vec<String> {
+    let next = std::sync::atomic::AtomicUsize::new(0);
+    let failures = std::sync::Mutex::new(Vec::new());
+    let one = |spec: &Path, kind: &str| {
+        std::panic::catch_unwind(|| sweep_one(spec, kind)).unwrap_or_else(|p| {
+            let m = p
+                .downcast_ref::<String>()
+                .cloned()
+                .or_else(|| p.downcast_ref::<&str>().map(|s| s.to_string()))
+                .unwrap_or_default();
+            Err(SweepFailure::Failed(format!(
+                "{} over {kind}: panicked: {m}",
+                spec.display()
+            )))
+        })
+    };
+    std::thread::scope(|s| {
+        for _ in 0..SWEEP_SESSIONS {
+            s.spawn(|| {
+                while let Some(&(spec, kind)) =
+                    jobs.get(next.fetch_add(1, std::sync::atomic::Ordering::Relaxed))
+                {
+                    let r = match one(spec, kind) {
+                        Err(SweepFailure::Stalled(m)) => {
+                            eprintln!("sweep: emulator stalled, running again: {m}");
+                            one(spec, kind)
+                        }
+                        r => r,
+                    };
+                    if let Err(SweepFailure::Stalled(m) | SweepFailure::Failed(m)) = r {
+                        failures.lock().unwrap().push(m);
+                    }
+                }
+            });
+        }
+    });
+    failures.into_inner().unwrap()
+}
+
+fn shipped(name: &str) -> PathBuf {
+    example().parent().unwrap().join(name)
+}
+
+/// The sweep's fast subset, in the normal suite: one example of each kind
+/// over both protocols — a point mass, a 6-DOF platform, a redundant robot
+/// with pulleys, a Ch. 7 sequence, a point-to-point motion, a periodic
+/// motion with a lead-in from rest — each from rest to rest with rest
+/// confirmed and every setpoint checked ([`sweep_one`]). The whole sweep
+/// is [`every_shipped_example_runs_over_serial_and_slcan`].
+#[test]
+fn examples_of_each_kind_run_over_serial_and_slcan() {
+    let specs = [
+        "4cable-point-mass-circle.json",
+        "6dof-constant-orientation-ellipse.json",
+        "cogiro-pulleys-ellipse.json",
+        "3dof-sequence.json",
+        "4cable-star-point-to-point.json",
+        "3dof-elevated-ellipse.json",
+    ]
+    .map(shipped);
+    let jobs: Vec<(&Path, &str)> = specs
+        .iter()
+        .flat_map(|p| [(p.as_path(), "serial"), (p.as_path(), "slcan")])
+        .collect();
+    let failures = sweep(&jobs);
+    assert!(failures.is_empty(), "{}", failures.join("\n\n"));
 }
 
 /// Every shipped example over serial against `cspr winch-sim` and over
@@ -502,9 +631,9 @@ fn sweep_one(spec: &Path, kind: &str) -> Result<(), String> {
 /// confirmed ([`sweep_one`]); the [`REFUSED_EXAMPLES`] are refused before
 /// moving, saying why.
 #[test]
-#[ignore = "about 10 min on the loaded 2-core VM, and 2 of its 52 sessions ended with winch-sim \
-            never connected (not yet diagnosed): run with `cargo test -p cspr-cli --test run -- \
-            --ignored every_shipped_example`"]
+#[ignore = "about 8 min on the loaded 2-core VM (too long for the normal suite, which runs a \
+            subset: examples_of_each_kind_run_over_serial_and_slcan); run with `cargo test -p \
+            cspr-cli --test run -- --ignored every_shipped_example`"]
 fn every_shipped_example_runs_over_serial_and_slcan() {
     let dir = example().parent().unwrap().to_path_buf();
     let mut specs: Vec<PathBuf> = std::fs::read_dir(&dir)
@@ -519,27 +648,12 @@ fn every_shipped_example_runs_over_serial_and_slcan() {
             .iter()
             .find(|(n, _)| p.file_name().is_some_and(|f| f == *n))
     };
-    let jobs: Vec<(&PathBuf, &str)> = specs
+    let jobs: Vec<(&Path, &str)> = specs
         .iter()
         .filter(|p| refused(p).is_none())
-        .flat_map(|p| [(p, "serial"), (p, "slcan")])
+        .flat_map(|p| [(p.as_path(), "serial"), (p.as_path(), "slcan")])
         .collect();
-    let next = std::sync::atomic::AtomicUsize::new(0);
-    let failures = std::sync::Mutex::new(Vec::new());
-    std::thread::scope(|s| {
-        for _ in 0..SWEEP_SESSIONS {
-            s.spawn(|| {
-                while let Some((spec, kind)) =
-                    jobs.get(next.fetch_add(1, std::sync::atomic::Ordering::Relaxed))
-                {
-                    if let Err(m) = sweep_one(spec, kind) {
-                        failures.lock().unwrap().push(m);
-                    }
-                }
-            });
-        }
-    });
-    let failures = failures.into_inner().unwrap();
+    let failures = sweep(&jobs);
     assert!(failures.is_empty(), "{}", failures.join("\n\n"));
     for spec in specs.iter().filter(|p| refused(p).is_some()) {
         let (_, why) = refused(spec).unwrap();

@@ -54,6 +54,11 @@ pub enum StopReason {
     },
     /// A winch did not follow its command (see [`crate::following`]).
     FollowingError(FollowingError),
+    /// Setpoint `seq` did not fit into the link and was dropped: the
+    /// winches have not read for as long as the OS buffer and the send
+    /// queue last (docs/protocol.md), and the next setpoint they read is a
+    /// jump over the lost ones.
+    SetpointDropped { seq: u32 },
 }
 
 impl StopReason {
@@ -99,6 +104,10 @@ impl std::fmt::Display for StopReason {
                 e.error_m * 1e3,
                 e.for_s * 1e3,
                 e.window_m * 1e3
+            ),
+            StopReason::SetpointDropped { seq } => write!(
+                f,
+                "setpoint {seq} did not fit into the link and was dropped (the winches are not reading)"
             ),
         }
     }

@@ -345,8 +345,13 @@ pub fn run<C: Clock, T: Transport + ?Sized>(
         let (motion, kin) = held;
         if let Err(e) = transport.send(&sp) {
             if e == LinkError::Busy {
+                // The winches miss this setpoint and will see a jump: a
+                // fault (the robot is stopped; the stop's setpoints get
+                // through once the winches read again, and rest is
+                // confirmed from their feedback).
                 send_dropped += 1;
                 emit(&mut log, seq, t, Event::SendDropped);
+                request = request.or(Some(StopReason::SetpointDropped { seq }));
             } else {
                 emit(&mut log, seq, t, Event::LinkLost(e));
                 break link_lost(e, t, mode != Mode::Main, &rest);

@@ -4,7 +4,7 @@
 //! - deadline misses are counted, the schedule shifts, the policy stops;
 //! - SIGINT mid-trajectory (outside the static workspace) runs the
 //!   precomputed stop to rest, departing at the next grid time;
-//! - drive fault, missing acknowledgements and link loss;
+//! - drive fault, missing acknowledgements, dropped setpoints and link loss;
 //! - the commanded positions stay continuous through a stop;
 //! - every stop trajectory joins the main trajectory and ends at rest; a
 //!   stop that joins the lead-out is continuous there and verifies whole;
@@ -266,6 +266,50 @@ fn missing_acknowledgements_stop() {
         r => panic!("{r:?}"),
     }
     assert_eq!(r.exit_code(), 6);
+}
+
+/// Setpoints that do not fit into the link (the winches stopped reading
+/// for a while) are dropped, logged, and a fault: the winches would see a
+/// jump over the lost ones, so the run does not claim "completed" but
+/// stops, confirms rest from the feedback and ends with exit 5.
+#[test]
+fn dropped_setpoints_stop_the_robot() {
+    let mut clock = SteppedClock::new(vec![], 0);
+    let faults = SimFaults {
+        busy: Some((500, 505)),
+        ..SimFaults::default()
+    };
+    let (r, rec) = run_with(&cfg(), &mut clock, faults, None);
+    assert_eq!(
+        r.outcome,
+        Outcome::StoppedOnFault(StopReason::SetpointDropped { seq: 500 })
+    );
+    assert_eq!(r.send_dropped, 5);
+    let dropped: Vec<u32> = rec
+        .iter()
+        .filter_map(|x| match x {
+            Record::Event {
+                seq,
+                event: Event::SendDropped,
+                ..
+            } => Some(*seq),
+            _ => None,
+        })
+        .collect();
+    assert_eq!(dropped, [500, 501, 502, 503, 504]);
+    assert!(
+        events(&rec)
+            .iter()
+            .any(|e| matches!(e, Event::StopDeparted { .. }))
+    );
+    assert!(matches!(r.rest, Rest::Confirmed { .. }), "{:?}", r.rest);
+    assert_eq!(r.exit_code(), 5);
+    assert!(
+        r.describe()
+            .starts_with("aborted on fault (setpoint 500 did not fit into the link"),
+        "{}",
+        r.describe()
+    );
 }
 
 #[test]

@@ -367,7 +367,9 @@ impl Emulator {
                     }
                     Line::Command(b'C', None) if open => {
                         self.write(b"\r")?;
-                        if self.opts.once && syncs > 0 {
+                        // The end of the session, also of one refused
+                        // before its first SYNC: `--once` ends here.
+                        if self.opts.once {
                             self.drain_delayed()?;
                             return Ok(End::SessionEnded);
                         }

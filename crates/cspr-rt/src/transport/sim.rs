@@ -18,6 +18,10 @@ pub struct SimFaults {
     /// This winch (numbered from 1) stops moving from this setpoint on,
     /// silently: it keeps acknowledging, reports its stuck position, no fault bit.
     pub stall_at: Option<(u32, usize)>,
+    /// The link is full for setpoints `from..to` (`send` answers
+    /// [`LinkError::Busy`]: they never arrive), as when the winches stop
+    /// reading for a while.
+    pub busy: Option<(u32, u32)>,
 }
 
 /// Simulated winches driven once per setpoint.
@@ -74,6 +78,13 @@ impl Transport for SimTransport {
         if self.closed || self.faults.drop_link_at.is_some_and(|s| sp.seq >= s) {
             self.closed = true;
             return Err(LinkError::Closed);
+        }
+        if self
+            .faults
+            .busy
+            .is_some_and(|(from, to)| (from..to).contains(&sp.seq))
+        {
+            return Err(LinkError::Busy);
         }
         for j in 0..self.n {
             let stalled = self
