@@ -480,13 +480,29 @@ const COARSE_STOP_GRID: &[&str] = &["6dof-19-point-path.json", "8cable-rigid-pat
 const SWEEP_SESSIONS: usize = 4;
 
 /// How a sweep session failed: `Stalled` when `cspr run` itself reported
-/// that the emulator stopped reading (setpoints dropped, exit 5), which on
-/// a loaded machine means the emulator was not scheduled for a second or
-/// more (the send queue and the pty buffer hold ~1.5 s of 6-cable
-/// setpoints at 200 Hz); the session is then run once more.
+/// that the emulator stopped reading or answering — setpoints dropped
+/// (exit 5), or a start-up wait with a fixed 1 s bound that ran out (HELLO,
+/// an slcan adapter command; exit 3) — which on a loaded machine means the
+/// emulator was not scheduled for a second or more (the send queue and the
+/// pty buffer hold ~1.5 s of 6-cable setpoints at 200 Hz); the session is
+/// then run once more.
 enum SweepFailure {
     Stalled(String),
     Failed(String),
+}
+
+/// What `cspr run` says when its peer did not read or answer in time.
+const STALLED: &[&str] = &[
+    "did not fit into the link and was dropped (the winches are not reading)",
+    "refused before moving: serial: no reply from the winches on ",
+    "no answer from the slcan adapter to ",
+];
+
+fn classify(m: String) -> SweepFailure {
+    match STALLED.iter().any(|s| m.contains(s)) {
+        true => SweepFailure::Stalled(m),
+        false => SweepFailure::Failed(m),
+    }
 }
 
 /// One example of the sweep over `kind`: `cspr run` exits 0, completed,
@@ -507,20 +523,13 @@ fn sweep_one(spec: &Path, kind: &str) -> Result<(), SweepFailure> {
     let Session {
         out, rows, log: l, ..
     } = session_or(spec, kind, &[], &run_args)
-        .map_err(|e| Failed(format!("{name} over {kind}: {e}")))?;
+        .map_err(|e| classify(format!("{name} over {kind}: {e}")))?;
     let t = text(&out);
     let ev = event_names(&l);
-    if out.status.code() == Some(5)
-        && t.contains("did not fit into the link and was dropped (the winches are not reading)")
-        && ev.iter().any(|e| e == "send_dropped")
-    {
-        return Err(SweepFailure::Stalled(format!("{name} over {kind}: {t}")));
-    }
     if out.status.code() != Some(0) || !t.contains("completed") || !t.contains("rest confirmed") {
-        return Err(Failed(format!(
-            "{name} over {kind}: {:?}\n{t}",
-            out.status.code()
-        )));
+        let m = format!("{name} over {kind}: {:?}\n{t}", out.status.code());
+        let dropped = out.status.code() == Some(5) && ev.iter().any(|e| e == "send_dropped");
+        return Err(if dropped { classify(m) } else { Failed(m) });
     }
     let commands = topic(&l, "/cspr/command");
     let startup = rows
