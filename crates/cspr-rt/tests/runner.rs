@@ -13,7 +13,8 @@
 //!   without a verified stop: requests wait on the plan, bounded;
 //! - [`move_to_start`]: `--move-to-start` from a reported pose off the start;
 //! - [`feedback`]: following error (a silently stalling winch), rest
-//!   confirmed from the drives' feedback, exit statuses 0/4/5/6.
+//!   confirmed from the drives' feedback, exit statuses 0/4/5/6;
+//! - [`path_stop`]: stops of a `path` plan brake along the path.
 
 mod support;
 
@@ -21,6 +22,8 @@ mod support;
 mod feedback;
 #[path = "runner/move_to_start.rs"]
 mod move_to_start;
+#[path = "runner/path_stop.rs"]
+mod path_stop;
 #[path = "runner/stop_wait.rs"]
 mod stop_wait;
 
@@ -371,6 +374,10 @@ fn stops_that_join_the_lead_out_are_continuous_and_verify_as_a_whole() {
         joined.len(),
         p.stops.len()
     );
+    // Departures where no join verifies get a stop straight to rest where
+    // the stretch without one would exceed 1 s: no request waits longer.
+    let w = p.longest_stop_wait();
+    assert!(w.wait_s <= 1.0 + 1e-9, "{w:?}");
     for s in joined {
         let segs = s.trajectory.segments();
         assert_eq!(segs.len(), 2, "a blend, then the rest of the lead-out");
