@@ -105,12 +105,35 @@ impl WrenchSystem {
     }
 }
 
+/// `f::<M>(args)` for the system's row count `M = m` (0 to
+/// [`MAX_ROWS`]): the kernels below take the row count as a constant, so
+/// their `m`-loops unroll and the `m × m` factors stay in registers.
+macro_rules! by_rows {
+    ($m:expr, $f:ident($($a:expr),* $(,)?)) => {
+        match $m {
+            0 => $f::<0>($($a),*),
+            1 => $f::<1>($($a),*),
+            2 => $f::<2>($($a),*),
+            3 => $f::<3>($($a),*),
+            4 => $f::<4>($($a),*),
+            5 => $f::<5>($($a),*),
+            6 => $f::<6>($($a),*),
+            m => panic!("a wrench system has at most {MAX_ROWS} rows, got {m}"),
+        }
+    };
+}
+
 /// Smallest over largest pivot of Gaussian elimination with complete
 /// pivoting on `W` (`m × n`): 0 when `W` has rank below `m`, 1 for
 /// orthonormal rows. The redundant counterpart of the square solver's
 /// pivot ratio.
 pub fn pivot_ratio(sys: &WrenchSystem) -> f64 {
-    let (m, n) = (sys.m, sys.n);
+    by_rows!(sys.m, pivot_ratio_rows(sys))
+}
+
+/// [`pivot_ratio`] of a system of `M` rows.
+fn pivot_ratio_rows<const M: usize>(sys: &WrenchSystem) -> f64 {
+    let (m, n) = (M, sys.n);
     // Columns are swapped in place (not through an index table): the same
     // pivots in the same search order and the same operations on every
     // entry, so the same ratio bit for bit, at a fraction of the cost.
@@ -411,10 +434,9 @@ fn solve_lp(
 }
 
 /// LU factors of a square `k × k` matrix by Gaussian elimination with
-/// partial pivoting (`k ≤ MAX_ROWS`), for solving with it and its transpose.
+/// partial pivoting (`K ≤ MAX_ROWS`), for solving with it and its transpose.
 #[derive(Debug, Clone, Copy)]
-struct Lu {
-    k: usize,
+struct Lu<const K: usize> {
     /// `U` on and above the diagonal, the multipliers of `L` below.
     a: [[f64; MAX_ROWS]; MAX_ROWS],
     /// Row `i` of the factored matrix is row `perm[i]` of the original.
@@ -423,9 +445,11 @@ struct Lu {
     inv_diag: [f64; MAX_ROWS],
 }
 
-impl Lu {
+impl<const K: usize> Lu<K> {
     /// Factor `a`; `None` if a pivot is below `1e-12` of the largest entry.
-    fn new(k: usize, mut a: [[f64; MAX_ROWS]; MAX_ROWS]) -> Option<Lu> {
+    #[inline(always)]
+    fn new(mut a: [[f64; MAX_ROWS]; MAX_ROWS]) -> Option<Lu<K>> {
+        let k = K;
         let mut scale = 0.0f64;
         for r in 0..k {
             for q in 0..k {
@@ -457,17 +481,13 @@ impl Lu {
                 }
             }
         }
-        Some(Lu {
-            k,
-            a,
-            perm,
-            inv_diag,
-        })
+        Some(Lu { a, perm, inv_diag })
     }
 
     /// `x` with `A x = b`.
+    #[inline(always)]
     fn solve(&self, b: &[f64; MAX_ROWS]) -> [f64; MAX_ROWS] {
-        let (k, a) = (self.k, &self.a);
+        let (k, a) = (K, &self.a);
         let mut x: [f64; MAX_ROWS] =
             std::array::from_fn(|i| if i < k { b[self.perm[i]] } else { 0.0 });
         for r in 0..k {
@@ -485,8 +505,9 @@ impl Lu {
     }
 
     /// `y` with `Aᵀ y = b`.
+    #[inline(always)]
     fn solve_transposed(&self, b: &[f64; MAX_ROWS]) -> [f64; MAX_ROWS] {
-        let (k, a) = (self.k, &self.a);
+        let (k, a) = (K, &self.a);
         // P A = L U, so Aᵀ y = b is Uᵀ Lᵀ (P y) = b.
         let mut z = *b;
         for r in 0..k {
@@ -523,8 +544,11 @@ const MARGIN_DUAL_EPS: f64 = 1e-9;
 /// `Σ_S λ_j = 1`); strictly positive `λ_S` makes the optimum unique, so it
 /// is the simplex's answer too. `None` where the guess is not certified
 /// (the caller solves the LP).
-fn certified_max_margin(sys: &WrenchSystem, hint: &[f64; MAX_CABLES]) -> Option<[f64; MAX_CABLES]> {
-    let (m, n) = (sys.m, sys.n);
+fn certified_max_margin<const M: usize>(
+    sys: &WrenchSystem,
+    hint: &[f64; MAX_CABLES],
+) -> Option<[f64; MAX_CABLES]> {
+    let (m, n) = (M, sys.n);
     if n <= m || m == 0 {
         return None;
     }
@@ -533,7 +557,7 @@ fn certified_max_margin(sys: &WrenchSystem, hint: &[f64; MAX_CABLES]) -> Option<
     let mut order: [usize; MAX_CABLES] = std::array::from_fn(|j| j);
     order[..n].sort_unstable_by(|&x, &y| hint[x].total_cmp(&hint[y]).then(x.cmp(&y)));
     let at_margin = n + 1 - m;
-    let mut vertex = MarginVertex::at(sys, &order, at_margin)?;
+    let mut vertex = MarginVertex::<M>::at(sys, &order, at_margin)?;
     for _ in 0..CERTIFY_STEPS {
         let low_b = vertex.lowest_basic(&order, at_margin);
         let low_s = vertex.lowest_dual(sys, &order, at_margin);
@@ -544,7 +568,7 @@ fn certified_max_margin(sys: &WrenchSystem, hint: &[f64; MAX_CABLES]) -> Option<
             (None, Some(s_pos)) => {
                 let b_pos = vertex.ratio_test(sys, &order, at_margin, order[s_pos])?;
                 order.swap(s_pos, b_pos);
-                vertex = MarginVertex::at(sys, &order, at_margin)?;
+                vertex = MarginVertex::<M>::at(sys, &order, at_margin)?;
             }
             // Dual simplex step: the basic cable below the margin joins
             // it; the cable leaving the margin is the one whose rise lifts
@@ -553,13 +577,13 @@ fn certified_max_margin(sys: &WrenchSystem, hint: &[f64; MAX_CABLES]) -> Option<
             (Some(b_pos), None) => {
                 let s_pos = vertex.dual_ratio_test(sys, &order, at_margin, b_pos)?;
                 order.swap(s_pos, b_pos);
-                vertex = MarginVertex::at(sys, &order, at_margin)?;
+                vertex = MarginVertex::<M>::at(sys, &order, at_margin)?;
             }
             // Neither: exchange the two offenders (a guess; the
             // certificate still decides).
             (Some(b_pos), Some(s_pos)) => {
                 order.swap(s_pos, b_pos);
-                vertex = MarginVertex::at(sys, &order, at_margin)?;
+                vertex = MarginVertex::<M>::at(sys, &order, at_margin)?;
             }
         }
     }
@@ -572,8 +596,8 @@ const CERTIFY_STEPS: usize = 2 * MAX_CABLES;
 /// A vertex of the max-margin LP: the cables `order[..s]` at the margin
 /// `t`, the others basic; its tensions and the dual `ν`.
 #[derive(Debug, Clone, Copy)]
-struct MarginVertex {
-    lu: Lu,
+struct MarginVertex<const M: usize> {
+    lu: Lu<M>,
     f: [f64; MAX_CABLES],
     /// The margin `t`.
     f_t: f64,
@@ -582,9 +606,9 @@ struct MarginVertex {
     tol: f64,
 }
 
-impl MarginVertex {
-    fn at(sys: &WrenchSystem, order: &[usize; MAX_CABLES], s: usize) -> Option<MarginVertex> {
-        let (m, n) = (sys.m, sys.n);
+impl<const M: usize> MarginVertex<M> {
+    fn at(sys: &WrenchSystem, order: &[usize; MAX_CABLES], s: usize) -> Option<MarginVertex<M>> {
+        let (m, n) = (M, sys.n);
         let mut a = [[0.0; MAX_ROWS]; MAX_ROWS];
         for i in 0..m {
             a[i][0] = order[..s].iter().map(|&j| sys.w[i][j]).sum();
@@ -592,7 +616,7 @@ impl MarginVertex {
                 a[i][c + 1] = sys.w[i][j];
             }
         }
-        let lu = Lu::new(m, a)?;
+        let lu = Lu::<M>::new(a)?;
         let x = lu.solve(&sys.wrench);
         let t = x[0];
         if !t.is_finite() {
@@ -620,7 +644,7 @@ impl MarginVertex {
 
     /// Position in `order` of the basic cable furthest below the margin.
     fn lowest_basic(&self, order: &[usize; MAX_CABLES], s: usize) -> Option<usize> {
-        let n = self.lu.k + s - 1;
+        let n = M + s - 1;
         (s..n)
             .filter(|&p| self.f[order[p]] < self.f_t - self.tol)
             .min_by(|&x, &y| self.f[order[x]].total_cmp(&self.f[order[y]]))
@@ -634,8 +658,7 @@ impl MarginVertex {
         order: &[usize; MAX_CABLES],
         s: usize,
     ) -> Option<usize> {
-        let lambda =
-            |p: usize| -> f64 { (0..sys.m).map(|i| sys.w[i][order[p]] * self.nu[i]).sum() };
+        let lambda = |p: usize| -> f64 { (0..M).map(|i| sys.w[i][order[p]] * self.nu[i]).sum() };
         (0..s)
             .map(|p| (p, lambda(p)))
             .filter(|&(_, l)| !(l > MARGIN_DUAL_EPS))
@@ -654,7 +677,7 @@ impl MarginVertex {
         s: usize,
         b: usize,
     ) -> Option<usize> {
-        let m = sys.m;
+        let m = M;
         let mut e = [0.0; MAX_ROWS];
         e[b - s + 1] = 1.0;
         e[0] -= 1.0;
@@ -684,7 +707,7 @@ impl MarginVertex {
         s: usize,
         j: usize,
     ) -> Option<usize> {
-        let (m, n) = (sys.m, sys.n);
+        let (m, n) = (M, sys.n);
         let col: [f64; MAX_ROWS] = std::array::from_fn(|i| if i < m { sys.w[i][j] } else { 0.0 });
         let dx = self.lu.solve(&col);
         let mut best: Option<(usize, f64)> = None;
@@ -705,14 +728,23 @@ impl MarginVertex {
 /// the per-cable upper limits `upper_n` (`∞` for none). `None` only if
 /// `W f = w` has no solution (a singular `W`; check [`pivot_ratio`] first).
 pub fn max_margin(sys: &WrenchSystem, upper_n: &[f64; MAX_CABLES]) -> Option<[f64; MAX_CABLES]> {
+    by_rows!(sys.m, max_margin_rows(sys, upper_n))
+}
+
+/// [`max_margin`] of a system of `M` rows.
+fn max_margin_rows<const M: usize>(
+    sys: &WrenchSystem,
+    upper_n: &[f64; MAX_CABLES],
+) -> Option<[f64; MAX_CABLES]> {
     // The minimum-norm solution orders the cables for the certified guess.
-    let hint = solve_held(sys, &[0; MAX_CABLES], 0.0, upper_n, &[0.0; MAX_CABLES]).map(|h| h.0);
-    max_margin_from(sys, upper_n, hint.as_ref())
+    let hint =
+        solve_held::<M>(sys, &[0; MAX_CABLES], 0.0, upper_n, &[0.0; MAX_CABLES]).map(|h| h.0);
+    max_margin_from::<M>(sys, upper_n, hint.as_ref())
 }
 
 /// [`max_margin`], guessing the optimal vertex from `hint` (a solution of
 /// `W f = w` whose smallest entries are likely the cables at the margin).
-fn max_margin_from(
+fn max_margin_from<const M: usize>(
     sys: &WrenchSystem,
     upper_n: &[f64; MAX_CABLES],
     hint: Option<&[f64; MAX_CABLES]>,
@@ -724,7 +756,7 @@ fn max_margin_from(
     // Without the upper rows first (a tableau of m rows, not m + n): when its
     // optimum respects the limits it is also optimal with them. Its optimum
     // is certified from a guessed vertex where that works (most poses).
-    let certified = hint.and_then(|h| certified_max_margin(sys, h));
+    let certified = hint.and_then(|h| certified_max_margin::<M>(sys, h));
     let free = match certified.map(Ok).or_else(|| solve_lp(sys, &unlimited))? {
         Ok(f) => f,
         Err(()) if any_limit => unlimited,
@@ -754,11 +786,11 @@ const MULT_EPS: f64 = 1e-10;
 /// Solve `G μ = b` for the symmetric positive definite `k × k` matrix `G`
 /// (Cholesky on the stack); `None` if a pivot is below `1e-12` of the
 /// largest diagonal entry (a rank-deficient `W_F`).
-fn cholesky_solve(
-    k: usize,
+fn cholesky_solve<const K: usize>(
     mut g: [[f64; MAX_ROWS]; MAX_ROWS],
     mut b: [f64; MAX_ROWS],
 ) -> Option<[f64; MAX_ROWS]> {
+    let k = K;
     let scale = (0..k).fold(0.0f64, |s, i| s.max(g[i][i]));
     if !(scale > 0.0) {
         return None;
@@ -802,13 +834,13 @@ fn cholesky_solve(
 /// as close to `r` as `W p = 0` allows, `p_F = d_F − W_Fᵀ μ` with
 /// `W_F W_Fᵀ μ = W_F d_F`, `d = r − x`; and `μ`. `None` if `W_F` has rank
 /// below `m`.
-fn free_step(
+fn free_step<const M: usize>(
     sys: &WrenchSystem,
     held: &[i8; MAX_CABLES],
     r: &[f64; MAX_CABLES],
     x: &[f64; MAX_CABLES],
 ) -> Option<([f64; MAX_CABLES], [f64; MAX_ROWS])> {
-    let (m, n) = (sys.m, sys.n);
+    let (m, n) = (M, sys.n);
     let mut d = [0.0; MAX_CABLES];
     for j in 0..n {
         if held[j] == 0 {
@@ -830,7 +862,7 @@ fn free_step(
         }
         b[i] = (0..n).map(|j| sys.w[i][j] * d[j]).sum();
     }
-    let mu = cholesky_solve(m, g, b)?;
+    let mu = cholesky_solve::<M>(g, b)?;
     let mut p = [0.0; MAX_CABLES];
     for j in 0..n {
         if held[j] == 0 {
@@ -848,14 +880,14 @@ fn free_step(
 /// the step vanishes and every multiplier agrees (the KKT point, unique as
 /// the objective is strictly convex). Every iterate is feasible, so the
 /// iteration bound returns a feasible distribution in any case.
-fn closest_in_range(
+fn closest_in_range<const M: usize>(
     sys: &WrenchSystem,
     lower: f64,
     upper: &[f64; MAX_CABLES],
     r: &[f64; MAX_CABLES],
     mut x: [f64; MAX_CABLES],
 ) -> [f64; MAX_CABLES] {
-    let (m, n) = (sys.m, sys.n);
+    let (m, n) = (M, sys.n);
     let size = 1.0
         + r[..n]
             .iter()
@@ -863,7 +895,7 @@ fn closest_in_range(
             .fold(0.0f64, |s, v| s.max(v.abs()));
     let mut held = [0i8; MAX_CABLES];
     for _ in 0..QP_ITERATIONS {
-        let Some((p, mu)) = free_step(sys, &held, r, &x) else {
+        let Some((p, mu)) = free_step::<M>(sys, &held, r, &x) else {
             return x;
         };
         let step = p[..n].iter().fold(0.0f64, |s, v| s.max(v.abs()));
@@ -918,14 +950,14 @@ fn closest_in_range(
 /// (`−1`: `lower`, `+1`: `upper_j`) and `W f = w`: `f_F = r_F + W_Fᵀν` with
 /// `W_F W_Fᵀ ν = w − W_H f_H − W_F r_F`. Returns `f` and `ν`; `None` if
 /// `W_F` has rank below `m`.
-fn solve_held(
+fn solve_held<const M: usize>(
     sys: &WrenchSystem,
     held: &[i8; MAX_CABLES],
     lower: f64,
     upper: &[f64; MAX_CABLES],
     r: &[f64; MAX_CABLES],
 ) -> Option<([f64; MAX_CABLES], [f64; MAX_ROWS])> {
-    let (m, n) = (sys.m, sys.n);
+    let (m, n) = (M, sys.n);
     // f_H at its bounds, f_F at r_F before the correction.
     let mut f = [0.0; MAX_CABLES];
     // 1 for a free cable, 0 for a held one (a multiplier, so the sums below
@@ -948,7 +980,7 @@ fn solve_held(
         }
         b[i] = sys.wrench[i] - (0..n).map(|j| sys.w[i][j] * f[j]).sum::<f64>();
     }
-    let nu = cholesky_solve(m, g, b)?;
+    let nu = cholesky_solve::<M>(g, b)?;
     for j in 0..n {
         f[j] += free[j] * (0..m).map(|i| sys.w[i][j] * nu[i]).sum::<f64>();
     }
@@ -970,7 +1002,7 @@ const CLIP_ROUNDS: usize = MAX_CABLES;
 /// `None` where clipping does not reach it (a cable that should be freed
 /// again, no distribution in the range, a rank-deficient `W_F`): the caller
 /// then takes the exact path through the LP.
-fn closest_by_clipping(
+fn closest_by_clipping<const M: usize>(
     sys: &WrenchSystem,
     lower: f64,
     upper: &[f64; MAX_CABLES],
@@ -978,7 +1010,7 @@ fn closest_by_clipping(
     mut f: [f64; MAX_CABLES],
     mut nu: [f64; MAX_ROWS],
 ) -> Option<[f64; MAX_CABLES]> {
-    let (m, n) = (sys.m, sys.n);
+    let (m, n) = (M, sys.n);
     let mut held = [0i8; MAX_CABLES];
     let mut held_count = 0;
     for _ in 0..CLIP_ROUNDS {
@@ -1004,7 +1036,7 @@ fn closest_by_clipping(
         if held_count > n - m {
             return None;
         }
-        (f, nu) = solve_held(sys, &held, lower, upper, r)?;
+        (f, nu) = solve_held::<M>(sys, &held, lower, upper, r)?;
     }
     let in_range =
         (0..n).all(|j| held[j] != 0 || (within_lower(f[j], lower) && within_upper(f[j], upper[j])));
@@ -1051,25 +1083,35 @@ pub fn closest_to_reference(
     upper_n: &[f64; MAX_CABLES],
     reference_n: &[f64; MAX_CABLES],
 ) -> Option<[f64; MAX_CABLES]> {
+    by_rows!(sys.m, closest_rows(sys, lower_n, upper_n, reference_n))
+}
+
+/// [`closest_to_reference`] of a system of `M` rows.
+fn closest_rows<const M: usize>(
+    sys: &WrenchSystem,
+    lower_n: f64,
+    upper_n: &[f64; MAX_CABLES],
+    reference_n: &[f64; MAX_CABLES],
+) -> Option<[f64; MAX_CABLES]> {
     let n = sys.n;
     // f₀ = r + Wᵀμ with (W Wᵀ) μ = w − W r: nothing held.
-    let (f0, mu) = solve_held(sys, &[0; MAX_CABLES], lower_n, upper_n, reference_n)?;
+    let (f0, mu) = solve_held::<M>(sys, &[0; MAX_CABLES], lower_n, upper_n, reference_n)?;
     let in_range = |f: &[f64; MAX_CABLES]| {
         (0..n).all(|j| within_lower(f[j], lower_n) && within_upper(f[j], upper_n[j]))
     };
     if in_range(&f0) {
         return Some(f0);
     }
-    if let Some(f) = closest_by_clipping(sys, lower_n, upper_n, reference_n, f0, mu) {
+    if let Some(f) = closest_by_clipping::<M>(sys, lower_n, upper_n, reference_n, f0, mu) {
         return Some(f);
     }
-    closest_through_lp(sys, lower_n, upper_n, reference_n, Some(&f0))
+    closest_through_lp::<M>(sys, lower_n, upper_n, reference_n, Some(&f0))
 }
 
 /// The exact path of [`closest_to_reference`]: the max-margin LP decides
 /// whether a distribution lies in the range and starts the active-set
 /// method from its solution (`hint` as for [`max_margin_from`]).
-fn closest_through_lp(
+fn closest_through_lp<const M: usize>(
     sys: &WrenchSystem,
     lower_n: f64,
     upper_n: &[f64; MAX_CABLES],
@@ -1080,11 +1122,11 @@ fn closest_through_lp(
     let in_range = |f: &[f64; MAX_CABLES]| {
         (0..n).all(|j| within_lower(f[j], lower_n) && within_upper(f[j], upper_n[j]))
     };
-    let x = max_margin_from(sys, upper_n, hint)?;
+    let x = max_margin_from::<M>(sys, upper_n, hint)?;
     if !in_range(&x) {
         return Some(x);
     }
-    Some(closest_in_range(sys, lower_n, upper_n, reference_n, x))
+    Some(closest_in_range::<M>(sys, lower_n, upper_n, reference_n, x))
 }
 
 #[cfg(test)]
@@ -1415,10 +1457,12 @@ mod tests {
                     continue;
                 };
                 bounded += 1;
-                let hint = solve_held(&sys, &[0; MAX_CABLES], 0.0, &unlimited, &[0.0; MAX_CABLES])
+                let zeros = [0.0; MAX_CABLES];
+                let held = [0; MAX_CABLES];
+                let hint = by_rows!(m, solve_held(&sys, &held, 0.0, &unlimited, &zeros))
                     .unwrap()
                     .0;
-                let Some(f) = certified_max_margin(&sys, &hint) else {
+                let Some(f) = by_rows!(m, certified_max_margin(&sys, &hint)) else {
                     continue;
                 };
                 certified += 1;
@@ -1448,13 +1492,18 @@ mod tests {
             for case in 0..300 {
                 let sys = random_system(&mut rng, m, n);
                 let (lower, upper, reference) = random_range(&mut rng, n, case);
-                let exact = closest_through_lp(&sys, lower, &upper, &reference, None).unwrap();
+                let exact =
+                    by_rows!(m, closest_through_lp(&sys, lower, &upper, &reference, None)).unwrap();
                 let in_range = (0..n)
                     .all(|j| within_lower(exact[j], lower) && within_upper(exact[j], upper[j]));
                 feasible += in_range as usize;
+                let held = [0; MAX_CABLES];
                 let (f0, mu) =
-                    solve_held(&sys, &[0; MAX_CABLES], lower, &upper, &reference).unwrap();
-                let Some(f) = closest_by_clipping(&sys, lower, &upper, &reference, f0, mu) else {
+                    by_rows!(m, solve_held(&sys, &held, lower, &upper, &reference)).unwrap();
+                let Some(f) = by_rows!(
+                    m,
+                    closest_by_clipping(&sys, lower, &upper, &reference, f0, mu)
+                ) else {
                     continue;
                 };
                 assert!(
