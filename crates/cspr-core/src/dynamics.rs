@@ -520,114 +520,114 @@ pub fn tensions_with_rate(
     }
     let wrench = required_wrench(robot, motion);
     let wrench_later = required_wrench(robot, later);
+    let rate = RateProblem {
+        robot,
+        kin,
+        motion,
+        wrench: &wrench,
+        wrench_later: &wrench_later,
+        dt_s,
+        static_lower,
+    };
     match robot.kind {
-        PlatformKind::PointMass => rated::<3>(
-            robot,
-            kin,
-            motion,
-            &wrench,
-            &wrench_later,
-            dt_s,
-            static_lower,
-            |c| [c[0], c[1], c[2]],
-        ),
-        PlatformKind::Planar => rated::<3>(
-            robot,
-            kin,
-            motion,
-            &wrench,
-            &wrench_later,
-            dt_s,
-            static_lower,
-            |c| [c[0], c[1], c[5]],
-        ),
-        PlatformKind::Rigid => rated::<6>(
-            robot,
-            kin,
-            motion,
-            &wrench,
-            &wrench_later,
-            dt_s,
-            static_lower,
-            |c| *c,
-        ),
+        PlatformKind::PointMass => rate.solve::<3>(|c| [c[0], c[1], c[2]]),
+        PlatformKind::Planar => rate.solve::<3>(|c| [c[0], c[1], c[5]]),
+        PlatformKind::Rigid => rate.solve::<6>(|c| *c),
     }
 }
 
-/// [`tensions_with_rate`] for `N` cables and balanced rows `select`.
-#[allow(clippy::too_many_arguments)]
-#[inline(always)]
-fn rated<const N: usize>(
-    robot: &Robot,
-    kin: &CableKinematics,
-    motion: &Motion,
-    wrench: &[f64; 6],
-    wrench_later: &[f64; 6],
+/// The inputs of [`tensions_with_rate`] for a square robot: the sample,
+/// its required wrench and the wrench `dt_s` later.
+#[derive(Clone, Copy)]
+struct RateProblem<'a> {
+    robot: &'a Robot,
+    kin: &'a CableKinematics,
+    motion: &'a Motion,
+    wrench: &'a [f64; 6],
+    wrench_later: &'a [f64; 6],
     dt_s: f64,
     static_lower: Option<f64>,
-    select: impl Fn(&[f64; 6]) -> [f64; N],
-) -> (Result<Tensions, Singular>, bool, Option<[f64; MAX_CABLES]>) {
-    let zero = Tensions {
-        n: kin.n,
-        tension_n: [0.0; MAX_CABLES],
-        pivot_ratio: 0.0,
-    };
-    let mut out = [zero; 2];
-    let (ratio, factors, held) = match static_lower {
-        Some(lower) => {
-            let at_rest = required_wrench(robot, &Motion::rest(motion.pose));
-            let (x, ratio, factors) =
-                solve_factored::<N, 2, true>(kin, [wrench, &at_rest], &select);
-            out[1].tension_n[..N].copy_from_slice(&x[1]);
-            out[1].pivot_ratio = ratio;
-            out[0].tension_n[..N].copy_from_slice(&x[0]);
-            let held =
-                checked(out[1], motion).is_ok_and(|t| crate::robot::within_lower(t.min().1, lower));
-            (ratio, factors, held)
-        }
-        None => {
-            let (x, ratio, factors) = solve_factored::<N, 1, true>(kin, [wrench], &select);
-            out[0].tension_n[..N].copy_from_slice(&x[0]);
-            (ratio, factors, true)
-        }
-    };
-    out[0].pivot_ratio = ratio;
-    let ten = checked(out[0], motion);
-    let Ok(t) = ten else {
-        return (ten, held, None);
-    };
-    // ẇ − Ȧ f in the balanced rows.
-    let inv_dt = 1.0 / dt_s;
-    let mut rhs = select(&std::array::from_fn(|i| {
-        (wrench_later[i] - wrench[i]) * inv_dt
-    }));
-    let point = robot.kind == PlatformKind::PointMass;
-    let w_world = if point || motion.angular_velocity_rps == Vector3::zeros() {
-        Vector3::zeros()
-    } else {
-        motion.pose.orientation * motion.angular_velocity_rps
-    };
-    for j in 0..N {
-        let (e, qa) = (kin.unit[j], kin.attach_world_m[j]);
-        let col = if point {
-            // ρ̇_j = ṗ, and no moment rows.
-            let e_dot = (motion.velocity_mps - e * kin.rate_mps[j]) * (1.0 / kin.free_length_m[j]);
-            select(&[e_dot.x, e_dot.y, e_dot.z, 0.0, 0.0, 0.0])
-        } else {
-            let wqa = w_world.cross(&qa);
-            let e_dot =
-                (motion.velocity_mps + wqa - e * kin.rate_mps[j]) * (1.0 / kin.free_length_m[j]);
-            let m_dot = e_dot.cross(&qa) + e.cross(&wqa);
-            select(&[e_dot.x, e_dot.y, e_dot.z, m_dot.x, m_dot.y, m_dot.z])
+}
+
+impl RateProblem<'_> {
+    /// [`tensions_with_rate`] for `N` cables and balanced rows `select`.
+    #[inline(always)]
+    fn solve<const N: usize>(
+        self,
+        select: impl Fn(&[f64; 6]) -> [f64; N],
+    ) -> (Result<Tensions, Singular>, bool, Option<[f64; MAX_CABLES]>) {
+        let RateProblem {
+            robot,
+            kin,
+            motion,
+            wrench,
+            wrench_later,
+            dt_s,
+            static_lower,
+        } = self;
+        let zero = Tensions {
+            n: kin.n,
+            tension_n: [0.0; MAX_CABLES],
+            pivot_ratio: 0.0,
         };
-        for i in 0..N {
-            rhs[i] -= t.tension_n[j] * col[i];
+        let mut out = [zero; 2];
+        let (ratio, factors, held) = match static_lower {
+            Some(lower) => {
+                let at_rest = required_wrench(robot, &Motion::rest(motion.pose));
+                let (x, ratio, factors) =
+                    solve_factored::<N, 2, true>(kin, [wrench, &at_rest], &select);
+                out[1].tension_n[..N].copy_from_slice(&x[1]);
+                out[1].pivot_ratio = ratio;
+                out[0].tension_n[..N].copy_from_slice(&x[0]);
+                let held = checked(out[1], motion)
+                    .is_ok_and(|t| crate::robot::within_lower(t.min().1, lower));
+                (ratio, factors, held)
+            }
+            None => {
+                let (x, ratio, factors) = solve_factored::<N, 1, true>(kin, [wrench], &select);
+                out[0].tension_n[..N].copy_from_slice(&x[0]);
+                (ratio, factors, true)
+            }
+        };
+        out[0].pivot_ratio = ratio;
+        let ten = checked(out[0], motion);
+        let Ok(t) = ten else {
+            return (ten, held, None);
+        };
+        // ẇ − Ȧ f in the balanced rows.
+        let inv_dt = 1.0 / dt_s;
+        let mut rhs = select(&std::array::from_fn(|i| {
+            (wrench_later[i] - wrench[i]) * inv_dt
+        }));
+        let point = robot.kind == PlatformKind::PointMass;
+        let w_world = if point || motion.angular_velocity_rps == Vector3::zeros() {
+            Vector3::zeros()
+        } else {
+            motion.pose.orientation * motion.angular_velocity_rps
+        };
+        for j in 0..N {
+            let (e, qa) = (kin.unit[j], kin.attach_world_m[j]);
+            let col = if point {
+                // ρ̇_j = ṗ, and no moment rows.
+                let e_dot =
+                    (motion.velocity_mps - e * kin.rate_mps[j]) * (1.0 / kin.free_length_m[j]);
+                select(&[e_dot.x, e_dot.y, e_dot.z, 0.0, 0.0, 0.0])
+            } else {
+                let wqa = w_world.cross(&qa);
+                let e_dot = (motion.velocity_mps + wqa - e * kin.rate_mps[j])
+                    * (1.0 / kin.free_length_m[j]);
+                let m_dot = e_dot.cross(&qa) + e.cross(&wqa);
+                select(&[e_dot.x, e_dot.y, e_dot.z, m_dot.x, m_dot.y, m_dot.z])
+            };
+            for i in 0..N {
+                rhs[i] -= t.tension_n[j] * col[i];
+            }
         }
+        let rate = factors.solve(&rhs);
+        let mut f_dot = [0.0; MAX_CABLES];
+        f_dot[..N].copy_from_slice(&rate);
+        (ten, held, Some(f_dot))
     }
-    let rate = factors.solve(&rhs);
-    let mut f_dot = [0.0; MAX_CABLES];
-    f_dot[..N].copy_from_slice(&rate);
-    (ten, held, Some(f_dot))
 }
 
 /// [`inverse_dynamics`] with the kinematics written into `kin` (see
