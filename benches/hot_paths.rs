@@ -25,9 +25,10 @@
 //! interval midpoints from the grid recurrence instead of a `sin_cos` each.
 
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
-use cspr_core::dynamics::{inverse_dynamics, inverse_dynamics_into};
+use cspr_core::dynamics::{inverse_dynamics, inverse_dynamics_into, inverse_dynamics_warm};
 use cspr_core::feasibility::{VerifyOptions, verify, verify_parallel};
 use cspr_core::kinematics::CableKinematics;
+use cspr_core::tension_distribution::ActiveSet;
 use cspr_core::trajectory::{Periodic, Trajectory, periodic};
 use cspr_core::{Robot, quat};
 use cspr_suite::{rigid8, skycam};
@@ -112,9 +113,11 @@ fn per_sample(c: &mut Criterion) {
         });
         // Verification's way: the 1 kHz grid's motions a block at a time
         // (`Trajectory::motions_on_grid`, a recurrence for the periodic
-        // family), then the inverse dynamics of each in place. Per sample:
-        // the time over GRID.
+        // family), then the inverse dynamics of each in place, a redundant
+        // robot's distribution warm-started from the previous sample's
+        // active set (one stream). Per sample: the time over GRID.
         const GRID: usize = 64;
+        let mut guess = ActiveSet::Unknown;
         let mut motions = [traj.motion(0.0); GRID];
         let steps = (traj.duration_s() / 1e-3) as usize;
         let mut first = 0;
@@ -128,7 +131,7 @@ fn per_sample(c: &mut Criterion) {
                 first += GRID;
                 let mut sum = 0.0;
                 for m in &motions {
-                    if let Ok(f) = inverse_dynamics_into(&robot, m, &mut kin) {
+                    if let Ok(f) = inverse_dynamics_warm(&robot, m, &mut kin, &mut guess) {
                         sum += f.tension_n[0];
                     }
                 }

@@ -21,7 +21,7 @@
 use crate::kinematics::{CableKinematics, cable_kinematics, cable_kinematics_into};
 use crate::motion::{Motion, Pose};
 use crate::robot::{MAX_CABLES, PlatformKind, Robot};
-use crate::tension_distribution::{self, WrenchSystem};
+use crate::tension_distribution::{self, ActiveSet, WrenchSystem};
 use nalgebra::Vector3;
 use thiserror::Error;
 
@@ -286,19 +286,26 @@ pub fn balanced_rows(kind: PlatformKind) -> &'static [usize] {
 /// [`crate::tension_distribution::closest_to_reference`] in each cable's
 /// range `[robot.min_tension_n, robot.tension_limit_n(j)]` about
 /// [`Robot::reference_tension_n`]; returns the tensions and the pivot ratio
-/// of the `m × n` structure matrix. Cold and out of line, so the square
-/// path keeps its code layout.
+/// of the `m × n` structure matrix. Started from `guess`, the previous
+/// sample's active set, which it replaces
+/// ([`tension_distribution::closest_to_reference_from`]). Cold and out of
+/// line, so the square path keeps its code layout.
 #[cold]
 #[inline(never)]
-fn redundant(robot: &Robot, kin: &CableKinematics, wrench: &[f64; 6]) -> ([f64; MAX_CABLES], f64) {
+fn redundant(
+    robot: &Robot,
+    kin: &CableKinematics,
+    wrench: &[f64; 6],
+    guess: &mut ActiveSet,
+) -> ([f64; MAX_CABLES], f64) {
     let sys = wrench_system(robot, kin, wrench);
     let ratio = tension_distribution::pivot_ratio(&sys);
     if !(ratio >= SINGULAR_PIVOT_RATIO) {
         return ([f64::NAN; MAX_CABLES], ratio);
     }
     let (upper, reference) = tension_range(robot);
-    match tension_distribution::closest_to_reference(&sys, robot.min_tension_n, &upper, &reference)
-    {
+    let lower = robot.min_tension_n;
+    match tension_distribution::closest_to_reference_from(&sys, lower, &upper, &reference, guess) {
         Some(f) => (f, ratio),
         None => ([f64::NAN; MAX_CABLES], 0.0),
     }
@@ -427,6 +434,22 @@ pub fn tensions(
     kin: &CableKinematics,
     motion: &Motion,
 ) -> Result<Tensions, Singular> {
+    tensions_warm(robot, kin, motion, &mut ActiveSet::Unknown)
+}
+
+/// [`tensions`] for one sample of a stream: a redundant robot's
+/// distribution is started from `guess`, the active set of the stream's
+/// previous sample, and leaves this sample's there (warm start; the same
+/// tensions up to round-off, see
+/// [`tension_distribution::closest_to_reference_from`]). Square robots
+/// ignore it.
+#[inline(always)]
+pub fn tensions_warm(
+    robot: &Robot,
+    kin: &CableKinematics,
+    motion: &Motion,
+    guess: &mut ActiveSet,
+) -> Result<Tensions, Singular> {
     let wrench = required_wrench(robot, motion);
     let mut out = [Tensions {
         n: kin.n,
@@ -434,7 +457,7 @@ pub fn tensions(
         pivot_ratio: 0.0,
     }];
     if kin.n > robot.kind.dof() {
-        let (f, r) = redundant(robot, kin, &wrench);
+        let (f, r) = redundant(robot, kin, &wrench, guess);
         out[0].tension_n = f;
         out[0].pivot_ratio = r;
     } else {
@@ -470,9 +493,31 @@ pub fn tensions_and_static(
     motion: &Motion,
     min_tension_n: f64,
 ) -> (Result<Tensions, Singular>, bool) {
+    tensions_and_static_warm(robot, kin, motion, min_tension_n, &mut Warm::default())
+}
+
+/// The warm-start state of one stream of samples (verification's grid):
+/// the previous sample's active sets of the distributions for the motion
+/// and for its pose at rest ([`tensions_warm`]). Square robots have none.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct Warm {
+    pub motion: ActiveSet,
+    pub rest: ActiveSet,
+}
+
+/// [`tensions_and_static`] for one sample of a stream (`warm`, as
+/// [`tensions_warm`]).
+#[inline(always)]
+pub fn tensions_and_static_warm(
+    robot: &Robot,
+    kin: &CableKinematics,
+    motion: &Motion,
+    min_tension_n: f64,
+    warm: &mut Warm,
+) -> (Result<Tensions, Singular>, bool) {
     if kin.n != robot.kind.dof() {
-        let held = holds_statically(robot, kin, &motion.pose, min_tension_n);
-        return (tensions(robot, kin, motion), held);
+        let held = holds_statically_warm(robot, kin, &motion.pose, min_tension_n, &mut warm.rest);
+        return (tensions_warm(robot, kin, motion, &mut warm.motion), held);
     }
     let wrench = required_wrench(robot, motion);
     let at_rest = required_wrench(robot, &Motion::rest(motion.pose));
@@ -643,6 +688,19 @@ pub fn inverse_dynamics_into(
     tensions(robot, kin, motion)
 }
 
+/// [`inverse_dynamics_into`] for one sample of a stream, the
+/// distribution warm-started from `guess` (see [`tensions_warm`]).
+#[inline(always)]
+pub fn inverse_dynamics_warm(
+    robot: &Robot,
+    motion: &Motion,
+    kin: &mut CableKinematics,
+    guess: &mut ActiveSet,
+) -> Result<Tensions, Singular> {
+    cable_kinematics_into(robot, motion, kin);
+    tensions_warm(robot, kin, motion, guess)
+}
+
 /// Kinematics and tensions in one call.
 #[inline(always)]
 pub fn inverse_dynamics(
@@ -684,8 +742,21 @@ pub fn holds_statically(
     pose: &Pose,
     min_tension_n: f64,
 ) -> bool {
+    holds_statically_warm(robot, kin, pose, min_tension_n, &mut ActiveSet::Unknown)
+}
+
+/// [`holds_statically`], the distribution at rest warm-started from
+/// `guess` (see [`tensions_warm`]).
+#[inline]
+fn holds_statically_warm(
+    robot: &Robot,
+    kin: &CableKinematics,
+    pose: &Pose,
+    min_tension_n: f64,
+    guess: &mut ActiveSet,
+) -> bool {
     let rest = Motion::rest(*pose);
-    match tensions(robot, kin, &rest) {
+    match tensions_warm(robot, kin, &rest, guess) {
         Ok(t) if kin.n == robot.kind.dof() || min_tension_n <= robot.min_tension_n => {
             crate::robot::within_lower(t.min().1, min_tension_n)
         }

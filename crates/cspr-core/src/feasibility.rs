@@ -17,12 +17,14 @@
 //! replaces this check.
 
 use crate::dynamics::{
-    Tensions, inverse_dynamics_into, tensions, tensions_and_static, tensions_with_rate,
+    Tensions, Warm, inverse_dynamics_into, inverse_dynamics_warm, tensions_and_static_warm,
+    tensions_warm, tensions_with_rate,
 };
 use crate::kinematics::CableKinematics;
 use crate::kinematics::cable_kinematics_into;
 use crate::motion::{Motion, Seconds};
 use crate::robot::{MAX_CABLES, Robot, within_lower, within_upper};
+use crate::tension_distribution::ActiveSet;
 use crate::trajectory::Trajectory;
 
 /// What to check.
@@ -141,14 +143,17 @@ const SCAN_TOLERANCE: f64 = 1e-6;
 
 /// The tensions at `t` (`None` where singular), the kinematics computed in
 /// the caller's scratch value `kin` (not moved, and not zeroed again for
-/// every evaluation: it is a kilobyte).
+/// every evaluation: it is a kilobyte), a redundant robot's distribution
+/// warm-started from `guess` (a nearby evaluation's active set, see
+/// [`tensions_warm`]).
 fn tensions_at(
     robot: &Robot,
     traj: &dyn Trajectory,
     t: Seconds,
     kin: &mut CableKinematics,
+    guess: &mut ActiveSet,
 ) -> Option<Tensions> {
-    inverse_dynamics_into(robot, &traj.motion(t), kin).ok()
+    inverse_dynamics_warm(robot, &traj.motion(t), kin, guess).ok()
 }
 
 fn tension_of(
@@ -157,8 +162,9 @@ fn tension_of(
     t: Seconds,
     j: usize,
     kin: &mut CableKinematics,
+    guess: &mut ActiveSet,
 ) -> f64 {
-    tensions_at(robot, traj, t, kin).map_or(f64::NAN, |x| x.tension_n[j])
+    tensions_at(robot, traj, t, kin, guess).map_or(f64::NAN, |x| x.tension_n[j])
 }
 
 /// Tensions and their rates at one time: `(t, f, ḟ)`.
@@ -169,7 +175,8 @@ struct Node {
     df: [f64; MAX_CABLES],
 }
 
-/// The node at `t`, given its tensions `f` (`None` if singular).
+/// The node at `t`, given its tensions `f` (`None` if singular) and their
+/// active set `guess` (the partner's first guess: it is a microsecond away).
 fn node(
     robot: &Robot,
     traj: &dyn Trajectory,
@@ -177,10 +184,11 @@ fn node(
     f: Option<[f64; MAX_CABLES]>,
     duration: f64,
     kin: &mut CableKinematics,
+    mut guess: ActiveSet,
 ) -> Option<Node> {
     let f = f?;
     let th = partner(t, duration);
-    let fh = tensions_at(robot, traj, th, kin)?.tension_n;
+    let fh = tensions_at(robot, traj, th, kin, &mut guess)?.tension_n;
     let mut df = [0.0; MAX_CABLES];
     for j in 0..MAX_CABLES {
         df[j] = (fh[j] - f[j]) / (th - t);
@@ -195,6 +203,18 @@ fn partner(t: f64, duration: f64) -> f64 {
         t + FD_STEP_S
     } else {
         t - FD_STEP_S
+    }
+}
+
+/// The sample at which the warm-start chain through sample `i` of a grid
+/// starts cold: sample 0 and every sample `k` with `k + 1` a multiple of
+/// [`GRID_BLOCK`] (so [`verify_parallel`]'s ranges, multiples of it, each
+/// start a chain with the sample before them).
+fn chain_start(i: usize) -> usize {
+    if i + 1 >= GRID_BLOCK {
+        i - (i + 1) % GRID_BLOCK
+    } else {
+        0
     }
 }
 
@@ -227,6 +247,7 @@ fn rated_node(
 }
 
 /// Bracket every extremum of every cable inside `[a, b]` (see module docs).
+/// `guess`: the active set of `b`'s distribution, the midpoint's first guess.
 #[allow(clippy::too_many_arguments)]
 fn scan(
     robot: &Robot,
@@ -240,12 +261,13 @@ fn scan(
     out: &mut Vec<Candidate>,
     kin: &mut CableKinematics,
     mid: Option<&Motion>,
+    mut guess: ActiveSet,
 ) {
     let tm = 0.5 * (a.t + b.t);
     // The midpoint's motion from the caller's grid where it has it.
     let fm = match mid {
-        Some(m) => inverse_dynamics_into(robot, m, kin).ok(),
-        None => tensions_at(robot, traj, tm, kin),
+        Some(m) => inverse_dynamics_warm(robot, m, kin, &mut guess).ok(),
+        None => tensions_at(robot, traj, tm, kin, &mut guess),
     };
     let Some(fm) = fm.map(|x| x.tension_n) else {
         return;
@@ -260,7 +282,7 @@ fn scan(
         let m = if rated {
             rated_node(robot, traj, tm, duration, kin)
         } else {
-            node(robot, traj, tm, Some(fm), duration, kin)
+            node(robot, traj, tm, Some(fm), duration, kin, guess)
         };
         if let Some(m) = m {
             scan(
@@ -275,6 +297,7 @@ fn scan(
                 out,
                 kin,
                 None,
+                guess,
             );
             scan(
                 robot,
@@ -288,6 +311,7 @@ fn scan(
                 out,
                 kin,
                 None,
+                guess,
             );
         }
         return;
@@ -307,8 +331,10 @@ fn scan(
 /// `sign = 1` for a minimum, `-1` for a maximum. Returns `(t, f)`.
 fn refine(robot: &Robot, traj: &dyn Trajectory, j: usize, a: f64, b: f64, sign: f64) -> (f64, f64) {
     let mut kin = CableKinematics::ZERO;
+    // Each evaluation warm-starts from the previous one (all in the bracket).
+    let mut guess = ActiveSet::Unknown;
     let (t, v) = golden_section_min(
-        |t: f64| sign * tension_of(robot, traj, t, j, &mut kin),
+        |t: f64| sign * tension_of(robot, traj, t, j, &mut kin, &mut guess),
         a,
         b,
         REFINE_ITERATIONS,
@@ -587,9 +613,20 @@ fn verify_range(grid: &Grid, lo: usize, hi: usize, on_sample: &mut impl FnMut(&S
     // The kinematics of evaluations between samples (rates, midpoints).
     let mut scratch = CableKinematics::ZERO;
     let first = lo.saturating_sub(1);
-    for i in first..=hi {
+    // A redundant robot's distributions start from the previous sample's
+    // active sets (`warm`), the chain restarting cold at every
+    // [`chain_start`]; a range that begins elsewhere first runs the chain
+    // from the last restart (tensions only), so that its samples are the
+    // single pass' bit for bit.
+    let mut warm = Warm::default();
+    let from = if n > robot.kind.dof() {
+        chain_start(first)
+    } else {
+        first
+    };
+    for i in from..=hi {
         let t = (i as f64 * dt).min(duration);
-        if i % GRID_BLOCK == 0 || i == first {
+        if i % GRID_BLOCK == 0 || i == from {
             let start = i - i % GRID_BLOCK;
             let k = GRID_BLOCK.min(steps + 1 - start);
             traj.motions_on_grid(dt, start, &mut block[..k]);
@@ -620,15 +657,25 @@ fn verify_range(grid: &Grid, lo: usize, hi: usize, on_sample: &mut impl FnMut(&S
             };
             let (ten, held, rate) = tensions_with_rate(robot, kin, &motion, &later, th - t, lower);
             (ten.ok(), !held, rate)
-        } else if grid.classify_static {
-            let (ten, held) = tensions_and_static(robot, kin, &motion, 0.0);
-            (ten.ok(), !held, None)
         } else {
-            (tensions(robot, kin, &motion).ok(), false, None)
+            if chain_start(i) == i {
+                warm = Warm::default();
+            }
+            if grid.classify_static {
+                let (ten, held) = tensions_and_static_warm(robot, kin, &motion, 0.0, &mut warm);
+                (ten.ok(), !held, None)
+            } else {
+                let ten = tensions_warm(robot, kin, &motion, &mut warm.motion);
+                (ten.ok(), false, None)
+            }
         };
+        if i < first {
+            continue;
+        }
+        let guess = warm.motion;
         let node_at = |f: [f64; MAX_CABLES], scratch: &mut CableKinematics| match rate {
             Some(df) => Some(Node { t, f, df }),
-            None => node(robot, traj, t, Some(f), duration, scratch),
+            None => node(robot, traj, t, Some(f), duration, scratch, guess),
         };
         if i < lo {
             // The previous range's last sample: only the start of the
@@ -703,6 +750,7 @@ fn verify_range(grid: &Grid, lo: usize, hi: usize, on_sample: &mut impl FnMut(&S
                     &mut scratch,
                     // On the grid unless the last sample is clamped to the end.
                     (i as f64 * dt == t).then_some(&midpoints[i % GRID_BLOCK]),
+                    guess,
                 );
             } else {
                 let mut scope = Scope {
@@ -779,7 +827,7 @@ impl Scope<'_> {
                 .map(|x| x.tension_n);
             let back_t = (k - FD_STEP_S).max(left.map_or(k, |l| l.t));
             let back = (back_t < k)
-                .then(|| tensions_at(robot, traj, back_t, kin))
+                .then(|| tensions_at(robot, traj, back_t, kin, &mut ActiveSet::Unknown))
                 .flatten();
             let end = match (before, back) {
                 (Some(f), Some(fb)) => {
@@ -805,12 +853,14 @@ impl Scope<'_> {
                     out,
                     kin,
                     None,
+                    ActiveSet::Unknown,
                 );
             }
             // The right limit at k is the motion there.
-            left = tensions_at(robot, traj, k, kin).and_then(|x| {
+            let mut guess = ActiveSet::Unknown;
+            left = tensions_at(robot, traj, k, kin, &mut guess).and_then(|x| {
                 note(k, &x.tension_n);
-                node(robot, traj, k, Some(x.tension_n), self.duration, kin)
+                node(robot, traj, k, Some(x.tension_n), self.duration, kin, guess)
             });
         }
         if let Some(l) = left {
@@ -826,6 +876,7 @@ impl Scope<'_> {
                 out,
                 kin,
                 None,
+                ActiveSet::Unknown,
             );
         }
     }
@@ -900,7 +951,7 @@ fn merge(grid: &Grid, opts: &VerifyOptions, parts: Vec<Part>) -> Verification {
     let mut scratch = CableKinematics::ZERO;
     for (s, seg) in grid.segments.iter().enumerate() {
         for t in [seg.start_s, (seg.start_s + seg.duration_s).min(duration)] {
-            if let Some(ten) = tensions_at(robot, traj, t, &mut scratch) {
+            if let Some(ten) = tensions_at(robot, traj, t, &mut scratch, &mut ActiveSet::Unknown) {
                 let (j, v) = ten.min();
                 if v < seg_min[s].value_n {
                     seg_min[s] = Extremum {
@@ -1000,9 +1051,11 @@ pub fn verify_parallel<S: Send>(
     on_sample: impl Fn(&mut S, &Sample) + Sync,
 ) -> (Verification, Vec<S>) {
     let samples = (traj.duration_s() * opts.sample_rate_hz).ceil().max(1.0) as usize + 1;
+    // Multiples of the grid's blocks: each range starts a warm-start chain.
     let len = samples
         .div_ceil(4 * rayon::current_num_threads())
-        .max(MIN_RANGE_SAMPLES);
+        .max(MIN_RANGE_SAMPLES)
+        .next_multiple_of(GRID_BLOCK);
     verify_in_ranges(
         robot,
         traj,
@@ -1076,6 +1129,8 @@ mod tests {
             Vector3::new(0.3, 0.3, 0.1),
             Vector3::zeros(),
         ));
+        let mut four_limited = four.clone();
+        four_limited.max_tension_n = 0.5;
         let c3 = Vector3::new(0.0, 0.0, -1.2);
         let swing = ellipse(c3, 0.5, 2.86, 1.7);
         let sequence = Piecewise::new(vec![
@@ -1108,7 +1163,11 @@ mod tests {
                 Robot::laval_6dof(0.035),
                 Box::new(ellipse(Vector3::new(0.0, 0.0, -1.5), 0.8, 2.56, 1.4)),
             ),
-            (four, Box::new(ellipse(c3, 0.4, 2.5, 1.2))),
+            (four.clone(), Box::new(ellipse(c3, 0.4, 2.5, 1.2))),
+            // Redundant with cables held at a bound, and with no
+            // distribution in range (the warm-started active sets matter).
+            (four_limited, Box::new(ellipse(c3, 0.6, 2.86, 1.1))),
+            (four, Box::new(ellipse(c3, 1.5, 2.0, 0.9))),
         ];
         let opts = VerifyOptions {
             sample_rate_hz: 997.0,

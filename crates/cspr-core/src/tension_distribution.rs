@@ -105,6 +105,25 @@ impl WrenchSystem {
     }
 }
 
+/// Which constraints a distribution met with equality, carried from one
+/// sample of a stream to the next as the first guess of its solve (warm
+/// start; [`closest_to_reference_from`]). The motion is smooth, so the
+/// next sample's active set is almost always the same; a guess is used
+/// only where the optimality conditions certify it, so it changes the
+/// work, not the answer (the same optimum, up to round-off).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub enum ActiveSet {
+    /// No guess: the solve starts cold.
+    #[default]
+    Unknown,
+    /// The QP's optimum with these cables held at a bound (`−1` the lower
+    /// limit, `+1` the upper one, `0` free).
+    Held([i8; MAX_CABLES]),
+    /// No distribution lies in the range: the max-margin LP's vertex
+    /// with these cables at the margin.
+    Margin([bool; MAX_CABLES]),
+}
+
 /// `f::<M>(args)` for the system's row count `M = m` (0 to
 /// [`MAX_ROWS`]): the kernels below take the row count as a constant, so
 /// their `m`-loops unroll and the `m × m` factors stay in registers.
@@ -547,7 +566,7 @@ const MARGIN_DUAL_EPS: f64 = 1e-9;
 fn certified_max_margin<const M: usize>(
     sys: &WrenchSystem,
     hint: &[f64; MAX_CABLES],
-) -> Option<[f64; MAX_CABLES]> {
+) -> Option<([f64; MAX_CABLES], [bool; MAX_CABLES])> {
     let (m, n) = (M, sys.n);
     if n <= m || m == 0 {
         return None;
@@ -556,19 +575,67 @@ fn certified_max_margin<const M: usize>(
     // smallest entries of the hint.
     let mut order: [usize; MAX_CABLES] = std::array::from_fn(|j| j);
     order[..n].sort_unstable_by(|&x, &y| hint[x].total_cmp(&hint[y]).then(x.cmp(&y)));
-    let at_margin = n + 1 - m;
-    let mut vertex = MarginVertex::<M>::at(sys, &order, at_margin)?;
+    margin_walk::<M>(sys, order)
+}
+
+/// [`certified_max_margin`] from the guess that the cables of `margin`
+/// (`n + 1 − m` of them) are at the margin (the previous sample's vertex).
+fn certified_max_margin_at<const M: usize>(
+    sys: &WrenchSystem,
+    margin: &[bool; MAX_CABLES],
+) -> Option<([f64; MAX_CABLES], [bool; MAX_CABLES])> {
+    let (m, n) = (M, sys.n);
+    if n <= m || m == 0 || margin[..n].iter().filter(|&&b| b).count() != n + 1 - m {
+        return None;
+    }
+    let mut order = [0usize; MAX_CABLES];
+    let (mut s, mut b) = (0, n + 1 - m);
+    for (j, &at) in margin.iter().enumerate().take(n) {
+        if at {
+            order[s] = j;
+            s += 1;
+        } else {
+            order[b] = j;
+            b += 1;
+        }
+    }
+    margin_walk::<M>(sys, order)
+}
+
+/// The compact simplex steps of [`certified_max_margin`] from the vertex
+/// with the cables `order[..n + 1 − m]` at the margin; the certified
+/// optimum and its cables at the margin. Each vertex is factored with its
+/// two sets in ascending cable order, so a vertex's tensions depend on
+/// its set alone (the same bits whichever guess or walk reached it).
+fn margin_walk<const M: usize>(
+    sys: &WrenchSystem,
+    mut order: [usize; MAX_CABLES],
+) -> Option<([f64; MAX_CABLES], [bool; MAX_CABLES])> {
+    let n = sys.n;
+    let at_margin = n + 1 - M;
+    let order_vertex = |order: &mut [usize; MAX_CABLES]| {
+        order[..at_margin].sort_unstable();
+        order[at_margin..n].sort_unstable();
+        MarginVertex::<M>::at(sys, order, at_margin)
+    };
+    let mut vertex = order_vertex(&mut order)?;
     for _ in 0..CERTIFY_STEPS {
         let low_b = vertex.lowest_basic(&order, at_margin);
         let low_s = vertex.lowest_dual(sys, &order, at_margin);
         match (low_b, low_s) {
-            (None, None) => return Some(vertex.f),
+            (None, None) => {
+                let mut margin = [false; MAX_CABLES];
+                for &j in &order[..at_margin] {
+                    margin[j] = true;
+                }
+                return Some((vertex.f, margin));
+            }
             // Primal simplex step: the cable at the margin with λ_j < 0
             // rises, the first basic cable to fall to the margin replaces it.
             (None, Some(s_pos)) => {
                 let b_pos = vertex.ratio_test(sys, &order, at_margin, order[s_pos])?;
                 order.swap(s_pos, b_pos);
-                vertex = MarginVertex::<M>::at(sys, &order, at_margin)?;
+                vertex = order_vertex(&mut order)?;
             }
             // Dual simplex step: the basic cable below the margin joins
             // it; the cable leaving the margin is the one whose rise lifts
@@ -577,13 +644,13 @@ fn certified_max_margin<const M: usize>(
             (Some(b_pos), None) => {
                 let s_pos = vertex.dual_ratio_test(sys, &order, at_margin, b_pos)?;
                 order.swap(s_pos, b_pos);
-                vertex = MarginVertex::<M>::at(sys, &order, at_margin)?;
+                vertex = order_vertex(&mut order)?;
             }
             // Neither: exchange the two offenders (a guess; the
             // certificate still decides).
             (Some(b_pos), Some(s_pos)) => {
                 order.swap(s_pos, b_pos);
-                vertex = MarginVertex::<M>::at(sys, &order, at_margin)?;
+                vertex = order_vertex(&mut order)?;
             }
         }
     }
@@ -739,7 +806,7 @@ fn max_margin_rows<const M: usize>(
     // The minimum-norm solution orders the cables for the certified guess.
     let hint =
         solve_held::<M>(sys, &[0; MAX_CABLES], 0.0, upper_n, &[0.0; MAX_CABLES]).map(|h| h.0);
-    max_margin_from::<M>(sys, upper_n, hint.as_ref())
+    max_margin_from::<M>(sys, upper_n, hint.as_ref()).map(|x| x.0)
 }
 
 /// [`max_margin`], guessing the optimal vertex from `hint` (a solution of
@@ -748,7 +815,7 @@ fn max_margin_from<const M: usize>(
     sys: &WrenchSystem,
     upper_n: &[f64; MAX_CABLES],
     hint: Option<&[f64; MAX_CABLES]>,
-) -> Option<[f64; MAX_CABLES]> {
+) -> Option<([f64; MAX_CABLES], Option<[bool; MAX_CABLES]>)> {
     let n = sys.n;
     let unlimited = [f64::INFINITY; MAX_CABLES];
     let capped: [f64; MAX_CABLES] = std::array::from_fn(|j| upper_n[j].min(UNBOUNDED_CAP_N));
@@ -757,22 +824,27 @@ fn max_margin_from<const M: usize>(
     // optimum respects the limits it is also optimal with them. Its optimum
     // is certified from a guessed vertex where that works (most poses).
     let certified = hint.and_then(|h| certified_max_margin::<M>(sys, h));
-    let free = match certified.map(Ok).or_else(|| solve_lp(sys, &unlimited))? {
+    let margin = certified.map(|c| c.1);
+    let free = match certified
+        .map(|c| Ok(c.0))
+        .or_else(|| solve_lp(sys, &unlimited))?
+    {
         Ok(f) => f,
         Err(()) if any_limit => unlimited,
-        Err(()) => return solve_lp(sys, &capped)?.ok(),
+        Err(()) => return Some((solve_lp(sys, &capped)?.ok()?, None)),
     };
     if (0..n).all(|j| within_upper(free[j], upper_n[j])) {
-        return Some(free);
+        return Some((free, margin));
     }
-    match solve_lp(sys, upper_n) {
+    let f = match solve_lp(sys, upper_n) {
         Some(Ok(f)) => Some(f),
         // Unbounded along the unlimited cables: cap them.
         Some(Err(())) => solve_lp(sys, &capped)?.ok(),
         // Infeasible: no f respects the limits; keep the unlimited optimum.
         None if free[0].is_finite() => Some(free),
         None => solve_lp(sys, &[UNBOUNDED_CAP_N; MAX_CABLES])?.ok(),
-    }
+    };
+    Some((f?, None))
 }
 
 /// Largest number of active-set iterations of [`closest_in_range`] (each
@@ -886,7 +958,7 @@ fn closest_in_range<const M: usize>(
     upper: &[f64; MAX_CABLES],
     r: &[f64; MAX_CABLES],
     mut x: [f64; MAX_CABLES],
-) -> [f64; MAX_CABLES] {
+) -> ([f64; MAX_CABLES], [i8; MAX_CABLES]) {
     let (m, n) = (M, sys.n);
     let size = 1.0
         + r[..n]
@@ -896,7 +968,7 @@ fn closest_in_range<const M: usize>(
     let mut held = [0i8; MAX_CABLES];
     for _ in 0..QP_ITERATIONS {
         let Some((p, mu)) = free_step::<M>(sys, &held, r, &x) else {
-            return x;
+            return (x, held);
         };
         let step = p[..n].iter().fold(0.0f64, |s, v| s.max(v.abs()));
         if step <= STEP_EPS * size {
@@ -913,7 +985,7 @@ fn closest_in_range<const M: usize>(
             }
             match release {
                 Some((j, _)) => held[j] = 0,
-                None => return x,
+                None => return (x, held),
             }
             continue;
         }
@@ -943,7 +1015,7 @@ fn closest_in_range<const M: usize>(
             x[j] = if side < 0 { lower } else { upper[j] };
         }
     }
-    x
+    (x, held)
 }
 
 /// The tensions closest to `r` with the cables of `held` at their bounds
@@ -1009,7 +1081,7 @@ fn closest_by_clipping<const M: usize>(
     r: &[f64; MAX_CABLES],
     mut f: [f64; MAX_CABLES],
     mut nu: [f64; MAX_ROWS],
-) -> Option<[f64; MAX_CABLES]> {
+) -> Option<([f64; MAX_CABLES], [i8; MAX_CABLES])> {
     let (m, n) = (M, sys.n);
     let mut held = [0i8; MAX_CABLES];
     let mut held_count = 0;
@@ -1038,25 +1110,42 @@ fn closest_by_clipping<const M: usize>(
         }
         (f, nu) = solve_held::<M>(sys, &held, lower, upper, r)?;
     }
+    is_optimal::<M>(sys, lower, upper, r, &held, &f, &nu).then_some((f, held))
+}
+
+/// Whether `f` (with its multipliers `ν`, from [`solve_held`] with the
+/// cables of `held` at their bounds) is the QP's optimum, by the KKT
+/// conditions: every free cable in its range, and every held cable's
+/// multiplier `λ_j = f_j − r_j − (Wᵀν)_j` pushing it into its range
+/// (`λ_j ≥ 0` at `lower`, `≤ 0` at `upper_j`, within [`MULT_EPS`]).
+fn is_optimal<const M: usize>(
+    sys: &WrenchSystem,
+    lower: f64,
+    upper: &[f64; MAX_CABLES],
+    r: &[f64; MAX_CABLES],
+    held: &[i8; MAX_CABLES],
+    f: &[f64; MAX_CABLES],
+    nu: &[f64; MAX_ROWS],
+) -> bool {
+    let n = sys.n;
     let in_range =
         (0..n).all(|j| held[j] != 0 || (within_lower(f[j], lower) && within_upper(f[j], upper[j])));
     if !in_range {
-        return None;
+        return false;
     }
     let size = 1.0
         + r[..n]
             .iter()
             .chain(&f[..n])
             .fold(0.0f64, |s, v| s.max(v.abs()));
-    let kkt = (0..n).all(|j| {
-        let g = f[j] - r[j] - (0..m).map(|i| sys.w[i][j] * nu[i]).sum::<f64>();
+    (0..n).all(|j| {
+        let g = f[j] - r[j] - (0..M).map(|i| sys.w[i][j] * nu[i]).sum::<f64>();
         match held[j] {
             0 => true,
             h if h < 0 => g >= -MULT_EPS * size,
             _ => g <= MULT_EPS * size,
         }
-    });
-    kkt.then_some(f)
+    })
 }
 
 /// The continuous tension distribution of `sys`: the tensions closest (in
@@ -1083,50 +1172,98 @@ pub fn closest_to_reference(
     upper_n: &[f64; MAX_CABLES],
     reference_n: &[f64; MAX_CABLES],
 ) -> Option<[f64; MAX_CABLES]> {
-    by_rows!(sys.m, closest_rows(sys, lower_n, upper_n, reference_n))
+    closest_to_reference_from(sys, lower_n, upper_n, reference_n, &mut ActiveSet::Unknown)
 }
 
-/// [`closest_to_reference`] of a system of `M` rows.
+/// [`closest_to_reference`] started from `guess`, the active set of the
+/// previous sample of a stream (warm start), which it replaces by this
+/// sample's. The guess is taken only where it is certified: a held set
+/// whose solution meets the KKT conditions (the QP's unique optimum), or
+/// a margin vertex of the max-margin LP certified optimal by strictly
+/// positive duals whose margin misses the range (so no distribution lies
+/// in it, and the cold solve would return that vertex too). Otherwise the
+/// cold solve runs. Same answer as [`closest_to_reference`] up to round-off
+/// (a certified optimum is unique); with [`ActiveSet::Unknown`] exactly it.
+pub fn closest_to_reference_from(
+    sys: &WrenchSystem,
+    lower_n: f64,
+    upper_n: &[f64; MAX_CABLES],
+    reference_n: &[f64; MAX_CABLES],
+    guess: &mut ActiveSet,
+) -> Option<[f64; MAX_CABLES]> {
+    by_rows!(
+        sys.m,
+        closest_rows(sys, lower_n, upper_n, reference_n, guess)
+    )
+}
+
+/// [`closest_to_reference_from`] of a system of `M` rows.
 fn closest_rows<const M: usize>(
     sys: &WrenchSystem,
     lower_n: f64,
     upper_n: &[f64; MAX_CABLES],
     reference_n: &[f64; MAX_CABLES],
+    guess: &mut ActiveSet,
 ) -> Option<[f64; MAX_CABLES]> {
     let n = sys.n;
-    // f₀ = r + Wᵀμ with (W Wᵀ) μ = w − W r: nothing held.
-    let (f0, mu) = solve_held::<M>(sys, &[0; MAX_CABLES], lower_n, upper_n, reference_n)?;
     let in_range = |f: &[f64; MAX_CABLES]| {
         (0..n).all(|j| within_lower(f[j], lower_n) && within_upper(f[j], upper_n[j]))
     };
+    match *guess {
+        ActiveSet::Held(held) if held[..n].iter().any(|&h| h != 0) => {
+            if let Some((f, nu)) = solve_held::<M>(sys, &held, lower_n, upper_n, reference_n)
+                && is_optimal::<M>(sys, lower_n, upper_n, reference_n, &held, &f, &nu)
+            {
+                return Some(f);
+            }
+        }
+        ActiveSet::Margin(margin) => {
+            if let Some((f, margin)) = certified_max_margin_at::<M>(sys, &margin)
+                && (0..n).all(|j| within_upper(f[j], upper_n[j]))
+                && !in_range(&f)
+            {
+                *guess = ActiveSet::Margin(margin);
+                return Some(f);
+            }
+        }
+        _ => {}
+    }
+    // f₀ = r + Wᵀμ with (W Wᵀ) μ = w − W r: nothing held.
+    let (f0, mu) = solve_held::<M>(sys, &[0; MAX_CABLES], lower_n, upper_n, reference_n)?;
     if in_range(&f0) {
+        *guess = ActiveSet::Held([0; MAX_CABLES]);
         return Some(f0);
     }
-    if let Some(f) = closest_by_clipping::<M>(sys, lower_n, upper_n, reference_n, f0, mu) {
+    if let Some((f, held)) = closest_by_clipping::<M>(sys, lower_n, upper_n, reference_n, f0, mu) {
+        *guess = ActiveSet::Held(held);
         return Some(f);
     }
-    closest_through_lp::<M>(sys, lower_n, upper_n, reference_n, Some(&f0))
+    let (f, next) = closest_through_lp::<M>(sys, lower_n, upper_n, reference_n, Some(&f0))?;
+    *guess = next;
+    Some(f)
 }
 
 /// The exact path of [`closest_to_reference`]: the max-margin LP decides
 /// whether a distribution lies in the range and starts the active-set
-/// method from its solution (`hint` as for [`max_margin_from`]).
+/// method from its solution (`hint` as for [`max_margin_from`]). Also
+/// returns the answer's active set (a guess for the next sample).
 fn closest_through_lp<const M: usize>(
     sys: &WrenchSystem,
     lower_n: f64,
     upper_n: &[f64; MAX_CABLES],
     reference_n: &[f64; MAX_CABLES],
     hint: Option<&[f64; MAX_CABLES]>,
-) -> Option<[f64; MAX_CABLES]> {
+) -> Option<([f64; MAX_CABLES], ActiveSet)> {
     let n = sys.n;
     let in_range = |f: &[f64; MAX_CABLES]| {
         (0..n).all(|j| within_lower(f[j], lower_n) && within_upper(f[j], upper_n[j]))
     };
-    let x = max_margin_from::<M>(sys, upper_n, hint)?;
+    let (x, margin) = max_margin_from::<M>(sys, upper_n, hint)?;
     if !in_range(&x) {
-        return Some(x);
+        return Some((x, margin.map_or(ActiveSet::Unknown, ActiveSet::Margin)));
     }
-    Some(closest_in_range::<M>(sys, lower_n, upper_n, reference_n, x))
+    let (f, held) = closest_in_range::<M>(sys, lower_n, upper_n, reference_n, x);
+    Some((f, ActiveSet::Held(held)))
 }
 
 #[cfg(test)]
@@ -1462,7 +1599,7 @@ mod tests {
                 let hint = by_rows!(m, solve_held(&sys, &held, 0.0, &unlimited, &zeros))
                     .unwrap()
                     .0;
-                let Some(f) = by_rows!(m, certified_max_margin(&sys, &hint)) else {
+                let Some((f, _)) = by_rows!(m, certified_max_margin(&sys, &hint)) else {
                     continue;
                 };
                 certified += 1;
@@ -1492,15 +1629,16 @@ mod tests {
             for case in 0..300 {
                 let sys = random_system(&mut rng, m, n);
                 let (lower, upper, reference) = random_range(&mut rng, n, case);
-                let exact =
-                    by_rows!(m, closest_through_lp(&sys, lower, &upper, &reference, None)).unwrap();
+                let exact = by_rows!(m, closest_through_lp(&sys, lower, &upper, &reference, None))
+                    .unwrap()
+                    .0;
                 let in_range = (0..n)
                     .all(|j| within_lower(exact[j], lower) && within_upper(exact[j], upper[j]));
                 feasible += in_range as usize;
                 let held = [0; MAX_CABLES];
                 let (f0, mu) =
                     by_rows!(m, solve_held(&sys, &held, lower, &upper, &reference)).unwrap();
-                let Some(f) = by_rows!(
+                let Some((f, _)) = by_rows!(
                     m,
                     closest_by_clipping(&sys, lower, &upper, &reference, f0, mu)
                 ) else {
@@ -1628,6 +1766,87 @@ mod tests {
         assert!(
             exist > 100 && none > 100,
             "{exist} feasible, {none} infeasible"
+        );
+    }
+
+    /// Along slowly moving systems (structure matrix and wrench both
+    /// interpolated from a random one to one a tenth of a random system
+    /// away, as consecutive samples move),
+    /// the warm-started distribution is the cold one to round-off at every
+    /// step, and the previous step's active set, where there is one, is
+    /// certified at most steps (held sets where a distribution exists,
+    /// margin vertices where none does), so the warm start is what answers.
+    #[test]
+    fn warm_started_distribution_is_the_cold_one() {
+        let mut rng = Rng(0x6A09_E667_F3BC_C909);
+        let (mut steps, mut certified) = (0, 0);
+        let (mut held_used, mut margin_used) = (0, 0);
+        for &(m, n) in &[(3, 4), (3, 5), (3, 8), (6, 7), (6, 8), (6, 12)] {
+            for case in 0..30 {
+                let a = random_system(&mut rng, m, n);
+                // A tenth of a random system away (samples are close).
+                let mut b = a;
+                for i in 0..m {
+                    for j in 0..n {
+                        b.w[i][j] += 0.1 * rng.next();
+                    }
+                    b.wrench[i] += 0.5 * rng.next();
+                }
+                let (lower, upper, reference) = random_range(&mut rng, n, case);
+                let mut guess = ActiveSet::Unknown;
+                for k in 0..=100 {
+                    let s = k as f64 / 100.0;
+                    let mut sys = a;
+                    for i in 0..m {
+                        for j in 0..n {
+                            sys.w[i][j] = (1.0 - s) * a.w[i][j] + s * b.w[i][j];
+                        }
+                        sys.wrench[i] = (1.0 - s) * a.wrench[i] + s * b.wrench[i];
+                    }
+                    let zeros = [0; MAX_CABLES];
+                    let prev_guess = guess;
+                    let reused = match guess {
+                        ActiveSet::Held(h) if h != zeros => {
+                            by_rows!(m, solve_held(&sys, &h, lower, &upper, &reference))
+                                .is_some_and(|(f, nu)| {
+                                    by_rows!(
+                                        m,
+                                        is_optimal(&sys, lower, &upper, &reference, &h, &f, &nu)
+                                    )
+                                })
+                                .then(|| held_used += 1)
+                                .is_some()
+                        }
+                        ActiveSet::Margin(g) => by_rows!(m, certified_max_margin_at(&sys, &g))
+                            .is_some()
+                            .then(|| margin_used += 1)
+                            .is_some(),
+                        _ => false,
+                    };
+                    let cold = closest_to_reference(&sys, lower, &upper, &reference).unwrap();
+                    let warm =
+                        closest_to_reference_from(&sys, lower, &upper, &reference, &mut guess)
+                            .unwrap();
+                    for j in 0..n {
+                        assert!(
+                            (warm[j] - cold[j]).abs() <= 1e-9 * (1.0 + cold[j].abs()),
+                            "{m}×{n} case {case} step {k}: cable {j}: {} vs cold {}",
+                            warm[j],
+                            cold[j]
+                        );
+                    }
+                    // Steps with a guess to try (none after the simplex with
+                    // upper-limit rows: no margin vertex to carry).
+                    if prev_guess != ActiveSet::Unknown && prev_guess != ActiveSet::Held(zeros) {
+                        steps += 1;
+                        certified += reused as usize;
+                    }
+                }
+            }
+        }
+        assert!(
+            certified * 10 >= steps * 8 && held_used > 300 && margin_used > 300,
+            "{certified} of {steps} steps certified ({held_used} held, {margin_used} margin)"
         );
     }
 
