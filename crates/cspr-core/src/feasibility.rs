@@ -226,79 +226,126 @@ fn rated_node(
     })
 }
 
-/// Bracket every extremum of every cable inside `[a, b]` (see module docs).
-#[allow(clippy::too_many_arguments)]
-fn scan(
-    robot: &Robot,
-    traj: &dyn Trajectory,
+/// What [`Scope::scan`] needs besides the interval.
+struct Scope<'a> {
+    robot: &'a Robot,
+    traj: &'a dyn Trajectory,
     rated: bool,
     n: usize,
-    a: &Node,
-    b: &Node,
-    depth: u32,
     duration: f64,
-    out: &mut Vec<Candidate>,
-    kin: &mut CableKinematics,
-    mid: Option<&Motion>,
-) {
-    let tm = 0.5 * (a.t + b.t);
-    // The midpoint's motion from the caller's grid where it has it.
-    let fm = match mid {
-        Some(m) => inverse_dynamics_into(robot, m, kin).ok(),
-        None => tensions_at(robot, traj, tm, kin),
-    };
-    let Some(fm) = fm.map(|x| x.tension_n) else {
-        return;
-    };
-    let h = b.t - a.t;
-    let smooth = (0..n).all(|j| {
-        let hermite = 0.5 * (a.f[j] + b.f[j]) + h * (a.df[j] - b.df[j]) / 8.0;
-        (fm[j] - hermite).abs() <= SCAN_TOLERANCE * (1.0 + fm[j].abs())
-    });
-    if !smooth && depth > 0 {
-        // The midpoint's rate is only needed to split the interval.
-        let m = if rated {
-            rated_node(robot, traj, tm, duration, kin)
-        } else {
-            node(robot, traj, tm, Some(fm), duration, kin)
+}
+
+impl Scope<'_> {
+    /// Bracket every extremum of every cable inside `[a, b]` (see module
+    /// docs); `mid` is the midpoint's motion where the caller's grid has it.
+    fn scan(
+        &self,
+        a: &Node,
+        b: &Node,
+        depth: u32,
+        out: &mut Vec<Candidate>,
+        kin: &mut CableKinematics,
+        mid: Option<&Motion>,
+    ) {
+        let (robot, traj, n, duration) = (self.robot, self.traj, self.n, self.duration);
+        let tm = 0.5 * (a.t + b.t);
+        let fm = match mid {
+            Some(m) => inverse_dynamics_into(robot, m, kin).ok(),
+            None => tensions_at(robot, traj, tm, kin),
         };
-        if let Some(m) = m {
-            scan(
-                robot,
-                traj,
-                rated,
-                n,
-                a,
-                &m,
-                depth - 1,
-                duration,
-                out,
-                kin,
-                None,
-            );
-            scan(
-                robot,
-                traj,
-                rated,
-                n,
-                &m,
-                b,
-                depth - 1,
-                duration,
-                out,
-                kin,
-                None,
-            );
+        let Some(fm) = fm.map(|x| x.tension_n) else {
+            return;
+        };
+        let h = b.t - a.t;
+        let smooth = (0..n).all(|j| {
+            let hermite = 0.5 * (a.f[j] + b.f[j]) + h * (a.df[j] - b.df[j]) / 8.0;
+            (fm[j] - hermite).abs() <= SCAN_TOLERANCE * (1.0 + fm[j].abs())
+        });
+        if !smooth && depth > 0 {
+            // The midpoint's rate is only needed to split the interval.
+            let m = if self.rated {
+                rated_node(robot, traj, tm, duration, kin)
+            } else {
+                node(robot, traj, tm, Some(fm), duration, kin)
+            };
+            if let Some(m) = m {
+                for (a, b) in [(a, &m), (&m, b)] {
+                    self.scan(a, b, depth - 1, out, kin, None);
+                }
+            }
+            return;
         }
-        return;
+        for j in 0..n {
+            let noise = 1e-7 * (1.0 + fm[j].abs());
+            if (a.df[j] < -noise && b.df[j] > noise) || (fm[j] < a.f[j] && fm[j] < b.f[j]) {
+                out.push((j, a.t, b.t, 1.0));
+            }
+            if (a.df[j] > noise && b.df[j] < -noise) || (fm[j] > a.f[j] && fm[j] > b.f[j]) {
+                out.push((j, a.t, b.t, -1.0));
+            }
+        }
     }
-    for j in 0..n {
-        let noise = 1e-7 * (1.0 + fm[j].abs());
-        if (a.df[j] < -noise && b.df[j] > noise) || (fm[j] < a.f[j] && fm[j] < b.f[j]) {
-            out.push((j, a.t, b.t, 1.0));
+
+    /// [`Scope::scan`] of `[a, b]` split at the acceleration jumps `jumps` inside
+    /// it: each smooth piece is scanned between the one-sided nodes at its
+    /// ends (the left limit from [`Trajectory::motion_before`] with a
+    /// backward difference, the right one as usual), and both one-sided
+    /// tensions at each jump are extremes to consider (`at_jumps`, as a
+    /// minimum and a maximum each). Bisecting across a jump instead would
+    /// go to full depth and refine brackets at every one of them.
+    fn scan_across(
+        &self,
+        a: &Node,
+        b: &Node,
+        jumps: &[f64],
+        out: &mut Vec<Candidate>,
+        at_jumps: &mut Vec<(Extremum, bool)>,
+        kin: &mut CableKinematics,
+    ) {
+        let (robot, traj) = (self.robot, self.traj);
+        let mut left = Some(*a);
+        let mut note = |t: f64, f: &[f64; MAX_CABLES]| {
+            for (j, &v) in f.iter().enumerate().take(self.n) {
+                let e = Extremum {
+                    value_n: v,
+                    t_s: t,
+                    cable: j + 1,
+                };
+                at_jumps.push((e, true));
+                at_jumps.push((e, false));
+            }
+        };
+        for &k in jumps {
+            // The left limit at k, its rate by a backward difference.
+            let before = inverse_dynamics_into(robot, &traj.motion_before(k), kin)
+                .ok()
+                .map(|x| x.tension_n);
+            let back_t = (k - FD_STEP_S).max(left.map_or(k, |l| l.t));
+            let back = (back_t < k)
+                .then(|| tensions_at(robot, traj, back_t, kin))
+                .flatten();
+            let end = match (before, back) {
+                (Some(f), Some(fb)) => {
+                    note(k, &f);
+                    let mut df = [0.0; MAX_CABLES];
+                    for j in 0..MAX_CABLES {
+                        df[j] = (f[j] - fb.tension_n[j]) / (k - back_t);
+                    }
+                    Some(Node { t: k, f, df })
+                }
+                _ => None,
+            };
+            if let (Some(l), Some(e)) = (left, end) {
+                self.scan(&l, &e, SCAN_DEPTH, out, kin, None);
+            }
+            // The right limit at k is the motion there.
+            left = tensions_at(robot, traj, k, kin).and_then(|x| {
+                note(k, &x.tension_n);
+                node(robot, traj, k, Some(x.tension_n), self.duration, kin)
+            });
         }
-        if (a.df[j] > noise && b.df[j] < -noise) || (fm[j] > a.f[j] && fm[j] > b.f[j]) {
-            out.push((j, a.t, b.t, -1.0));
+        if let Some(l) = left {
+            self.scan(&l, b, SCAN_DEPTH, out, kin, None);
         }
     }
 }
@@ -547,6 +594,13 @@ fn verify_range(grid: &Grid, lo: usize, hi: usize, on_sample: &mut impl FnMut(&S
     let down = robot.down();
     let height_rule = height_rule_applies(robot);
     let rated = rates_analytic(robot);
+    let scope = Scope {
+        robot,
+        traj,
+        rated,
+        n,
+        duration,
+    };
     let mut part = Part {
         min: UNSET_MIN,
         max: Extremum {
@@ -690,28 +744,10 @@ fn verify_range(grid: &Grid, lo: usize, hi: usize, on_sample: &mut impl FnMut(&S
         if let (Some(a), Some(b)) = (prev, cur) {
             let jumps = traj.acceleration_jumps(a.t, b.t);
             if jumps.is_empty() {
-                scan(
-                    robot,
-                    traj,
-                    rated,
-                    n,
-                    &a,
-                    &b,
-                    SCAN_DEPTH,
-                    duration,
-                    &mut candidates,
-                    &mut scratch,
-                    // On the grid unless the last sample is clamped to the end.
-                    (i as f64 * dt == t).then_some(&midpoints[i % GRID_BLOCK]),
-                );
+                // On the grid unless the last sample is clamped to the end.
+                let mid = (i as f64 * dt == t).then_some(&midpoints[i % GRID_BLOCK]);
+                scope.scan(&a, &b, SCAN_DEPTH, &mut candidates, &mut scratch, mid);
             } else {
-                let mut scope = Scope {
-                    robot,
-                    traj,
-                    rated,
-                    n,
-                    duration,
-                };
                 scope.scan_across(&a, &b, jumps, &mut candidates, &mut at_jumps, &mut scratch);
             }
         }
@@ -731,104 +767,6 @@ fn verify_range(grid: &Grid, lo: usize, hi: usize, on_sample: &mut impl FnMut(&S
         .collect();
     part.refined.extend(at_jumps);
     part
-}
-
-/// What [`scan`] needs besides the interval.
-struct Scope<'a> {
-    robot: &'a Robot,
-    traj: &'a dyn Trajectory,
-    rated: bool,
-    n: usize,
-    duration: f64,
-}
-
-impl Scope<'_> {
-    /// [`scan`] of `[a, b]` split at the acceleration jumps `jumps` inside
-    /// it: each smooth piece is scanned between the one-sided nodes at its
-    /// ends (the left limit from [`Trajectory::motion_before`] with a
-    /// backward difference, the right one as usual), and both one-sided
-    /// tensions at each jump are extremes to consider (`at_jumps`, as a
-    /// minimum and a maximum each). Bisecting across a jump instead would
-    /// go to full depth and refine brackets at every one of them.
-    fn scan_across(
-        &mut self,
-        a: &Node,
-        b: &Node,
-        jumps: &[f64],
-        out: &mut Vec<Candidate>,
-        at_jumps: &mut Vec<(Extremum, bool)>,
-        kin: &mut CableKinematics,
-    ) {
-        let (robot, traj) = (self.robot, self.traj);
-        let mut left = Some(*a);
-        let mut note = |t: f64, f: &[f64; MAX_CABLES]| {
-            for (j, &v) in f.iter().enumerate().take(self.n) {
-                let e = Extremum {
-                    value_n: v,
-                    t_s: t,
-                    cable: j + 1,
-                };
-                at_jumps.push((e, true));
-                at_jumps.push((e, false));
-            }
-        };
-        for &k in jumps {
-            // The left limit at k, its rate by a backward difference.
-            let before = inverse_dynamics_into(robot, &traj.motion_before(k), kin)
-                .ok()
-                .map(|x| x.tension_n);
-            let back_t = (k - FD_STEP_S).max(left.map_or(k, |l| l.t));
-            let back = (back_t < k)
-                .then(|| tensions_at(robot, traj, back_t, kin))
-                .flatten();
-            let end = match (before, back) {
-                (Some(f), Some(fb)) => {
-                    note(k, &f);
-                    let mut df = [0.0; MAX_CABLES];
-                    for j in 0..MAX_CABLES {
-                        df[j] = (f[j] - fb.tension_n[j]) / (k - back_t);
-                    }
-                    Some(Node { t: k, f, df })
-                }
-                _ => None,
-            };
-            if let (Some(l), Some(e)) = (left, end) {
-                scan(
-                    robot,
-                    traj,
-                    self.rated,
-                    self.n,
-                    &l,
-                    &e,
-                    SCAN_DEPTH,
-                    self.duration,
-                    out,
-                    kin,
-                    None,
-                );
-            }
-            // The right limit at k is the motion there.
-            left = tensions_at(robot, traj, k, kin).and_then(|x| {
-                note(k, &x.tension_n);
-                node(robot, traj, k, Some(x.tension_n), self.duration, kin)
-            });
-        }
-        if let Some(l) = left {
-            scan(
-                robot,
-                traj,
-                self.rated,
-                self.n,
-                &l,
-                b,
-                SCAN_DEPTH,
-                self.duration,
-                out,
-                kin,
-                None,
-            );
-        }
-    }
 }
 
 /// The verification of the whole grid from its ranges' parts, in time

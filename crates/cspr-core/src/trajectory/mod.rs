@@ -53,11 +53,12 @@ pub trait Trajectory: Send + Sync {
     /// `k as f64 * dt_s`, as verification does) for `k = first, …,
     /// first + out.len() − 1`, written into `out`. By default each is
     /// [`Trajectory::motion`]; a family with a cheaper recurrence overrides
-    /// it, equal to the direct evaluation within ~1e-12 relative.
+    /// [`Trajectory::motions_on_shifted_grid`], equal to the direct
+    /// evaluation within ~1e-12 relative. This is that with shift 0 (`x +
+    /// 0.0` is `x` for every grid time), so there is one way to evaluate a
+    /// grid; implementations override the shifted one.
     fn motions_on_grid(&self, dt_s: Seconds, first: usize, out: &mut [Motion]) {
-        for (i, m) in out.iter_mut().enumerate() {
-            *m = self.motion((first + i) as f64 * dt_s);
-        }
+        self.motions_on_shifted_grid(dt_s, first, 0.0, out)
     }
     /// [`Trajectory::motions_on_grid`] shifted by `shift_s`: the motions at
     /// `k·dt + shift_s` (computed so) for `k = first, …`. By default each

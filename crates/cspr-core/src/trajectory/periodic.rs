@@ -102,13 +102,8 @@ impl Trajectory for Periodic {
     /// block's first time (so the recurrence starts from the direct value
     /// there), then the rotation by `δ = ω dt` from sample to sample,
     /// `(c, s) ← (c cos δ − s sin δ, s cos δ + c sin δ)`: a few ulp of
-    /// round-off per block, no accumulation across blocks.
-    fn motions_on_grid(&self, dt_s: Seconds, first: usize, out: &mut [Motion]) {
-        self.motions_on_shifted_grid(dt_s, first, 0.0, out)
-    }
-
-    /// As [`Trajectory::motions_on_grid`] (which is this with no shift:
-    /// `x + 0.0` is `x`), from the phase at each block's first time.
+    /// round-off per block, no accumulation across blocks (also
+    /// [`Trajectory::motions_on_grid`], shift 0).
     fn motions_on_shifted_grid(
         &self,
         dt_s: Seconds,
