@@ -28,6 +28,7 @@ use criterion::{Criterion, Throughput, criterion_group, criterion_main};
 use cspr_core::dynamics::{inverse_dynamics, inverse_dynamics_into};
 use cspr_core::feasibility::{VerifyOptions, verify, verify_parallel};
 use cspr_core::kinematics::CableKinematics;
+use cspr_core::square_block::{self, SampleBlock, inverse_dynamics_block};
 use cspr_core::trajectory::{Periodic, Trajectory, periodic};
 use cspr_core::{Robot, quat};
 use cspr_suite::{rigid8, skycam};
@@ -112,10 +113,12 @@ fn per_sample(c: &mut Criterion) {
         });
         // Verification's way: the 1 kHz grid's motions a block at a time
         // (`Trajectory::motions_on_grid`, a recurrence for the periodic
-        // family), then the inverse dynamics of each in place. Per sample:
-        // the time over GRID.
-        const GRID: usize = 64;
+        // family), then the inverse kinematics and dynamics of the block
+        // across SIMD lanes for the square robots (`square_block`), of each
+        // motion in place for the others. Per sample: the time over GRID.
+        const GRID: usize = square_block::BLOCK;
         let mut motions = [traj.motion(0.0); GRID];
+        let mut block = SampleBlock::new();
         let steps = (traj.duration_s() / 1e-3) as usize;
         let mut first = 0;
         g.throughput(Throughput::Elements(GRID as u64));
@@ -127,9 +130,18 @@ fn per_sample(c: &mut Criterion) {
                 traj.motions_on_grid(1e-3, black_box(first), &mut motions);
                 first += GRID;
                 let mut sum = 0.0;
-                for m in &motions {
-                    if let Ok(f) = inverse_dynamics_into(&robot, m, &mut kin) {
-                        sum += f.tension_n[0];
+                if square_block::applies(&robot) {
+                    inverse_dynamics_block(&robot, &motions, &mut block);
+                    for i in 0..GRID {
+                        if block.solved(i) {
+                            sum += block.tension_n(i, 0);
+                        }
+                    }
+                } else {
+                    for m in &motions {
+                        if let Ok(f) = inverse_dynamics_into(&robot, m, &mut kin) {
+                            sum += f.tension_n[0];
+                        }
                     }
                 }
                 black_box(sum)

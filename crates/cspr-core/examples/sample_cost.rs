@@ -11,7 +11,8 @@
 //! The difference of the two runs' instruction counts over the difference of
 //! their sample counts (printed) is the cost of one sample, without setup.
 //! Modes: `grid` (the grid64 bench's loop: `motions_on_grid` then
-//! `inverse_dynamics_into`), `verify` ([`verify`]), `dynamics`
+//! `inverse_dynamics_block` for the square robots, `inverse_dynamics_into`
+//! for the others), `verify` ([`verify`]), `dynamics`
 //! ([`verify_dynamics`]), `screen` ([`screen`]). Cases: the hot-path
 //! bench's `3dof`, `6dof`, `4cable`, `8cable`.
 
@@ -19,6 +20,7 @@ use cspr_core::dynamics::inverse_dynamics_into;
 use cspr_core::feasibility::{VerifyOptions, screen, verify, verify_dynamics};
 use cspr_core::kinematics::CableKinematics;
 use cspr_core::robot::{Cable, PlatformKind};
+use cspr_core::square_block::{self, SampleBlock, inverse_dynamics_block};
 use cspr_core::trajectory::{Periodic, Trajectory, periodic};
 use cspr_core::{Robot, quat};
 use nalgebra::{Matrix3, UnitQuaternion, Vector3};
@@ -118,9 +120,19 @@ fn main() {
         "grid" => {
             let mut motions = [traj.motion(0.0); 64];
             let mut kin = CableKinematics::ZERO;
+            let mut block = SampleBlock::new();
             let mut sum = 0.0;
             for first in (0..samples / 64).map(|b| b * 64) {
                 traj.motions_on_grid(1e-3, black_box(first), &mut motions);
+                if square_block::applies(&robot) {
+                    inverse_dynamics_block(&robot, &motions, &mut block);
+                    for i in 0..motions.len() {
+                        if block.solved(i) {
+                            sum += block.tension_n(i, 0);
+                        }
+                    }
+                    continue;
+                }
                 for m in &motions {
                     if let Ok(f) = inverse_dynamics_into(&robot, m, &mut kin) {
                         sum += f.tension_n[0];

@@ -76,7 +76,7 @@ pub struct Singular {
 /// The wrench the cables must supply, `[m(g − p̈); Q(Iω̇ + ω × Iω)]` (Eq. 4.5,
 /// with the moment in the fixed frame).
 #[inline(always)]
-fn required_wrench(robot: &Robot, motion: &Motion) -> [f64; 6] {
+pub(crate) fn required_wrench(robot: &Robot, motion: &Motion) -> [f64; 6] {
     let f = (robot.gravity_mps2 - motion.acceleration_mps2) * robot.mass_kg;
     let still = motion.angular_velocity_rps == Vector3::zeros()
         && motion.angular_acceleration_rps2 == Vector3::zeros();
@@ -446,7 +446,7 @@ pub fn tensions(
 /// `t`, or the singular pose it comes from (a pivot ratio below
 /// [`SINGULAR_PIVOT_RATIO`] or a tension that is not finite).
 #[inline(always)]
-fn checked(t: Tensions, motion: &Motion) -> Result<Tensions, Singular> {
+pub(crate) fn checked(t: Tensions, motion: &Motion) -> Result<Tensions, Singular> {
     if !(t.pivot_ratio >= SINGULAR_PIVOT_RATIO) || t.tension_n[..t.n].iter().any(|f| !f.is_finite())
     {
         let p = motion.pose.position_m;

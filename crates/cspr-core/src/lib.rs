@@ -22,6 +22,7 @@
 //! | attainable and intermediate-point regions (exact polygons) | [`region`] | Eqs. 5.6–5.7, 5.28, 5.35–5.37 |
 //! | geometric paths through waypoints (C² spline / blended segments, q₀ exp(r/2)) | [`geometric_path`] | beyond the thesis (uses Eqs. 6.11–6.17, 7.15) |
 //! | time-optimal path parameterisation (TOPP-RA) | [`topp`], [`lp2`], [`trajectory::TimedPath`] | beyond the thesis (Sec. 8 open problem) |
+//! | kinematics and tensions of the square robots, a block of samples across SIMD lanes (bit for bit the scalar path) | [`square_block`] | Eqs. 2.5, 4.1, 4.4–4.8 |
 //! | verification | [`feasibility`] | Sec. 2.3.2 (guarantee) |
 //! | static workspace slices | [`static_workspace`] | Sec. 2.3.2 |
 //! | forward simulation | [`sim`] | Eqs. 4.2–4.3 (fixed-frame form) |
@@ -43,6 +44,7 @@ pub mod quat;
 pub mod region;
 pub mod robot;
 pub mod sim;
+pub mod square_block;
 pub mod static_workspace;
 pub mod tension_distribution;
 pub mod topp;

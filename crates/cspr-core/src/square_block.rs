@@ -1,0 +1,637 @@
+//! The inverse kinematics (Eqs. 2.5, 4.1) and inverse dynamics (Eqs.
+//! 4.4–4.8) of the fully actuated robots without pulleys — as many cables
+//! as degrees of freedom: the thesis' 3-cable point mass, the 3-cable
+//! planar and the 6-cable rigid platform — for a block of samples at once.
+//!
+//! The samples are processed [`LANES`] at a time, structure of arrays:
+//! every quantity of the scalar path ([`crate::kinematics`],
+//! [`crate::dynamics::tensions`]) is an array over the lanes, and the
+//! elimination with partial pivoting swaps rows by selects instead of
+//! branches, so the compiler runs one instruction for several samples
+//! (SSE2: two lanes per instruction). Each lane sees **the same operations
+//! in the same order** as the scalar path (IEEE `+ − × ÷ √` are exact and
+//! Rust never contracts to FMA by itself), so every sample's result is the
+//! scalar result bit for bit; the tests assert that, and verification's
+//! output does not depend on which path ran.
+//!
+//! What differs from the scalar path is only where the arithmetic of a
+//! sample is not the same for every lane: the attachment offsets `Q a_j`,
+//! the rotating terms of `ρ̇_j`, `ρ̈_j` and the required wrench are
+//! computed per lane by the scalar code itself (for the point mass and
+//! translations at constant orientation, the periodic family, that is a
+//! handful of subtractions), the rest runs across the lanes.
+
+use crate::dynamics::{SINGULAR_PIVOT_RATIO, Singular, Tensions, checked, required_wrench};
+use crate::kinematics::CableKinematics;
+use crate::motion::Motion;
+use crate::robot::{MAX_CABLES, PlatformKind, Robot};
+use nalgebra::{Matrix3, UnitQuaternion, Vector3};
+
+/// Samples computed per instruction stream (two SSE2 registers, one AVX).
+pub const LANES: usize = 4;
+/// Samples of one [`SampleBlock`].
+pub const BLOCK: usize = 64;
+/// The most cables a square robot has (the 6-DOF platform).
+const MAX_SQUARE: usize = 6;
+
+// Chunks of lanes tile a block (a short last chunk computes lanes past
+// its samples, which land in the block's unused slots).
+const _: () = assert!(BLOCK % LANES == 0);
+
+/// One quantity across the lanes.
+type V = [f64; LANES];
+
+/// Whether `robot` is one this module computes: square (`n = m`), no
+/// pulleys. The others stay on the scalar path.
+pub fn applies(robot: &Robot) -> bool {
+    robot.cables.len() == robot.kind.dof() && robot.cables.iter().all(|c| c.pulley.is_none())
+}
+
+/// The kinematics and tensions of up to [`BLOCK`] samples, structure of
+/// arrays (indexed `[cable][sample]`).
+#[derive(Debug, Clone)]
+pub struct SampleBlock {
+    /// Samples filled by the last [`inverse_dynamics_block`].
+    pub len: usize,
+    n: usize,
+    /// A point mass: every `Q a_j` is zero (not stored).
+    point: bool,
+    length_m: [[f64; BLOCK]; MAX_SQUARE],
+    unit: [[[f64; BLOCK]; 3]; MAX_SQUARE],
+    attach_world_m: [[[f64; BLOCK]; 3]; MAX_SQUARE],
+    rate_mps: [[f64; BLOCK]; MAX_SQUARE],
+    accel_mps2: [[f64; BLOCK]; MAX_SQUARE],
+    tension_n: [[f64; BLOCK]; MAX_SQUARE],
+    pivot_ratio: [f64; BLOCK],
+}
+
+impl Default for SampleBlock {
+    fn default() -> Self {
+        SampleBlock::new()
+    }
+}
+
+impl SampleBlock {
+    /// An empty block (about 30 kB: keep one per sample stream).
+    pub fn new() -> SampleBlock {
+        SampleBlock {
+            len: 0,
+            n: 0,
+            point: false,
+            length_m: [[0.0; BLOCK]; MAX_SQUARE],
+            unit: [[[0.0; BLOCK]; 3]; MAX_SQUARE],
+            attach_world_m: [[[0.0; BLOCK]; 3]; MAX_SQUARE],
+            rate_mps: [[0.0; BLOCK]; MAX_SQUARE],
+            accel_mps2: [[0.0; BLOCK]; MAX_SQUARE],
+            tension_n: [[0.0; BLOCK]; MAX_SQUARE],
+            pivot_ratio: [0.0; BLOCK],
+        }
+    }
+
+    /// Cable `j`'s tension at sample `i` [N] (NaN where singular).
+    #[inline]
+    pub fn tension_n(&self, i: usize, j: usize) -> f64 {
+        self.tension_n[j][i]
+    }
+
+    /// Whether sample `i` is solved: [`SampleBlock::tensions`] is `Ok`
+    /// (the pivot ratio at least [`SINGULAR_PIVOT_RATIO`], every tension
+    /// finite), without building the value.
+    #[inline]
+    pub fn solved(&self, i: usize) -> bool {
+        self.pivot_ratio[i] >= SINGULAR_PIVOT_RATIO
+            && (0..self.n).all(|j| self.tension_n[j][i].is_finite())
+    }
+
+    /// The tensions of sample `i` as [`crate::dynamics::tensions`] returns
+    /// them for `motion` (the sample's motion, named in the error).
+    #[inline]
+    pub fn tensions(&self, i: usize, motion: &Motion) -> Result<Tensions, Singular> {
+        let mut t = Tensions {
+            n: self.n,
+            tension_n: [0.0; MAX_CABLES],
+            pivot_ratio: self.pivot_ratio[i],
+        };
+        for j in 0..self.n {
+            t.tension_n[j] = self.tension_n[j][i];
+        }
+        checked(t, motion)
+    }
+
+    /// Sample `i`'s kinematics written into `kin` as
+    /// [`crate::kinematics::cable_kinematics_into`] writes them.
+    #[inline]
+    pub fn kinematics_into(&self, i: usize, kin: &mut CableKinematics) {
+        kin.n = self.n;
+        for j in 0..self.n {
+            let v = |x: &[[f64; BLOCK]; 3]| Vector3::new(x[0][i], x[1][i], x[2][i]);
+            kin.attach_world_m[j] = if self.point {
+                Vector3::zeros()
+            } else {
+                v(&self.attach_world_m[j])
+            };
+            kin.length_m[j] = self.length_m[j][i];
+            kin.free_length_m[j] = self.length_m[j][i];
+            kin.unit[j] = v(&self.unit[j]);
+            kin.rate_mps[j] = self.rate_mps[j][i];
+            kin.accel_mps2[j] = self.accel_mps2[j][i];
+        }
+    }
+}
+
+/// The inverse kinematics and tensions of `motions` (at most [`BLOCK`];
+/// `robot` one that [`applies`]) into `out`: sample `i` is
+/// [`crate::dynamics::inverse_dynamics_into`] of `motions[i]`, bit for bit.
+///
+/// # Panics
+/// If `robot` is not one that [`applies`] or `motions` is longer than a
+/// block (programming errors: callers check [`applies`] once per robot).
+pub fn inverse_dynamics_block(robot: &Robot, motions: &[Motion], out: &mut SampleBlock) {
+    assert!(applies(robot) && motions.len() <= BLOCK);
+    out.len = motions.len();
+    out.n = robot.cables.len();
+    out.point = robot.kind == PlatformKind::PointMass;
+    dispatch::block(robot, motions, out);
+}
+
+/// The kernel for `robot`'s kind, compiled for the instruction set of its
+/// caller ([`dispatch`]).
+#[inline(always)]
+fn block_for_kind(robot: &Robot, motions: &[Motion], out: &mut SampleBlock) {
+    match robot.kind {
+        PlatformKind::PointMass => run::<3>(robot, motions, out, [0, 1, 2]),
+        PlatformKind::Planar => run::<3>(robot, motions, out, [0, 1, 5]),
+        PlatformKind::Rigid => run::<6>(robot, motions, out, [0, 1, 2, 3, 4, 5]),
+    }
+}
+
+/// Runtime dispatch: the release build targets plain x86-64 (SSE2, two
+/// lanes per instruction and selects of three instructions each), and the
+/// product runs on controllers without AVX2, so no global `target-cpu`;
+/// where the CPU has AVX2 the same kernel compiled for it runs four lanes
+/// per instruction with one-instruction selects (`vblendvpd`). FMA is not
+/// enabled (and Rust never contracts `a * b + c` by itself), so both
+/// compilations perform the same IEEE operations: the results are the same
+/// bit for bit (the tests run both against the scalar path).
+#[allow(unsafe_code)]
+mod dispatch {
+    use super::{Motion, Robot, SampleBlock, block_for_kind};
+
+    #[inline]
+    pub(super) fn block(robot: &Robot, motions: &[Motion], out: &mut SampleBlock) {
+        #[cfg(target_arch = "x86_64")]
+        if std::arch::is_x86_feature_detected!("avx2") {
+            // SAFETY: the CPU supports AVX2 (checked just above), the only
+            // requirement for calling a `#[target_feature(enable = "avx2")]`
+            // function; the function itself is safe code.
+            return unsafe { block_avx2(robot, motions, out) };
+        }
+        block_for_kind(robot, motions, out)
+    }
+
+    /// [`block_for_kind`] compiled with AVX2.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    unsafe fn block_avx2(robot: &Robot, motions: &[Motion], out: &mut SampleBlock) {
+        block_for_kind(robot, motions, out)
+    }
+}
+
+/// The per-lane inputs of one chunk: the motion's position, velocity and
+/// acceleration, each cable's attachment offset `Q a_j` (zero for the point
+/// mass), the moment rows of the required wrench, and where a lane rotates,
+/// each cable's `ρ̇_j`, `ρ̈_j` (`SPIN`; otherwise they are `ṗ`, `p̈`).
+struct Inputs<const N: usize> {
+    p: [V; 3],
+    v: [V; 3],
+    acc: [V; 3],
+    qa: [[V; 3]; N],
+    moment: [V; 3],
+    rho_dot: [[V; 3]; N],
+    rho_ddot: [[V; 3]; N],
+}
+
+/// Which of the scalar path's branches a chunk's lanes take.
+#[derive(Clone, Copy, PartialEq)]
+enum Branch {
+    /// No attachment offsets, no rotation: `ρ = p − b`.
+    Point,
+    /// `ρ = p + Qa − b` with `ρ̇ = ṗ`, `ρ̈ = p̈` (every lane at `ω = ω̇ = 0`).
+    Still,
+    /// Some lane rotates: per-cable `ρ̇`, `ρ̈`.
+    Spin,
+}
+
+#[inline(always)]
+fn run<const N: usize>(robot: &Robot, motions: &[Motion], out: &mut SampleBlock, rows: [usize; N]) {
+    let z3 = [[0.0; LANES]; 3];
+    let mut inp = Inputs::<N> {
+        p: z3,
+        v: z3,
+        acc: z3,
+        qa: [z3; N],
+        moment: z3,
+        rho_dot: [z3; N],
+        rho_ddot: [z3; N],
+    };
+    let point = robot.kind == PlatformKind::PointMass;
+    // The orientation of the last lane prepared and its `Q a_j` (the same
+    // for a whole block at constant orientation).
+    let mut seen: Option<(UnitQuaternion<f64>, Matrix3<f64>, [Vector3<f64>; N])> = None;
+    for (c, chunk) in motions.chunks(LANES).enumerate() {
+        let mut spin = false;
+        for l in 0..LANES {
+            // A short last chunk repeats its last motion (its lanes land
+            // in the block's unused samples).
+            let m = &chunk[l.min(chunk.len() - 1)];
+            for k in 0..3 {
+                inp.p[k][l] = m.pose.position_m[k];
+                inp.v[k][l] = m.velocity_mps[k];
+                inp.acc[k][l] = m.acceleration_mps2[k];
+            }
+            if !point {
+                spin |= prepare_rotation(robot, m, l, &mut inp, &mut seen);
+            }
+        }
+        let branch = match (point, spin) {
+            (true, _) => Branch::Point,
+            (false, false) => Branch::Still,
+            (false, true) => Branch::Spin,
+        };
+        // One body for the three cases, so each compiles without the others' work.
+        match branch {
+            Branch::Point => lanes::<N, 0>(robot, &inp, &rows, out, c * LANES),
+            Branch::Still => lanes::<N, 1>(robot, &inp, &rows, out, c * LANES),
+            Branch::Spin => lanes::<N, 2>(robot, &inp, &rows, out, c * LANES),
+        }
+    }
+}
+
+/// The rotating platform's per-lane inputs of lane `l` from motion `m`, by
+/// the scalar path's own expressions ([`crate::kinematics`]' `fill`,
+/// [`required_wrench`]); whether the lane rotates.
+#[inline(always)]
+fn prepare_rotation<const N: usize>(
+    robot: &Robot,
+    m: &Motion,
+    l: usize,
+    inp: &mut Inputs<N>,
+    seen: &mut Option<(UnitQuaternion<f64>, Matrix3<f64>, [Vector3<f64>; N])>,
+) -> bool {
+    let o = m.pose.orientation;
+    let (q, qa) = match seen {
+        Some((s, q, qa)) if same_bits(s, &o) => (*q, *qa),
+        _ => {
+            let q = o.to_rotation_matrix();
+            let qa: [Vector3<f64>; N] = std::array::from_fn(|j| q * robot.cables[j].attach_m);
+            *seen = Some((o, *q.matrix(), qa));
+            (*q.matrix(), qa)
+        }
+    };
+    for j in 0..N {
+        for k in 0..3 {
+            inp.qa[j][k][l] = qa[j][k];
+        }
+    }
+    let still = m.angular_velocity_rps == Vector3::zeros()
+        && m.angular_acceleration_rps2 == Vector3::zeros();
+    let w = required_wrench(robot, m);
+    for k in 0..3 {
+        inp.moment[k][l] = w[3 + k];
+    }
+    if still {
+        for j in 0..N {
+            for k in 0..3 {
+                inp.rho_dot[j][k][l] = m.velocity_mps[k];
+                inp.rho_ddot[j][k][l] = m.acceleration_mps2[k];
+            }
+        }
+        return false;
+    }
+    let w = q * m.angular_velocity_rps;
+    let alpha = q * m.angular_acceleration_rps2;
+    for j in 0..N {
+        let wqa = w.cross(&qa[j]);
+        let rho_dot = m.velocity_mps + wqa;
+        let rho_ddot = m.acceleration_mps2 + alpha.cross(&qa[j]) + w.cross(&wqa);
+        for k in 0..3 {
+            inp.rho_dot[j][k][l] = rho_dot[k];
+            inp.rho_ddot[j][k][l] = rho_ddot[k];
+        }
+    }
+    true
+}
+
+/// Whether two orientations have the same coordinates bit for bit (so
+/// their rotation matrices are the same).
+#[inline(always)]
+fn same_bits(a: &UnitQuaternion<f64>, b: &UnitQuaternion<f64>) -> bool {
+    a.coords
+        .iter()
+        .zip(b.coords.iter())
+        .all(|(x, y)| x.to_bits() == y.to_bits())
+}
+
+#[inline(always)]
+fn map(f: impl Fn(usize) -> f64) -> V {
+    std::array::from_fn(f)
+}
+
+/// `(a b + c d) + e f` lane by lane: a dot product of three (nalgebra's order).
+#[inline(always)]
+fn dot3(a: &[V; 3], b: &[V; 3]) -> V {
+    map(|l| a[0][l] * b[0][l] + a[1][l] * b[1][l] + a[2][l] * b[2][l])
+}
+
+/// The kinematics and the elimination of one chunk across the lanes,
+/// stored at samples `base..base + LANES` (`BRANCH`: 0 [`Branch::Point`],
+/// 1 [`Branch::Still`], 2 [`Branch::Spin`]).
+#[inline(always)]
+fn lanes<const N: usize, const BRANCH: u8>(
+    robot: &Robot,
+    inp: &Inputs<N>,
+    rows: &[usize; N],
+    out: &mut SampleBlock,
+    base: usize,
+) {
+    let (point, spin) = (BRANCH == 0, BRANCH == 2);
+    // |ṗ|² of every cable without rotation.
+    let v2 = dot3(&inp.v, &inp.v);
+    // The structure matrix' columns [e_j; e_j × Qa_j] (balanced rows).
+    let mut a = [[[0.0; LANES]; N]; N];
+    for j in 0..N {
+        let b = robot.cables[j].base_m;
+        let qa = &inp.qa[j];
+        let rho: [V; 3] = std::array::from_fn(|k| {
+            if point {
+                map(|l| inp.p[k][l] - b[k])
+            } else {
+                map(|l| inp.p[k][l] + qa[k][l] - b[k])
+            }
+        });
+        let (rd, rdd) = if spin {
+            (&inp.rho_dot[j], &inp.rho_ddot[j])
+        } else {
+            (&inp.v, &inp.acc)
+        };
+        // `set` of crate::kinematics: ρ = |ρ|, one division, e = ρ/ρ,
+        // ρ̇ = e·ρ̇, ρ̈ = (|ρ̇|² − ρ̇²)/ρ + e·ρ̈.
+        let len = map(|l| dot3(&rho, &rho)[l].sqrt());
+        let inv = map(|l| 1.0 / len[l]);
+        let e: [V; 3] = std::array::from_fn(|k| map(|l| rho[k][l] * inv[l]));
+        let rate = dot3(&e, rd);
+        let rd2 = if spin { dot3(rd, rd) } else { v2 };
+        let edd = dot3(&e, rdd);
+        let accel = map(|l| (rd2[l] - rate[l] * rate[l]) * inv[l] + edd[l]);
+        for (i, &r) in rows.iter().enumerate() {
+            a[i][j] = match r {
+                0..=2 => e[r],
+                // e × Qa (nalgebra's cross).
+                3 => map(|l| e[1][l] * qa[2][l] - e[2][l] * qa[1][l]),
+                4 => map(|l| e[2][l] * qa[0][l] - e[0][l] * qa[2][l]),
+                _ => map(|l| e[0][l] * qa[1][l] - e[1][l] * qa[0][l]),
+            };
+        }
+        let at = base..base + LANES;
+        out.length_m[j][at.clone()].copy_from_slice(&len);
+        out.rate_mps[j][at.clone()].copy_from_slice(&rate);
+        out.accel_mps2[j][at.clone()].copy_from_slice(&accel);
+        for k in 0..3 {
+            out.unit[j][k][at.clone()].copy_from_slice(&e[k]);
+            if !point {
+                out.attach_world_m[j][k][at.clone()].copy_from_slice(&qa[k]);
+            }
+        }
+    }
+    // The balanced rows of [m(g − p̈); moment] (`required_wrench`).
+    let (g, mass) = (robot.gravity_mps2, robot.mass_kg);
+    let wrench: [V; N] = std::array::from_fn(|i| match rows[i] {
+        r @ 0..=2 => map(|l| (g[r] - inp.acc[r][l]) * mass),
+        r => inp.moment[r - 3],
+    });
+    let (x, ratio) = eliminate(a, wrench);
+    out.pivot_ratio[base..base + LANES].copy_from_slice(&ratio);
+    for j in 0..N {
+        out.tension_n[j][base..base + LANES].copy_from_slice(&x[j]);
+    }
+}
+
+/// `solve_factored` of [`crate::dynamics`] across the lanes: Gaussian
+/// elimination with partial pivoting by compare-and-swap against each
+/// lower row (a select per lane), back substitution with `1/U_ii`, the
+/// pivot ratio; a lane with a zero pivot gets NaN and ratio 0, as the
+/// scalar path's early return.
+#[inline(always)]
+fn eliminate<const N: usize>(mut a: [[V; N]; N], mut b: [V; N]) -> ([V; N], V) {
+    let mut pmin = [f64::INFINITY; LANES];
+    let mut pmax = [0.0f64; LANES];
+    let mut zero = [false; LANES];
+    let mut inv_pivot = [[0.0f64; LANES]; N];
+    for c in 0..N {
+        for r in c + 1..N {
+            let swap: [bool; LANES] = std::array::from_fn(|l| a[r][c][l].abs() > a[c][c][l].abs());
+            for k in 0..N {
+                let (top, low) = (a[c][k], a[r][k]);
+                a[c][k] = map(|l| if swap[l] { low[l] } else { top[l] });
+                a[r][k] = map(|l| if swap[l] { top[l] } else { low[l] });
+            }
+            let (top, low) = (b[c], b[r]);
+            b[c] = map(|l| if swap[l] { low[l] } else { top[l] });
+            b[r] = map(|l| if swap[l] { top[l] } else { low[l] });
+        }
+        let piv = a[c][c];
+        for l in 0..LANES {
+            pmin[l] = pmin[l].min(piv[l].abs());
+            pmax[l] = pmax[l].max(piv[l].abs());
+            zero[l] |= piv[l] == 0.0;
+        }
+        let inv = map(|l| 1.0 / piv[l]);
+        inv_pivot[c] = inv;
+        let pivot_row = a[c];
+        for r in c + 1..N {
+            let f = map(|l| a[r][c][l] * inv[l]);
+            for k in 0..N {
+                a[r][k] = map(|l| a[r][k][l] - f[l] * pivot_row[k][l]);
+            }
+            b[r] = map(|l| b[r][l] - f[l] * b[c][l]);
+        }
+    }
+    let mut x = [[0.0f64; LANES]; N];
+    for c in (0..N).rev() {
+        let mut s = b[c];
+        for k in 0..N {
+            s = map(|l| s[l] - a[c][k][l] * x[k][l]);
+        }
+        x[c] = map(|l| s[l] * inv_pivot[c][l]);
+    }
+    for c in 0..N {
+        x[c] = map(|l| if zero[l] { f64::NAN } else { x[c][l] });
+    }
+    let ratio = map(|l| {
+        if zero[l] {
+            0.0
+        } else if pmax[l] > 0.0 {
+            pmin[l] / pmax[l]
+        } else {
+            0.0
+        }
+    });
+    (x, ratio)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::dynamics::inverse_dynamics_into;
+    use crate::motion::Pose;
+    use crate::quat;
+    use proptest::prelude::*;
+
+    /// Bit-for-bit equality of two floats (NaN equal to NaN).
+    fn same(a: f64, b: f64) -> bool {
+        a.to_bits() == b.to_bits() || (a.is_nan() && b.is_nan())
+    }
+
+    /// Every sample of the block equals the scalar path bit for bit:
+    /// kinematics, tensions, pivot ratio, the singular verdict. Returns
+    /// how many samples are singular.
+    fn assert_block_is_scalar(robot: &Robot, motions: &[Motion]) -> usize {
+        let mut singular = 0;
+        let mut block = SampleBlock::new();
+        inverse_dynamics_block(robot, motions, &mut block);
+        // The portable compilation (SSE2) gives the same bits as the
+        // dispatched one (AVX2 where the CPU has it).
+        let mut portable = block.clone();
+        block_for_kind(robot, motions, &mut portable);
+        assert_eq!(format!("{portable:?}"), format!("{block:?}"));
+        let mut kin = CableKinematics::ZERO;
+        let mut got = CableKinematics::ZERO;
+        for (i, m) in motions.iter().enumerate() {
+            let want = inverse_dynamics_into(robot, m, &mut kin);
+            block.kinematics_into(i, &mut got);
+            let fields = |k: &CableKinematics, j: usize| {
+                [
+                    k.length_m[j],
+                    k.free_length_m[j],
+                    k.rate_mps[j],
+                    k.accel_mps2[j],
+                    k.unit[j].x,
+                    k.unit[j].y,
+                    k.unit[j].z,
+                    k.attach_world_m[j].x,
+                    k.attach_world_m[j].y,
+                    k.attach_world_m[j].z,
+                ]
+            };
+            assert_eq!(got.n, kin.n);
+            for j in 0..kin.n {
+                let (g, w) = (fields(&got, j), fields(&kin, j));
+                assert!(
+                    g.iter().zip(&w).all(|(a, b)| same(*a, *b)),
+                    "{i} {j}: {g:?} {w:?}"
+                );
+            }
+            assert_eq!(block.solved(i), want.is_ok());
+            match (block.tensions(i, m), want) {
+                (Ok(g), Ok(w)) => {
+                    assert!(same(g.pivot_ratio, w.pivot_ratio), "{i}");
+                    for j in 0..w.n {
+                        assert!(same(g.tension_n[j], w.tension_n[j]), "{i} {j}");
+                    }
+                }
+                (Err(g), Err(w)) => {
+                    assert!(same(g.pivot_ratio, w.pivot_ratio), "{i}");
+                    assert_eq!(g.position_m, w.position_m);
+                    singular += 1;
+                }
+                (g, w) => panic!("sample {i}: {g:?} vs {w:?}"),
+            }
+        }
+        singular
+    }
+
+    /// A motion from 16 numbers in [−1, 1]: position about `centre`,
+    /// velocity, acceleration, and (for rotating platforms, when `spin`)
+    /// an orientation and angular rates.
+    fn motion(kind: PlatformKind, centre: Vector3<f64>, u: &[f64], spin: bool) -> Motion {
+        let v = |k: usize, s: f64| Vector3::new(u[k], u[k + 1], u[k + 2]) * s;
+        let mut m = Motion::rest(Pose::at(centre + v(0, 1.0)));
+        m.velocity_mps = v(3, 2.0);
+        m.acceleration_mps2 = v(6, 10.0);
+        if kind != PlatformKind::PointMass && spin {
+            let axis = if kind == PlatformKind::Planar {
+                Vector3::z()
+            } else {
+                v(9, 1.0) + Vector3::new(0.0, 0.0, 1e-3)
+            };
+            let axis = axis.normalize();
+            m.pose.orientation = quat::axis_angle(&axis, 0.5 * u[12]);
+            m.angular_velocity_rps = axis * (2.0 * u[13]);
+            m.angular_acceleration_rps2 = axis * (5.0 * u[14]);
+        } else if kind == PlatformKind::Rigid {
+            m.pose.orientation = quat::from_tilt_torsion(0.3 * u[12], 0.2 * u[13], 0.0);
+        }
+        m
+    }
+
+    fn robots() -> [(Robot, Vector3<f64>); 3] {
+        [
+            (Robot::laval_3dof(), Vector3::new(0.0, 0.0, -1.2)),
+            (Robot::laval_planar(1.0), Vector3::new(1.5, 0.2, 0.0)),
+            (Robot::laval_6dof(0.035), Vector3::new(0.0, 0.0, -1.4)),
+        ]
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(64))]
+        /// Random motions of the three square robots, translating and
+        /// rotating, mixed within a block and of every block length (the
+        /// pivot order differs from sample to sample; poses outside the
+        /// workspace give negative tensions).
+        #[test]
+        fn block_equals_scalar_path(
+            u in proptest::collection::vec(-1.0..1.0f64, 16 * 23),
+            spins in proptest::collection::vec(any::<bool>(), 23),
+            len in 1usize..=23,
+        ) {
+            for (robot, centre) in robots() {
+                let motions: Vec<Motion> = (0..len)
+                    .map(|i| motion(robot.kind, centre, &u[16 * i..16 * i + 16], spins[i]))
+                    .collect();
+                assert_block_is_scalar(&robot, &motions);
+            }
+        }
+    }
+
+    /// Near-singular and singular poses (in the anchor plane, on an
+    /// anchor, the cable directions nearly coplanar, a zero column), a
+    /// full block, lanes of one chunk that disagree on singularity.
+    #[test]
+    fn block_equals_scalar_path_at_singular_poses() {
+        for (robot, centre) in robots() {
+            // Attachment 0 on its anchor (identity orientation).
+            let (a0, b0) = (robot.cables[0].attach_m, robot.cables[0].base_m);
+            let mut motions = Vec::new();
+            for k in 0..BLOCK {
+                let s = k as f64 / BLOCK as f64;
+                let p = match k % 4 {
+                    // Towards the attachments in the anchor plane z = 0.
+                    0 => Vector3::new(0.1 * s, 0.05, -a0.z - 1e-9 * s),
+                    1 => centre + Vector3::new(0.2 * s, -0.1, 0.0),
+                    // Onto and near anchor 0 (a zero cable vector: NaN).
+                    2 => b0 - a0 + Vector3::new(0.0, 0.0, -1e-300 * s),
+                    _ => centre * (1e-12 * s),
+                };
+                let mut m = Motion::rest(Pose::at(p));
+                m.acceleration_mps2 = Vector3::new(s, -s, 0.5);
+                motions.push(m);
+            }
+            let singular = assert_block_is_scalar(&robot, &motions);
+            assert!(
+                (4..BLOCK - 4).contains(&singular),
+                "{:?}: {singular}",
+                robot.kind
+            );
+        }
+    }
+}
