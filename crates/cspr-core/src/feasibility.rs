@@ -23,6 +23,7 @@ use crate::kinematics::CableKinematics;
 use crate::kinematics::cable_kinematics_into;
 use crate::motion::{Motion, Seconds};
 use crate::robot::{MAX_CABLES, Robot, within_lower, within_upper};
+use crate::square_block::{self, SampleBlock, inverse_dynamics_block};
 use crate::trajectory::Trajectory;
 
 /// What to check.
@@ -131,7 +132,7 @@ impl OverLimit {
 
 const REFINE_ITERATIONS: usize = 40;
 /// Samples of [`verify`]'s grid evaluated at once.
-const GRID_BLOCK: usize = 64;
+const GRID_BLOCK: usize = square_block::BLOCK;
 const FD_STEP_S: f64 = 1e-6;
 /// Bisection depth of the adaptive interval scan.
 const SCAN_DEPTH: u32 = 12;
@@ -237,7 +238,8 @@ struct Scope<'a> {
 
 impl Scope<'_> {
     /// Bracket every extremum of every cable inside `[a, b]` (see module
-    /// docs); `mid` is the midpoint's motion where the caller's grid has it.
+    /// docs); `mid`: the midpoint's tensions where the caller's grid has
+    /// them (`Some(None)` where singular).
     fn scan(
         &self,
         a: &Node,
@@ -245,15 +247,15 @@ impl Scope<'_> {
         depth: u32,
         out: &mut Vec<Candidate>,
         kin: &mut CableKinematics,
-        mid: Option<&Motion>,
+        mid: Option<Option<[f64; MAX_CABLES]>>,
     ) {
         let (robot, traj, n, duration) = (self.robot, self.traj, self.n, self.duration);
         let tm = 0.5 * (a.t + b.t);
         let fm = match mid {
-            Some(m) => inverse_dynamics_into(robot, m, kin).ok(),
-            None => tensions_at(robot, traj, tm, kin),
+            Some(f) => f,
+            None => tensions_at(robot, traj, tm, kin).map(|x| x.tension_n),
         };
-        let Some(fm) = fm.map(|x| x.tension_n) else {
+        let Some(fm) = fm else {
             return;
         };
         let h = b.t - a.t;
@@ -638,6 +640,9 @@ fn verify_range(grid: &Grid, lo: usize, hi: usize, on_sample: &mut impl FnMut(&S
     // sample.
     let mut partners = block;
     let mut midpoints = block;
+    // The midpoints' tensions a block at a time across SIMD lanes, for
+    // the robots `square_block` computes (the same bits as one at a time).
+    let mut mid_block = square_block::applies(robot).then(|| Box::new(SampleBlock::new()));
     // The kinematics of evaluations between samples (rates, midpoints).
     let mut scratch = CableKinematics::ZERO;
     let first = lo.saturating_sub(1);
@@ -651,6 +656,9 @@ fn verify_range(grid: &Grid, lo: usize, hi: usize, on_sample: &mut impl FnMut(&S
                 traj.motions_on_shifted_grid(dt, start, FD_STEP_S, &mut partners[..k]);
             }
             traj.motions_on_shifted_grid(dt, start, -0.5 * dt, &mut midpoints[..k]);
+            if let Some(b) = &mut mid_block {
+                inverse_dynamics_block(robot, &midpoints[..k], b);
+            }
         }
         sample.t_s = t;
         sample.motion = if i as f64 * dt > duration {
@@ -745,7 +753,14 @@ fn verify_range(grid: &Grid, lo: usize, hi: usize, on_sample: &mut impl FnMut(&S
             let jumps = traj.acceleration_jumps(a.t, b.t);
             if jumps.is_empty() {
                 // On the grid unless the last sample is clamped to the end.
-                let mid = (i as f64 * dt == t).then_some(&midpoints[i % GRID_BLOCK]);
+                let mid = (i as f64 * dt == t).then(|| {
+                    let (k, m) = (i % GRID_BLOCK, &midpoints[i % GRID_BLOCK]);
+                    match &mid_block {
+                        Some(b) => b.tensions(k, m).ok(),
+                        None => inverse_dynamics_into(robot, m, &mut scratch).ok(),
+                    }
+                    .map(|x| x.tension_n)
+                });
                 scope.scan(&a, &b, SCAN_DEPTH, &mut candidates, &mut scratch, mid);
             } else {
                 scope.scan_across(&a, &b, jumps, &mut candidates, &mut at_jumps, &mut scratch);

@@ -634,4 +634,45 @@ mod tests {
             );
         }
     }
+
+    /// The verification grid's blocks of the hot-path benches' periodic
+    /// trajectories (the recurrence's motions, shifted to the midpoints).
+    #[test]
+    fn block_equals_scalar_path_on_periodic_grids() {
+        use crate::trajectory::{Periodic, Trajectory, periodic};
+        let (c, s) = periodic::ellipse(1.0, 0.6, std::f64::consts::FRAC_PI_6, 0.4);
+        let ellipse = |centre: Vector3<f64>, orientation| Periodic {
+            center_m: centre,
+            cos_m: c,
+            sin_m: s,
+            omega_rps: 2.5573,
+            cycles: 1.0,
+            orientation,
+        };
+        let cases = [
+            (
+                Robot::laval_3dof(),
+                ellipse(
+                    Vector3::new(0.0, 0.0, -1.2),
+                    nalgebra::UnitQuaternion::identity(),
+                ),
+            ),
+            (
+                Robot::laval_6dof(0.035),
+                ellipse(
+                    Vector3::new(0.0, 0.0, -1.5),
+                    quat::from_tilt_torsion(0.3, 0.2, 0.0),
+                ),
+            ),
+        ];
+        for (robot, traj) in cases {
+            let mut motions = [traj.motion(0.0); BLOCK];
+            for first in (0..2500).step_by(BLOCK) {
+                for shift in [0.0, 1e-6, -0.5e-3] {
+                    traj.motions_on_shifted_grid(1e-3, first, shift, &mut motions);
+                    assert_eq!(assert_block_is_scalar(&robot, &motions), 0);
+                }
+            }
+        }
+    }
 }
