@@ -80,13 +80,26 @@ pub struct RunArgs {
 }
 
 /// A loaded plan: its document and the robot to run it on.
-#[derive(Debug)]
 pub struct Loaded {
     pub doc: PlanDoc,
+    /// The plan's trajectory, built from `doc.trajectory`; its duration is
+    /// `doc.duration_s` (checked by [`from_doc`]).
+    pub plan: Arc<dyn Trajectory>,
     pub robot: Robot,
     pub winches: Vec<WinchModel>,
     /// True when the winch model is the ideal default (no `winches` in the robot).
     pub ideal_winches: bool,
+}
+
+impl std::fmt::Debug for Loaded {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Loaded")
+            .field("doc", &self.doc)
+            .field("robot", &self.robot)
+            .field("winches", &self.winches)
+            .field("ideal_winches", &self.ideal_winches)
+            .finish_non_exhaustive()
+    }
 }
 
 fn input<E: std::fmt::Display>(what: impl std::fmt::Display) -> impl FnOnce(E) -> SessionError {
@@ -134,6 +147,18 @@ pub fn from_doc(
     if let Some(m) = cspr_plan::limits::samples_error(doc.duration_s, doc.sample_rate_hz) {
         return Err(SessionError::Input(format!("at `duration_s`: {m}")));
     }
+    // The trajectory the run will execute is built from its definition;
+    // its own length (not only the stored `duration_s`) must agree and be
+    // within the sample limit, so a document assembled in memory cannot
+    // make preparation verify 10¹⁹ s (found by the fuzz target).
+    let plan: Arc<dyn Trajectory> = Arc::from(doc.trajectory.build());
+    let built_s = plan.duration_s();
+    if !((built_s - doc.duration_s).abs() <= 1e-9 * doc.duration_s.abs().max(1.0)) {
+        return Err(SessionError::Input(format!(
+            "at `duration_s`: the plan says {} s but its `trajectory` lasts {built_s:.6e} s; re-plan with `cspr plan`",
+            doc.duration_s
+        )));
+    }
     let (mut robot, winches) = match robot {
         Some(r) => r,
         None => (
@@ -162,6 +187,7 @@ pub fn from_doc(
     let winches = winches.unwrap_or_else(|| vec![WinchModel::ideal(); n]);
     Ok(Loaded {
         doc,
+        plan,
         robot,
         winches,
         ideal_winches,
@@ -222,10 +248,9 @@ pub fn from_reported(
 
 /// Build and check the program (main trajectory + verified stops).
 pub fn prepare(loaded: &Loaded, stops: &StopOptions) -> Result<Program, SessionError> {
-    let plan: Arc<dyn Trajectory> = Arc::from(loaded.doc.trajectory.build());
     let opts = prepare_options(loaded, stops);
     Ok(supervisor::prepare(
-        plan,
+        loaded.plan.clone(),
         &loaded.doc.trajectory.rest_poses(),
         &loaded.robot,
         &loaded.winches,
@@ -240,9 +265,8 @@ pub fn rest_to_rest(
     loaded: &Loaded,
     stops: &StopOptions,
 ) -> Result<supervisor::RestToRest, Refusal> {
-    let plan: Arc<dyn Trajectory> = Arc::from(loaded.doc.trajectory.build());
     supervisor::rest_to_rest(
-        &plan,
+        &loaded.plan,
         &loaded.doc.trajectory.rest_poses(),
         &loaded.robot,
         &loaded.winches,

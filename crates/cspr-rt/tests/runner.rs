@@ -463,6 +463,26 @@ fn unverified_plan_is_refused() {
     assert_eq!(e.exit_code(), 3);
 }
 
+/// A document assembled in memory (no digest to check) whose trajectory
+/// lasts longer than its `duration_s` says is refused before any work: the
+/// fuzz target found one with `cycles` 1.8e19 that preparation verified
+/// without end.
+#[test]
+fn plan_longer_than_its_duration_is_refused() {
+    let s = cspr_plan::spec::validate(&support::circle_spec(0.5, 2.0, 3.0)).unwrap();
+    let doc = cspr_plan::plan(&s, "test").unwrap().plan;
+    for cycles in [1.8446744073709552e19, 4.0] {
+        let mut v = serde_json::to_value(&doc).unwrap();
+        v["trajectory"]["cycles"] = serde_json::json!(cycles);
+        let edited: cspr_plan::PlanDoc = serde_json::from_value(v).unwrap();
+        let e = session::from_doc(edited, None).unwrap_err();
+        assert_eq!(e.exit_code(), 1, "{e}");
+        let m = e.to_string();
+        assert!(m.contains("`duration_s`") && m.contains("re-plan"), "{m}");
+    }
+    assert!(session::from_doc(doc, None).is_ok());
+}
+
 #[test]
 fn winch_speed_limit_is_refused_naming_cable_time_and_excess() {
     let l = support::loaded(&support::circle_spec(0.5, 2.0, 0.3)).unwrap();

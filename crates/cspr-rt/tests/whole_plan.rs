@@ -64,7 +64,7 @@ fn whole_plan(name: &str) {
     let start = p.main.motion(0.0).pose;
     assert!((start.position_m - p.rest.position_m).norm() < 1e-9);
     // A plan that does not start (end) at rest has a lead-in (lead-out).
-    let plan = loaded.doc.trajectory.build();
+    let plan = &loaded.plan;
     assert_eq!(lead_in_s > 0.0, !is_at_rest(&plan.motion(0.0)), "{name}");
     let end = plan.motion(plan.duration_s());
     assert_eq!(lead_out_s > 0.0, !is_at_rest(&end), "{name}");
