@@ -36,7 +36,7 @@ const MAX_SQUARE: usize = 6;
 
 // Chunks of lanes tile a block (a short last chunk computes lanes past
 // its samples, which land in the block's unused slots).
-const _: () = assert!(BLOCK % LANES == 0);
+const _: () = assert!(BLOCK / LANES * LANES == BLOCK);
 
 /// One quantity across the lanes.
 type V = [f64; LANES];
@@ -211,6 +211,9 @@ struct Inputs<const N: usize> {
     rho_ddot: [[V; 3]; N],
 }
 
+/// An orientation, its rotation matrix and the attachment offsets `Q a_j`.
+type Seen<const N: usize> = Option<(UnitQuaternion<f64>, Matrix3<f64>, [Vector3<f64>; N])>;
+
 /// Which of the scalar path's branches a chunk's lanes take.
 #[derive(Clone, Copy, PartialEq)]
 enum Branch {
@@ -237,7 +240,7 @@ fn run<const N: usize>(robot: &Robot, motions: &[Motion], out: &mut SampleBlock,
     let point = robot.kind == PlatformKind::PointMass;
     // The orientation of the last lane prepared and its `Q a_j` (the same
     // for a whole block at constant orientation).
-    let mut seen: Option<(UnitQuaternion<f64>, Matrix3<f64>, [Vector3<f64>; N])> = None;
+    let mut seen: Seen<N> = None;
     for (c, chunk) in motions.chunks(LANES).enumerate() {
         let mut spin = false;
         for l in 0..LANES {
@@ -276,7 +279,7 @@ fn prepare_rotation<const N: usize>(
     m: &Motion,
     l: usize,
     inp: &mut Inputs<N>,
-    seen: &mut Option<(UnitQuaternion<f64>, Matrix3<f64>, [Vector3<f64>; N])>,
+    seen: &mut Seen<N>,
 ) -> bool {
     let o = m.pose.orientation;
     let (q, qa) = match seen {
