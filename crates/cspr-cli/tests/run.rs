@@ -1148,3 +1148,29 @@ fn a_status_for_the_wrong_winch_count_is_refused_saying_what_was_received() {
         "{t}"
     );
 }
+
+/// A serial line too slow for the loop rate is refused before moving (exit
+/// 3) with the numbers and the fix, before the port is even opened.
+#[test]
+fn serial_line_too_slow_for_the_rate_is_refused() {
+    let dir = tempfile::tempdir().unwrap();
+    let plan = plan(&example(), dir.path());
+    let out = Command::new(cargo_bin("cspr"))
+        .arg("run")
+        .arg(&plan)
+        .args([
+            "--transport",
+            "serial:/nonexistent/tty?baud=9600",
+            "--rate",
+            "200",
+        ])
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(3), "{err}");
+    assert!(
+        err.contains("serial line budget") && err.contains("9600 baud"),
+        "{err}"
+    );
+    assert!(err.contains("lower `--rate` to at most 17 Hz"), "{err}");
+}

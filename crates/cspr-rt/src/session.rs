@@ -359,6 +359,7 @@ fn open_transport(
             ))
         }
         TransportSpec::Serial { path, baud } => {
+            crate::transport::serial::check_line_budget(*baud, n, rate_hz).map_err(io)?;
             Box::new(SerialTransport::open(path, *baud, n).map_err(io)?)
         }
         TransportSpec::Slcan { path, baud } => {

@@ -21,11 +21,29 @@ pub mod kind {
     pub const STATUS: u8 = 0x81;
 }
 
+/// Raw length of a SETPOINT for `n` winches: version, type, `seq`, `t_us`,
+/// `flags`, `n`, 8 bytes per winch, CRC (2 + 4 + 8 + 2 + 8n + 2).
+pub const fn setpoint_raw_len(n: usize) -> usize {
+    2 + 4 + 8 + 2 + n * 8 + 2
+}
+
+/// Raw length of a STATUS for `n` winches: version, type, `ack_seq`,
+/// `t_us`, `n`, 5 bytes per winch, CRC (2 + 4 + 8 + 1 + 5n + 2).
+pub const fn status_raw_len(n: usize) -> usize {
+    2 + 4 + 8 + 1 + n * 5 + 2
+}
+
+/// Length on the wire (COBS + delimiter) of a raw message of `raw` bytes
+/// (exact below 254 bytes, every message here).
+pub const fn wire_len(raw: usize) -> usize {
+    cobs::max_encoded_len(raw) + 1
+}
+
 /// Largest raw message (a 12-winch setpoint, [`MAX_CABLES`] = 12:
 /// 2 + 4 + 8 + 2 + 12·8 + 2 = 114 bytes).
-pub const MAX_RAW: usize = 2 + 4 + 8 + 2 + MAX_CABLES * 8 + 2;
+pub const MAX_RAW: usize = setpoint_raw_len(MAX_CABLES);
 /// Largest frame on the wire (COBS + delimiter).
-pub const MAX_FRAME: usize = cobs::max_encoded_len(MAX_RAW) + 1;
+pub const MAX_FRAME: usize = wire_len(MAX_RAW);
 
 /// The winches' reply.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -159,7 +177,7 @@ pub fn decode(block: &[u8]) -> Result<Message, FrameError> {
                 return Err(FrameError::Length);
             }
             let n = b[13] as usize;
-            if n > MAX_CABLES || b.len() != 14 + 8 * n {
+            if n > MAX_CABLES || len != setpoint_raw_len(n) {
                 return Err(FrameError::Length);
             }
             let mut sp = Setpoint::zero(n);
@@ -179,7 +197,7 @@ pub fn decode(block: &[u8]) -> Result<Message, FrameError> {
                 return Err(FrameError::Length);
             }
             let n = b[12] as usize;
-            if n > MAX_CABLES || b.len() != 13 + 5 * n {
+            if n > MAX_CABLES || len != status_raw_len(n) {
                 return Err(FrameError::Length);
             }
             let mut s = Status {
@@ -289,6 +307,23 @@ mod tests {
         let mut out = [0u8; MAX_FRAME];
         let n = encode(m, &mut out);
         out[..n].to_vec()
+    }
+
+    /// The lengths the serial line budget counts are those `encode` writes.
+    #[test]
+    fn wire_lengths_are_those_encoded() {
+        for n in 0..=MAX_CABLES {
+            let sp = frame(&Message::Setpoint(setpoint(n, 9, -77)));
+            assert_eq!(sp.len(), wire_len(setpoint_raw_len(n)), "setpoint n = {n}");
+            let st = frame(&Message::Status(Status {
+                ack_seq: 9,
+                t_us: 5,
+                n: n as u8,
+                position: [3; MAX_CABLES],
+                faults: [0; MAX_CABLES],
+            }));
+            assert_eq!(st.len(), wire_len(status_raw_len(n)), "status n = {n}");
+        }
     }
 
     #[test]

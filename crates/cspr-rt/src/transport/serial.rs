@@ -71,6 +71,36 @@ fn apply(
     Ok(())
 }
 
+/// Share of the loop's cycle the larger of a tick's two frames (the SETPOINT
+/// out, the STATUS back; the line is full duplex) may take on the line.
+/// The rest is the winches' time to answer within the cycle.
+pub const MAX_LINE_LOAD: f64 = 0.8;
+
+/// Refuse a loop rate whose tick does not fit on a serial line of `baud`
+/// (8N1: 10 bits a byte) for `n` winches: a 3-winch SETPOINT is 44 bytes,
+/// 3.8 ms at 115 200 baud, so that line carries at most 210 Hz
+/// ([`MAX_LINE_LOAD`]). Pseudo-terminals and USB CDC links ignore the baud
+/// rate; for them `?baud=` is the throughput to budget with.
+pub fn check_line_budget(baud: u32, n: usize, rate_hz: f64) -> Result<(), StartError> {
+    let bytes =
+        frame::wire_len(frame::setpoint_raw_len(n)).max(frame::wire_len(frame::status_raw_len(n)));
+    let tick_s = bytes as f64 * 10.0 / f64::from(baud);
+    let cycle_s = 1.0 / rate_hz;
+    if tick_s <= MAX_LINE_LOAD * cycle_s {
+        return Ok(());
+    }
+    Err(StartError(format!(
+        "serial line budget: a SETPOINT for {n} winches is {bytes} bytes on the wire, {:.3} ms at {baud} baud, \
+         {:.0} % of the {:.3} ms cycle at {rate_hz} Hz (limit {:.0} %); raise the line rate (`?baud=N`) \
+         or lower `--rate` to at most {:.0} Hz",
+        tick_s * 1e3,
+        100.0 * tick_s / cycle_s,
+        cycle_s * 1e3,
+        MAX_LINE_LOAD * 100.0,
+        (MAX_LINE_LOAD / tick_s).floor(),
+    )))
+}
+
 impl SerialTransport {
     pub fn open(path: &str, baud: u32, n: usize) -> Result<SerialTransport, StartError> {
         Ok(SerialTransport {
@@ -213,5 +243,23 @@ impl Transport for SerialTransport {
             .send(&out[..len])
             .and_then(|_| self.port.drain(Duration::from_millis(200)));
         r.map_err(|e| StartError(format!("{}: {e}", self.path)))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The worked numbers of [`check_line_budget`]'s doc: 44 bytes for 3
+    /// winches fit 200 Hz at 115 200 baud, not 250 Hz; 12 winches fit
+    /// 500 Hz at the default 1 Mbit/s.
+    #[test]
+    fn line_budget_counts_the_frames_of_a_tick() {
+        assert!(check_line_budget(115_200, 3, 200.0).is_ok());
+        let m = check_line_budget(115_200, 3, 250.0).unwrap_err().0;
+        assert!(m.contains("44 bytes") && m.contains("3.819 ms"), "{m}");
+        assert!(m.contains("at most 209 Hz") && m.contains("?baud="), "{m}");
+        assert!(check_line_budget(1_000_000, 12, 500.0).is_ok());
+        assert!(check_line_budget(1_000_000, 12, 1000.0).is_err());
     }
 }
