@@ -661,39 +661,31 @@ pub fn brake(
 /// for which some `u` satisfies that point's limits (`X_CAP` where nothing
 /// bounds it; 0 where no `x` does) — the upper limit curve of the TOPP plot.
 pub fn max_velocity_curve(cons: &[PointConstraints]) -> Vec<f64> {
-    let mut rows = [BOX[0]; lp2::MAX_ROWS];
-    cons.iter()
-        .map(|c| {
-            let mut n = 0;
-            for &(h, _) in c.rows() {
-                rows[n] = h;
-                n += 1;
-            }
-            for h in BOX {
-                rows[n] = h;
-                n += 1;
-            }
-            lp2::maximize(&rows[..n], (0.0, 1.0)).map_or(0.0, |z| z.1)
-        })
-        .collect()
+    velocity_curve(cons, |rows| {
+        lp2::maximize(rows, (0.0, 1.0)).map_or(0.0, |z| z.1)
+    })
 }
 
 /// The smallest `x = ṡ²` at which a point can be held within its limits for
 /// some `u` (0 inside the static workspace): the lower limit curve.
 pub fn min_velocity_curve(cons: &[PointConstraints]) -> Vec<f64> {
+    velocity_curve(cons, |rows| {
+        lp2::minimize(rows, (0.0, 1.0)).map_or(X_CAP, |z| z.1)
+    })
+}
+
+/// `extreme` of `x` over each grid point's limits and the `(x, u)` box.
+fn velocity_curve(cons: &[PointConstraints], extreme: impl Fn(&[HalfPlane]) -> f64) -> Vec<f64> {
     let mut rows = [BOX[0]; lp2::MAX_ROWS];
     cons.iter()
         .map(|c| {
+            let limits = c.rows().iter().map(|&(h, _)| h);
             let mut n = 0;
-            for &(h, _) in c.rows() {
+            for h in limits.chain(BOX) {
                 rows[n] = h;
                 n += 1;
             }
-            for h in BOX {
-                rows[n] = h;
-                n += 1;
-            }
-            lp2::minimize(&rows[..n], (0.0, 1.0)).map_or(X_CAP, |z| z.1)
+            extreme(&rows[..n])
         })
         .collect()
 }
