@@ -80,6 +80,21 @@ impl Limits {
             max_accel_mps2: [f64::INFINITY; MAX_CABLES],
         }
     }
+
+    /// These limits with the tension window narrowed by `tension_n` at both
+    /// ends and the winch speed and acceleration limits reduced by the
+    /// fraction `winch`: the margins a timing is planned with so that its
+    /// verification against the limits themselves passes between grid points.
+    pub fn tightened(&self, tension_n: f64, winch: f64) -> Limits {
+        let mut m = *self;
+        for j in 0..MAX_CABLES {
+            m.min_tension_n[j] += tension_n;
+            m.max_tension_n[j] -= tension_n;
+            m.max_speed_mps[j] *= 1.0 - winch;
+            m.max_accel_mps2[j] *= 1.0 - winch;
+        }
+        m
+    }
 }
 
 /// Which limit a row of the LP is (cables numbered from 1).

@@ -110,17 +110,6 @@ pub struct PathPlan {
     pub attempts: Vec<Attempt>,
 }
 
-fn margined(l: &Limits, tension_n: f64, winch: f64) -> Limits {
-    let mut m = *l;
-    for j in 0..MAX_CABLES {
-        m.min_tension_n[j] += tension_n;
-        m.max_tension_n[j] -= tension_n;
-        m.max_speed_mps[j] *= 1.0 - winch;
-        m.max_accel_mps2[j] *= 1.0 - winch;
-    }
-    m
-}
-
 fn spec_error(path: &str, e: impl std::fmt::Display) -> SpecError {
     SpecError {
         path: path.into(),
@@ -159,7 +148,7 @@ pub fn plan_path(spec: &Spec, p: &PathSpec) -> Result<PathPlan, SpecError> {
     let (mut grid, mut tension_margin, mut winch_margin) = (p.grid_points, 0.0f64, 0.0f64);
     let mut attempts = Vec::new();
     loop {
-        let planned = margined(&limits, tension_margin, winch_margin);
+        let planned = limits.tightened(tension_margin, winch_margin);
         let param = topp::parameterize(robot, &path, &planned, grid)
             .map_err(|e| spec_error("trajectory.points", format!("{e}; the path cannot be followed within the limits (slow parts of it down by moving waypoints inside the static workspace, or relax the limits)")))?;
         let timed = TimedPath::new(path.clone(), param.s_m.clone(), param.x.clone())

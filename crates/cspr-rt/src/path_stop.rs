@@ -55,19 +55,6 @@ pub fn runner_limits(robot: &Robot, winches: &[WinchModel], min_tension_n: f64) 
     l
 }
 
-/// `limits` with the tension window narrowed by `tension_n` at both ends
-/// and the winch limits reduced by the fraction `winch`.
-fn tightened(limits: &Limits, tension_n: f64, winch: f64) -> Limits {
-    let mut m = *limits;
-    for j in 0..MAX_CABLES {
-        m.min_tension_n[j] += tension_n;
-        m.max_tension_n[j] -= tension_n;
-        m.max_speed_mps[j] *= 1.0 - winch;
-        m.max_accel_mps2[j] *= 1.0 - winch;
-    }
-    m
-}
-
 /// The braking timing of `plan` departing at its time `plan_s`, on the
 /// plan's grid subdivided `refine` times, as a trajectory of its own (time
 /// 0 at the departure).
@@ -140,7 +127,7 @@ pub fn braking_stop(
     let (mut tension_margin, mut winch_margin) = (0.0f64, 0.0f64);
     let mut last = String::new();
     for attempt in 0..ATTEMPTS {
-        let planned = tightened(&limits, tension_margin, winch_margin);
+        let planned = limits.tightened(tension_margin, winch_margin);
         let stop = match braking_path(robot, plan, plan_s, &planned, 1 << attempt) {
             Ok(s) => s,
             Err(e) => {
