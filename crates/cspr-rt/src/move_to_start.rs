@@ -15,7 +15,7 @@
 
 use crate::program::{Program, Stop};
 use crate::supervisor::{
-    PrepareOptions, Refusal, StopWays, check_stop_wait, stop_grid, verify_with_winches,
+    PrepareOptions, Refusal, StopSearch, check_stop_wait, verify_with_winches,
 };
 use cspr_core::Pose;
 use cspr_core::blend::Blend;
@@ -185,20 +185,17 @@ pub fn prepend_move(
     .expect("two pieces");
     // Stops during the move: back to rest where the request departs (on the
     // path, so statically feasible), or at either end of the move.
-    let ways = StopWays {
+    let search = StopSearch {
+        robot,
+        winches: &program.winches,
+        source: &moving,
         candidates: &[from, to],
         here_too: true,
         join: None,
-    };
-    let (mut stops, detail) = stop_grid(
-        robot,
-        &program.winches,
-        &moving,
-        &ways,
-        0.0,
-        duration_s,
+        lead_in_end_s: 0.0,
         opts,
-    );
+    };
+    let (mut stops, detail) = search.grid(0.0, duration_s, None);
     let added = stops.len();
     stops.extend(program.stops.iter().map(|s| Stop {
         depart_s: s.depart_s + duration_s,

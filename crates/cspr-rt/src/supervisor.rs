@@ -34,22 +34,28 @@
 //! A plan with a lead-out has, in it, a verified way from its motion to
 //! rest: a stop first tries to join it (Eq. 7.8 from the departure to the
 //! lead-out at the time where the lead-out is in the closest state, then
-//! the rest of the lead-out, [`join_stop`]). For a periodic plan that is a
+//! the rest of the lead-out, [`StopSearch::join`]). For a periodic plan that is a
 //! short blend at the same phase and about the same amplitude, from the
 //! plan and from anywhere on its lead-in, so the stop table verifies a
 //! fraction of a period per departure where a stop straight to rest takes
 //! as long as the lead-out (tens of seconds for slow planar lead-ins).
 //! Where no join verifies, the stop goes straight to rest as above, where
 //! the stretch without a stop would otherwise be longer than half the
-//! allowed wait (at most 1 s; [`stop_grid`]). The
+//! allowed wait (at most 1 s; [`StopSearch::grid`]). The
 //! lead-out's states on the join's scan grid are evaluated once for all
-//! departures ([`JoinWay`]).
+//! departures ([`JoinWay`]). On the lead-in every departure is a join of its
+//! own (a slow planar lead-in is 20–50 s, hundreds of grid times): the first
+//! pass tries every fifth of them only (with the defaults every 0.5 s, a
+//! quarter of the allowed wait, [`StopOptions::lead_in_stride`]) and the others only where
+//! that leaves a stretch without a stop longer than the filling threshold;
+//! a stop request on the lead-in waits for the next of them on the verified
+//! lead-in.
 //!
 //! A plan that repeats (the periodic families, [`Trajectory::repeat_period_s`])
 //! leaves, one period later, from the same states: the stops of its first
 //! period are searched and verified, and each departs again one, two, …
 //! periods later as the same verified trajectory wherever the main
-//! trajectory is checked to be in the same state ([`repeating_stop_grid`]).
+//! trajectory is checked to be in the same state ([`StopSearch::repeating_grid`]).
 //! A 100-cycle plan prepares about as fast as a 1-cycle one.
 //!
 //! Preparation uses every core (rayon): the plan's re-verification, the
@@ -225,6 +231,24 @@ impl Default for StopOptions {
 }
 
 impl StopOptions {
+    /// The longest stretch without a stop that [`StopSearch::grid`] leaves
+    /// unfilled [s] ([`JOIN_GAP`] × `max_wait_s`, at most [`JOIN_GAP_MAX_S`]).
+    fn longest_gap_s(&self) -> f64 {
+        (JOIN_GAP * self.max_wait_s).min(JOIN_GAP_MAX_S)
+    }
+
+    /// Every how many grid departures the first pass of [`StopSearch::grid`]
+    /// tries on the lead-in: their spacing is at most half the longest
+    /// stretch left unfilled (0.5 s with the defaults), so one departure
+    /// without a join leaves a stretch that needs no filling. On the lead-in
+    /// (the plan's motion ramped up from rest) every departure is a join
+    /// blend of its own; a stop request there waits for the next of them on
+    /// the verified lead-in (the summary's "longest stop wait" says how long).
+    pub fn lead_in_stride(&self) -> usize {
+        let spacing_s = 0.5 * self.longest_gap_s();
+        ((spacing_s / self.grid_s + 1e-9).floor() as usize).max(1)
+    }
+
     /// No stop table (only the main trajectory as run, e.g. for its start pose).
     pub fn none() -> StopOptions {
         StopOptions {
@@ -685,27 +709,26 @@ pub fn prepare(
         }
     }
     // The lead-out is a verified way from the plan's motion to rest: a stop
-    // joins it where it is in the state of the departure ([`join_stop`]).
+    // joins it where it is in the state of the departure ([`StopSearch::join`]).
     let lead_out = ends
         .lead_out
         .as_ref()
         .map(|tr| JoinWay::new(Arc::new(tr.clone()), robot));
-    let ways = StopWays {
+    let search = StopSearch {
+        robot,
+        winches,
+        source: &source,
         candidates: &candidates,
         here_too: false,
         join: lead_out.as_ref(),
+        lead_in_end_s: plan_start_s,
+        opts,
     };
     let (stops, detail) = match plan.repeat_period_s() {
-        Some(period_s) if plan_start_s + period_s < stops_end_s => repeating_stop_grid(
-            robot,
-            winches,
-            &source,
-            &ways,
-            (plan_start_s, period_s),
-            stops_end_s,
-            opts,
-        ),
-        _ => stop_grid(robot, winches, &source, &ways, 0.0, stops_end_s, opts),
+        Some(period_s) if plan_start_s + period_s < stops_end_s => {
+            search.repeating_grid((plan_start_s, period_s), stops_end_s)
+        }
+        _ => search.grid(0.0, stops_end_s, None),
     };
     let program = Program {
         robot: robot.clone(),
@@ -721,18 +744,29 @@ pub fn prepare(
     Ok(program)
 }
 
-/// Where the stops of [`stop_grid`] may go.
-pub(crate) struct StopWays<'a> {
+/// What every stop of one stop table shares: the robot and its winches,
+/// the trajectory the stops leave from, where they may go, and the
+/// settings. The stop-table functions are its methods ([`StopSearch::grid`]).
+pub(crate) struct StopSearch<'a> {
+    pub robot: &'a Robot,
+    pub winches: &'a [WinchModel],
+    /// What the stops depart from (the main trajectory without its lead-out).
+    pub source: &'a Arc<dyn Trajectory>,
     /// Equilibria to come to rest at (the nearest first).
     pub candidates: &'a [Pose],
     /// Also the departure pose when it is statically feasible.
     pub here_too: bool,
     /// A verified trajectory that ends at rest (the lead-out), which a stop
-    /// may join ([`join_stop`]) before the search for a stop to `candidates`.
+    /// may join ([`StopSearch::join`]) before the search for a stop to `candidates`.
     pub join: Option<&'a JoinWay>,
+    /// The end of the lead-in from rest [s] (0 without one): before it the
+    /// first pass of [`StopSearch::grid`] tries every
+    /// [`StopOptions::lead_in_stride`]-th departure only.
+    pub lead_in_end_s: f64,
+    pub opts: &'a PrepareOptions,
 }
 
-/// A verified way to rest that stops may join ([`join_stop`]), with its
+/// A verified way to rest that stops may join ([`StopSearch::join`]), with its
 /// states on the scan grid of [`JoinWay::closest_states`], evaluated once
 /// for all the departures of a stop table.
 pub(crate) struct JoinWay {
@@ -744,132 +778,362 @@ pub(crate) struct JoinWay {
     radius_m: f64,
 }
 
-/// The verified stops departing from `source` at the grid times
-/// `from_s + k·Δ < to_s`, in two passes (each over every core): first the
-/// cheap ones, halting at rest, braking along a path or joining
-/// `ways.join` ([`halt_or_join`]);
-/// then, for the departures left without one inside a stretch without
-/// stops longer than [`JOIN_GAP`] × the longest allowed wait
-/// (`--max-stop-wait-s`, at most [`JOIN_GAP_MAX_S`]), a stop straight to the nearest of
-/// `ways.candidates` from which one verifies ([`stop_to_rest`]: tens of
-/// seconds of verification each, where a join verifies a short blend).
-/// Grid times without a verified stop are left out; the second value says
-/// why the last of them had none (a winch limit or range, if that was the
-/// reason).
-pub(crate) fn stop_grid(
-    robot: &Robot,
-    winches: &[WinchModel],
-    source: &Arc<dyn Trajectory>,
-    ways: &StopWays,
-    from_s: f64,
-    to_s: f64,
-    opts: &PrepareOptions,
-) -> (Vec<Stop>, String) {
-    let count = ((to_s - from_s) / opts.stops.grid_s).ceil() as usize;
-    let at = |k: usize| from_s + k as f64 * opts.stops.grid_s;
-    let cheap: Vec<Option<Stop>> = (0..count)
-        .into_par_iter()
-        .map(|k| halt_or_join(robot, winches, source, ways, at(k), opts))
-        .collect();
-    // The stretch between the cheap stops around each departure without one.
-    let longest_s = (JOIN_GAP * opts.stops.max_wait_s).min(JOIN_GAP_MAX_S);
-    let mut next_s = vec![to_s; count];
-    let mut next = to_s;
-    for (k, stop) in cheap.iter().enumerate().rev() {
-        if let Some(s) = stop {
-            next = s.depart_s;
-        }
-        next_s[k] = next;
-    }
-    let mut left = Vec::new();
-    let mut prev_s = from_s;
-    for (k, stop) in cheap.iter().enumerate() {
-        match stop {
-            Some(s) => prev_s = s.depart_s,
-            None if next_s[k] - prev_s > longest_s * (1.0 + 1e-9) => left.push(k),
-            None => {}
-        }
-    }
-    let searched: Vec<(Option<Stop>, String)> = left
-        .into_par_iter()
-        .map(|k| stop_to_rest(robot, winches, source, ways, at(k), opts))
-        .collect();
-    let mut detail = String::new();
-    let mut stops: Vec<Stop> = cheap.into_iter().flatten().collect();
-    for (stop, why) in searched {
-        if !why.is_empty() {
-            detail = why;
-        }
-        stops.extend(stop);
-    }
-    stops.sort_by(|a, b| a.depart_s.total_cmp(&b.depart_s));
-    (stops, detail)
-}
-
 /// A stretch of departures without a halting or joining stop is filled by
 /// stops straight to rest when it is longer than this fraction of the
-/// longest allowed wait for a stop, or than [`JOIN_GAP_MAX_S`] ([`stop_grid`]):
+/// longest allowed wait for a stop, or than [`JOIN_GAP_MAX_S`] ([`StopSearch::grid`]):
 /// a stop request there waits at most this long for the next join (with the
 /// default 2 s wait: 1 s).
 const JOIN_GAP: f64 = 0.5;
 /// See [`JOIN_GAP`] [s].
 const JOIN_GAP_MAX_S: f64 = 1.0;
 
-/// [`stop_grid`] from 0 to `to_s` for a source that repeats with the
-/// period `T` from `start_s` on (`repeats = (start_s, T)`, a periodic plan
-/// after its lead-in): the stops departing before `start_s + T` (the
-/// lead-in and the plan's first period) are searched and verified; each
-/// of them departing in the first period, at `δ`, departs again at every
-/// `δ + kT < to_s` as the same verified trajectory (it runs on its own
-/// local time), where the source is checked to be in the same state as at
-/// `δ` ([`same_state`]: position, velocity, acceleration, orientation and
-/// its rates). A departure where it is not gets its own search. The stop
-/// table then verifies one period of the plan instead of all of it; the
-/// departures stay at most Δ apart (`δ + kT` fills each period as the
-/// first period's grid fills it).
-fn repeating_stop_grid(
-    robot: &Robot,
-    winches: &[WinchModel],
-    source: &Arc<dyn Trajectory>,
-    ways: &StopWays,
-    (start_s, period_s): (f64, f64),
-    to_s: f64,
-    opts: &PrepareOptions,
-) -> (Vec<Stop>, String) {
-    let first_end_s = (start_s + period_s).min(to_s);
-    let (mut stops, mut detail) = stop_grid(robot, winches, source, ways, 0.0, first_end_s, opts);
-    let mut copies = Vec::new();
-    let mut searched = Vec::new();
-    for stop in stops.iter().filter(|s| s.depart_s >= start_s) {
-        let here = source.motion(stop.depart_s);
-        for k in 1.. {
-            let depart_s = stop.depart_s + k as f64 * period_s;
-            if depart_s >= to_s {
-                break;
+impl StopSearch<'_> {
+    /// The verified stops departing from `source` at the grid times
+    /// `from_s + k·Δ < to_s`, in passes over every core: first the cheap
+    /// ones, halting at rest, braking along a path or joining `join`
+    /// ([`StopSearch::halt_or_join`]) — on the lead-in at every
+    /// [`StopOptions::lead_in_stride`]-th departure, the others only inside a
+    /// stretch without stops longer than [`JOIN_GAP`] × the longest allowed
+    /// wait (`--max-stop-wait-s`, at most [`JOIN_GAP_MAX_S`]); then, for the
+    /// departures still without one inside such a stretch, a stop straight
+    /// to the nearest of `candidates` from which one verifies
+    /// ([`StopSearch::to_rest`]: tens of seconds of verification each, where
+    /// a join verifies a short blend). With `wraps = Some((start_s, T))` the
+    /// grid's stops from `start_s` on depart again one, two, … periods `T`
+    /// later ([`StopSearch::repeating_grid`]): a stretch running past `to_s`
+    /// continues to the first stop at or after `start_s`, one period later,
+    /// and one before that stop starts at the last stop, one period earlier.
+    /// Grid times without a verified stop are left out; the second value says
+    /// why the last of them had none (a winch limit or range, if that was the
+    /// reason).
+    pub(crate) fn grid(
+        &self,
+        from_s: f64,
+        to_s: f64,
+        wraps: Option<(f64, f64)>,
+    ) -> (Vec<Stop>, String) {
+        let count = ((to_s - from_s) / self.opts.stops.grid_s).ceil() as usize;
+        let at = |k: usize| from_s + k as f64 * self.opts.stops.grid_s;
+        let stride = self.opts.stops.lead_in_stride();
+        let first_pass = |k: usize| at(k) >= self.lead_in_end_s || k.is_multiple_of(stride);
+        let cheap_at = |ks: Vec<usize>| -> Vec<(usize, Option<Stop>)> {
+            ks.into_par_iter()
+                .map(|k| (k, self.halt_or_join(at(k))))
+                .collect()
+        };
+        let mut cheap: Vec<Option<Stop>> = vec![None; count];
+        for (k, stop) in cheap_at((0..count).filter(|&k| first_pass(k)).collect()) {
+            cheap[k] = stop;
+        }
+        let gap = |cheap: &[Option<Stop>]| {
+            let grid = (from_s, self.opts.stops.grid_s);
+            in_long_stretch(cheap, grid, to_s, wraps, self.opts.stops.longest_gap_s())
+        };
+        let skipped: Vec<usize> = gap(&cheap)
+            .into_iter()
+            .filter(|&k| !first_pass(k))
+            .collect();
+        for (k, stop) in cheap_at(skipped) {
+            cheap[k] = stop;
+        }
+        let searched: Vec<(Option<Stop>, String)> = gap(&cheap)
+            .into_par_iter()
+            .map(|k| self.to_rest(at(k)))
+            .collect();
+        let mut detail = String::new();
+        let mut stops: Vec<Stop> = cheap.into_iter().flatten().collect();
+        for (stop, why) in searched {
+            if !why.is_empty() {
+                detail = why;
             }
-            if same_state(&here, &source.motion(depart_s)) {
-                copies.push(Stop {
+            stops.extend(stop);
+        }
+        stops.sort_by(|a, b| a.depart_s.total_cmp(&b.depart_s));
+        (stops, detail)
+    }
+
+    /// [`StopSearch::grid`] from 0 to `to_s` for a source that repeats with
+    /// the period `T` from `start_s` on (`repeats = (start_s, T)`, a periodic
+    /// plan after its lead-in): the stops departing before `start_s + T` (the
+    /// lead-in and the plan's first period) are searched and verified, with
+    /// the stretches without stops judged across the period's end as the
+    /// repeats will play them; each of them departing in the first period,
+    /// at `δ`, departs again at every `δ + kT < to_s` as the same verified
+    /// trajectory (it runs on its own local time), where the source is
+    /// checked to be in the same state as at `δ` ([`same_state`]: position,
+    /// velocity, acceleration, orientation and its rates). A departure where
+    /// it is not gets its own search. The stop table then verifies one period
+    /// of the plan instead of all of it; the departures stay at most Δ apart
+    /// (`δ + kT` fills each period as the first period's grid fills it).
+    pub(crate) fn repeating_grid(
+        &self,
+        (start_s, period_s): (f64, f64),
+        to_s: f64,
+    ) -> (Vec<Stop>, String) {
+        let first_end_s = (start_s + period_s).min(to_s);
+        let (mut stops, mut detail) = self.grid(0.0, first_end_s, Some((start_s, period_s)));
+        let mut copies = Vec::new();
+        let mut searched = Vec::new();
+        for stop in stops.iter().filter(|s| s.depart_s >= start_s) {
+            let here = self.source.motion(stop.depart_s);
+            for k in 1.. {
+                let depart_s = stop.depart_s + k as f64 * period_s;
+                if depart_s >= to_s {
+                    break;
+                }
+                if same_state(&here, &self.source.motion(depart_s)) {
+                    copies.push(Stop {
+                        depart_s,
+                        ..stop.clone()
+                    });
+                } else {
+                    searched.push(depart_s);
+                }
+            }
+        }
+        let found: Vec<(Option<Stop>, String)> =
+            searched.into_par_iter().map(|t| self.at(t)).collect();
+        for (stop, why) in found {
+            if !why.is_empty() {
+                detail = why;
+            }
+            stops.extend(stop);
+        }
+        stops.extend(copies);
+        stops.sort_by(|a, b| a.depart_s.total_cmp(&b.depart_s));
+        (stops, detail)
+    }
+
+    /// The verified stop departing at `depart_s` (see [`StopSearch::grid`]),
+    /// or why there is none (a winch limit or range, else empty).
+    fn at(&self, depart_s: f64) -> (Option<Stop>, String) {
+        match self.halt_or_join(depart_s) {
+            Some(stop) => (Some(stop), String::new()),
+            None => self.to_rest(depart_s),
+        }
+    }
+
+    /// The cheap stops departing at `depart_s`: halting where the source is at
+    /// rest, else braking along the path of a path plan
+    /// ([`crate::path_stop::braking_stop`]), else joining `join` ([`StopSearch::join`]).
+    fn halt_or_join(&self, depart_s: f64) -> Option<Stop> {
+        let (robot, opts) = (self.robot, self.opts);
+        let here = self.source.motion(depart_s);
+        if is_at_rest(&here) && is_statically_feasible(robot, &here.pose, opts.verify.min_tension_n)
+        {
+            // At rest (before the first tick): halting is the stop.
+            return Some(Stop {
+                depart_s,
+                duration_s: 0.0,
+                rest: here.pose,
+                trajectory: Arc::new(cspr_core::trajectory::Rest {
+                    pose: here.pose,
+                    duration_s: 0.0,
+                }),
+            });
+        }
+        let what = format!("stop departing at t = {depart_s:.3} s");
+        // A path plan: brake along the path (the blend searches are the fallback).
+        if let Some((path, local_s)) = self.source.timed_path_at(depart_s)
+            && let Ok(stop) = crate::path_stop::braking_stop(
+                robot,
+                self.winches,
+                path,
+                depart_s,
+                local_s,
+                opts,
+                &what,
+            )
+        {
+            return Some(stop);
+        }
+        self.join(depart_s, self.join?, &what)
+    }
+
+    /// The verified stop straight to the nearest of `candidates` (and the
+    /// departure pose with `here_too`) from which one verifies, departing
+    /// at `depart_s`, or why there is none.
+    fn to_rest(&self, depart_s: f64) -> (Option<Stop>, String) {
+        let (robot, opts) = (self.robot, self.opts);
+        let here = self.source.motion(depart_s);
+        let what = format!("stop departing at t = {depart_s:.3} s");
+        let p = here.pose.position_m;
+        let mut by_distance = self.candidates.to_vec();
+        if self.here_too && is_statically_feasible(robot, &here.pose, opts.verify.min_tension_n) {
+            by_distance.push(here.pose);
+        }
+        by_distance.sort_by(|a, b| {
+            (a.position_m - p)
+                .norm()
+                .total_cmp(&(b.position_m - p).norm())
+        });
+        let mut detail = String::new();
+        let max_s = opts.stops.max_duration_s;
+        for r in by_distance {
+            let family =
+                |t: f64| Transition::to_rest(self.source.clone(), depart_s, r, t, opts.blend);
+            match shortest_transition(
+                robot,
+                self.winches,
+                &family,
+                max_s,
+                Lengthen::STOP,
+                opts,
+                &what,
+            ) {
+                Ok((tr, _)) => {
+                    let stop = Stop {
+                        depart_s,
+                        duration_s: tr.duration_s,
+                        rest: r,
+                        trajectory: Arc::new(tr),
+                    };
+                    return (Some(stop), detail);
+                }
+                Err(e @ (Refusal::WinchLimit { .. } | Refusal::OutOfRange { .. })) => {
+                    detail = format!("; at t = {depart_s:.3} s: {e}");
+                }
+                Err(_) => {}
+            }
+        }
+        (None, detail)
+    }
+
+    /// A stop that joins `way`, a verified trajectory from the plan's motion to
+    /// rest (the lead-out): Eq. 7.8 from `source` at `depart_s` to `way` at the
+    /// local time `γ` where `way` is closest to the departure state
+    /// ([`JoinWay::closest_states`]), `p(t) = p_src(δ + t) + U(t/T) (p_way(γ + t) − p_src(δ + t))`
+    /// for `t ∈ [0, T]` (the shortest verified `T` up to [`JOIN_MAX_S`]), then
+    /// the rest of `way` from `γ + T` to its end at rest. Only the blend is
+    /// verified here: the rest of `way` is part of a trajectory verified as a
+    /// whole (at the sample rate, with refinement, against the winches), and
+    /// the blend arrives in its state at `γ + T` up to acceleration. For a
+    /// periodic plan a departure anywhere on the plan or its lead-in meets the
+    /// lead-out at its phase and at about its amplitude, so the blend is short
+    /// (a fraction of a period) even where a stop straight to rest takes as
+    /// long as the lead-out: the stop table verifies a few seconds per
+    /// departure instead of tens.
+    fn join(&self, depart_s: f64, join: &JoinWay, what: &str) -> Option<Stop> {
+        let opts = self.opts;
+        let max_s = JOIN_MAX_S.min(opts.stops.max_duration_s);
+        let JoinWay { way, .. } = join;
+        let (gamma, tr) = join
+            .closest_states(&self.source.motion(depart_s))
+            .into_iter()
+            .find_map(|gamma| {
+                let family = |t: f64| Transition {
+                    source: self.source.clone(),
+                    goal: way.clone(),
                     depart_s,
-                    ..stop.clone()
-                });
-            } else {
-                searched.push(depart_s);
+                    goal_start_s: gamma,
+                    duration_s: t,
+                    blend: opts.blend,
+                };
+                shortest_transition(
+                    self.robot,
+                    self.winches,
+                    &family,
+                    max_s,
+                    Lengthen::STOP,
+                    opts,
+                    what,
+                )
+                .ok()
+                .map(|(tr, _)| (gamma, tr))
+            })?;
+        let rest = way.motion(way.duration_s()).pose;
+        let joined_s = gamma + tr.duration_s;
+        let remaining_s = way.duration_s() - joined_s;
+        if remaining_s <= 1e-9 {
+            // The blend met `way` at its end: it ends at rest itself.
+            return Some(Stop {
+                depart_s,
+                duration_s: tr.duration_s,
+                rest,
+                trajectory: Arc::new(tr),
+            });
+        }
+        let blend_s = tr.duration_s;
+        let trajectory = Piecewise::new(vec![
+            piece("stop joining the lead-out", Arc::new(tr), 0.0),
+            Piece {
+                kind: "lead-out to rest".into(),
+                trajectory: way.clone(),
+                local_start_s: joined_s,
+                duration_s: remaining_s,
+            },
+        ])?;
+        Some(Stop {
+            depart_s,
+            duration_s: blend_s + remaining_s,
+            rest,
+            trajectory: Arc::new(trajectory),
+        })
+    }
+}
+
+/// The departures `k` of a grid `from_s + k·Δ < to_s` (`stops[k]`, `None`
+/// where there is none yet) inside a stretch without a stop longer than
+/// `longest_s` (bounded by the neighbouring stops, or `from_s`, `to_s`).
+/// With `wraps = Some((start_s, T))` the stops from `start_s` on repeat with
+/// the period `T` ([`StopSearch::repeating_grid`]): the stretch after the last
+/// of them ends at the first of them plus `T` (not at `to_s`), and the
+/// stretch before the first of them also counts from the last minus `T`.
+fn in_long_stretch(
+    stops: &[Option<Stop>],
+    (from_s, grid_s): (f64, f64),
+    to_s: f64,
+    wraps: Option<(f64, f64)>,
+    longest_s: f64,
+) -> Vec<usize> {
+    let departs: Vec<Option<f64>> = stops
+        .iter()
+        .map(|s| s.as_ref().map(|s| s.depart_s))
+        .collect();
+    let repeating: Vec<f64> = match wraps {
+        Some((start_s, _)) => departs
+            .iter()
+            .flatten()
+            .copied()
+            .filter(|&d| d >= start_s)
+            .collect(),
+        None => Vec::new(),
+    };
+    let (first, last) = (repeating.first().copied(), repeating.last().copied());
+    let mut next_s = vec![to_s; departs.len()];
+    let mut next = match (wraps, first) {
+        (Some((_, period_s)), Some(f)) => f + period_s,
+        _ => to_s,
+    };
+    for (k, d) in departs.iter().enumerate().rev() {
+        if let Some(d) = *d {
+            next = d;
+        }
+        next_s[k] = next;
+    }
+    let mut left = Vec::new();
+    let mut prev = from_s;
+    for (k, d) in departs.iter().enumerate() {
+        match *d {
+            Some(d) => prev = d,
+            None => {
+                // Repeating, before the first stop: also the stretch from
+                // the last stop, one period earlier.
+                let wrapped = match (wraps, first, last) {
+                    (Some((start_s, period_s)), Some(f), Some(l))
+                        if from_s + k as f64 * grid_s >= start_s && next_s[k] <= f =>
+                    {
+                        prev.min(l - period_s)
+                    }
+                    _ => prev,
+                };
+                if next_s[k] - wrapped > longest_s * (1.0 + 1e-9) {
+                    left.push(k);
+                }
             }
         }
     }
-    let found: Vec<(Option<Stop>, String)> = searched
-        .into_par_iter()
-        .map(|t| stop_at(robot, winches, source, ways, t, opts))
-        .collect();
-    for (stop, why) in found {
-        if !why.is_empty() {
-            detail = why;
-        }
-        stops.extend(stop);
-    }
-    stops.extend(copies);
-    stops.sort_by(|a, b| a.depart_s.total_cmp(&b.depart_s));
-    (stops, detail)
+    left
 }
 
 /// Whether two motions are the same state to round-off (1e-9 relative to
@@ -887,104 +1151,7 @@ fn same_state(a: &Motion, b: &Motion) -> bool {
         && close(&a.angular_acceleration_rps2, &b.angular_acceleration_rps2)
 }
 
-/// The verified stop departing from `source` at `depart_s` (see
-/// [`stop_grid`]), or why there is none (a winch limit or range, else empty).
-fn stop_at(
-    robot: &Robot,
-    winches: &[WinchModel],
-    source: &Arc<dyn Trajectory>,
-    ways: &StopWays,
-    depart_s: f64,
-    opts: &PrepareOptions,
-) -> (Option<Stop>, String) {
-    match halt_or_join(robot, winches, source, ways, depart_s, opts) {
-        Some(stop) => (Some(stop), String::new()),
-        None => stop_to_rest(robot, winches, source, ways, depart_s, opts),
-    }
-}
-
-/// The cheap stops departing at `depart_s`: halting where the source is at
-/// rest, else braking along the path of a path plan
-/// ([`crate::path_stop::braking_stop`]), else joining `ways.join` ([`join_stop`]).
-fn halt_or_join(
-    robot: &Robot,
-    winches: &[WinchModel],
-    source: &Arc<dyn Trajectory>,
-    ways: &StopWays,
-    depart_s: f64,
-    opts: &PrepareOptions,
-) -> Option<Stop> {
-    let here = source.motion(depart_s);
-    if is_at_rest(&here) && is_statically_feasible(robot, &here.pose, opts.verify.min_tension_n) {
-        // At rest (before the first tick): halting is the stop.
-        return Some(Stop {
-            depart_s,
-            duration_s: 0.0,
-            rest: here.pose,
-            trajectory: Arc::new(cspr_core::trajectory::Rest {
-                pose: here.pose,
-                duration_s: 0.0,
-            }),
-        });
-    }
-    let what = format!("stop departing at t = {depart_s:.3} s");
-    // A path plan: brake along the path (the blend searches are the fallback).
-    if let Some((path, local_s)) = source.timed_path_at(depart_s)
-        && let Ok(stop) =
-            crate::path_stop::braking_stop(robot, winches, path, depart_s, local_s, opts, &what)
-    {
-        return Some(stop);
-    }
-    join_stop(robot, winches, source, depart_s, ways.join?, opts, &what)
-}
-
-/// The verified stop straight to the nearest of `ways.candidates` (and the
-/// departure pose with `ways.here_too`) from which one verifies, departing
-/// from `source` at `depart_s`, or why there is none.
-fn stop_to_rest(
-    robot: &Robot,
-    winches: &[WinchModel],
-    source: &Arc<dyn Trajectory>,
-    ways: &StopWays,
-    depart_s: f64,
-    opts: &PrepareOptions,
-) -> (Option<Stop>, String) {
-    let here = source.motion(depart_s);
-    let what = format!("stop departing at t = {depart_s:.3} s");
-    let p = here.pose.position_m;
-    let mut by_distance = ways.candidates.to_vec();
-    if ways.here_too && is_statically_feasible(robot, &here.pose, opts.verify.min_tension_n) {
-        by_distance.push(here.pose);
-    }
-    by_distance.sort_by(|a, b| {
-        (a.position_m - p)
-            .norm()
-            .total_cmp(&(b.position_m - p).norm())
-    });
-    let mut detail = String::new();
-    let max_s = opts.stops.max_duration_s;
-    for r in by_distance {
-        let family = |t: f64| Transition::to_rest(source.clone(), depart_s, r, t, opts.blend);
-        match shortest_transition(robot, winches, &family, max_s, Lengthen::STOP, opts, &what) {
-            Ok((tr, _)) => {
-                let stop = Stop {
-                    depart_s,
-                    duration_s: tr.duration_s,
-                    rest: r,
-                    trajectory: Arc::new(tr),
-                };
-                return (Some(stop), detail);
-            }
-            Err(e @ (Refusal::WinchLimit { .. } | Refusal::OutOfRange { .. })) => {
-                detail = format!("; at t = {depart_s:.3} s: {e}");
-            }
-            Err(_) => {}
-        }
-    }
-    (None, detail)
-}
-
-/// Longest blend of a stop into a verified way to rest ([`join_stop`]) [s].
+/// Longest blend of a stop into a verified way to rest ([`StopSearch::join`]) [s].
 pub const JOIN_MAX_S: f64 = 4.0;
 /// Spacing of the scan for the joining time on the way to rest [s].
 const JOIN_SCAN_S: f64 = 0.005;
@@ -994,77 +1161,6 @@ const JOIN_SCAN_S: f64 = 0.005;
 const JOIN_STATE_S: f64 = 0.2;
 /// Joining times tried per departure ([`JoinWay::closest_states`]).
 const JOIN_CANDIDATES: usize = 3;
-
-/// A stop that joins `way`, a verified trajectory from the plan's motion to
-/// rest (the lead-out): Eq. 7.8 from `source` at `depart_s` to `way` at the
-/// local time `γ` where `way` is closest to the departure state
-/// ([`JoinWay::closest_states`]), `p(t) = p_src(δ + t) + U(t/T) (p_way(γ + t) − p_src(δ + t))`
-/// for `t ∈ [0, T]` (the shortest verified `T` up to [`JOIN_MAX_S`]), then
-/// the rest of `way` from `γ + T` to its end at rest. Only the blend is
-/// verified here: the rest of `way` is part of a trajectory verified as a
-/// whole (at the sample rate, with refinement, against the winches), and
-/// the blend arrives in its state at `γ + T` up to acceleration. For a
-/// periodic plan a departure anywhere on the plan or its lead-in meets the
-/// lead-out at its phase and at about its amplitude, so the blend is short
-/// (a fraction of a period) even where a stop straight to rest takes as
-/// long as the lead-out: the stop table verifies a few seconds per
-/// departure instead of tens.
-fn join_stop(
-    robot: &Robot,
-    winches: &[WinchModel],
-    source: &Arc<dyn Trajectory>,
-    depart_s: f64,
-    join: &JoinWay,
-    opts: &PrepareOptions,
-    what: &str,
-) -> Option<Stop> {
-    let max_s = JOIN_MAX_S.min(opts.stops.max_duration_s);
-    let JoinWay { way, .. } = join;
-    let (gamma, tr) = join
-        .closest_states(&source.motion(depart_s))
-        .into_iter()
-        .find_map(|gamma| {
-            let family = |t: f64| Transition {
-                source: source.clone(),
-                goal: way.clone(),
-                depart_s,
-                goal_start_s: gamma,
-                duration_s: t,
-                blend: opts.blend,
-            };
-            shortest_transition(robot, winches, &family, max_s, Lengthen::STOP, opts, what)
-                .ok()
-                .map(|(tr, _)| (gamma, tr))
-        })?;
-    let rest = way.motion(way.duration_s()).pose;
-    let joined_s = gamma + tr.duration_s;
-    let remaining_s = way.duration_s() - joined_s;
-    if remaining_s <= 1e-9 {
-        // The blend met `way` at its end: it ends at rest itself.
-        return Some(Stop {
-            depart_s,
-            duration_s: tr.duration_s,
-            rest,
-            trajectory: Arc::new(tr),
-        });
-    }
-    let blend_s = tr.duration_s;
-    let trajectory = Piecewise::new(vec![
-        piece("stop joining the lead-out", Arc::new(tr), 0.0),
-        Piece {
-            kind: "lead-out to rest".into(),
-            trajectory: way.clone(),
-            local_start_s: joined_s,
-            duration_s: remaining_s,
-        },
-    ])?;
-    Some(Stop {
-        depart_s,
-        duration_s: blend_s + remaining_s,
-        rest,
-        trajectory: Arc::new(trajectory),
-    })
-}
 
 impl JoinWay {
     /// `way` with its states on the scan grid (evaluated in parallel).
@@ -1184,4 +1280,84 @@ pub fn check_start(
         }
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn at(t: f64) -> Option<Stop> {
+        let pose = Pose::at(Vector3::new(0.0, 0.0, -1.0));
+        Some(Stop {
+            depart_s: t,
+            duration_s: 0.0,
+            rest: pose,
+            trajectory: Arc::new(cspr_core::trajectory::Rest {
+                pose,
+                duration_s: 0.0,
+            }),
+        })
+    }
+
+    /// Stops on a 0.1 s grid from 0 to 2 s where `has(k)`.
+    fn grid(has: impl Fn(usize) -> bool) -> Vec<Option<Stop>> {
+        (0..20)
+            .map(|k| if has(k) { at(k as f64 * 0.1) } else { None })
+            .collect()
+    }
+
+    #[test]
+    fn only_stretches_longer_than_the_threshold_are_filled() {
+        // Stops at 0.0–0.3 and 1.6–1.9: the stretch 0.3–1.6 (1.3 s) is long.
+        let stops = grid(|k| k <= 3 || k >= 16);
+        let left = in_long_stretch(&stops, (0.0, 0.1), 2.0, None, 1.0);
+        assert_eq!(left, (4..16).collect::<Vec<_>>());
+        // 0.3–1.3 is exactly 1 s: left as it is.
+        let stops = grid(|k| k <= 3 || k >= 13);
+        assert!(in_long_stretch(&stops, (0.0, 0.1), 2.0, None, 1.0).is_empty());
+        // Nothing after 1.0 s: the stretch runs to the end of the grid.
+        let stops = grid(|k| k <= 10);
+        assert!(in_long_stretch(&stops, (0.0, 0.1), 2.0, None, 1.0).is_empty());
+        let stops = grid(|k| k <= 9);
+        assert_eq!(
+            in_long_stretch(&stops, (0.0, 0.1), 2.0, None, 1.0),
+            (10..20).collect::<Vec<_>>()
+        );
+    }
+
+    #[test]
+    fn a_repeating_grid_judges_the_stretch_across_the_period_end() {
+        // One period of 2 s from t = 0 with stops at 0.6–1.4 only: within
+        // the period the stretches are 0.6 s each, but the repeats play
+        // 1.4 → 2.6 (1.2 s) across every period's end.
+        let stops = grid(|k| (6..=14).contains(&k));
+        assert!(in_long_stretch(&stops, (0.0, 0.1), 2.0, None, 1.0).is_empty());
+        let left = in_long_stretch(&stops, (0.0, 0.1), 2.0, Some((0.0, 2.0)), 1.0);
+        let want: Vec<usize> = (0..6).chain(15..20).collect();
+        assert_eq!(left, want);
+        // With stops at 0.5–1.5 it is 1.0 s: nothing to fill.
+        let stops = grid(|k| (5..=15).contains(&k));
+        assert!(in_long_stretch(&stops, (0.0, 0.1), 2.0, Some((0.0, 2.0)), 1.0).is_empty());
+        // Before the period (a lead-in up to 0.5 s, stops at 0.0 and from
+        // 0.5 on): the lead-in's stretch is judged linearly only.
+        let stops = grid(|k| k == 0 || (5..=15).contains(&k));
+        assert!(in_long_stretch(&stops, (0.0, 0.1), 2.0, Some((0.5, 1.5)), 1.0).is_empty());
+    }
+
+    #[test]
+    fn lead_in_departures_are_tried_every_half_of_the_unfilled_stretch() {
+        let defaults = StopOptions::default();
+        assert_eq!(defaults.longest_gap_s(), 1.0);
+        assert_eq!(defaults.lead_in_stride(), 5);
+        let tight = StopOptions {
+            max_wait_s: 0.4,
+            ..defaults
+        };
+        assert_eq!(tight.lead_in_stride(), 1);
+        let coarse = StopOptions {
+            grid_s: 0.25,
+            ..defaults
+        };
+        assert_eq!(coarse.lead_in_stride(), 2);
+    }
 }

@@ -403,7 +403,8 @@ fn stops_that_join_the_lead_out_are_continuous_and_verify_as_a_whole() {
 /// A periodic plan repeats: the stops departing after its first period
 /// are that period's verified stops (the same trajectories), each departing
 /// where the main trajectory is in the state it starts from, the
-/// departures at most one grid step apart, up to where the stops end.
+/// departures at most one grid step apart on the plan (on the lead-in
+/// every `lead_in_stride` steps), up to where the stops end.
 #[test]
 fn stops_of_a_repeating_plan_repeat_with_its_period() {
     let l = support::loaded(&support::circle_spec(0.5, 6.0, 3.0)).unwrap();
@@ -444,8 +445,15 @@ fn stops_of_a_repeating_plan_repeat_with_its_period() {
     }
     assert!(repeated >= 4 * first.len(), "{repeated} repeated stops");
     let departures: Vec<f64> = p.stops.iter().map(|s| s.depart_s).collect();
+    let on_lead_in = stops.lead_in_stride() as f64 * stops.grid_s;
+    assert!(p.plan_start_s > 1.0, "a lead-in of {} s", p.plan_start_s);
     for w in departures.windows(2) {
-        assert!(w[1] > w[0] && w[1] - w[0] <= stops.grid_s + 1e-9, "{w:?}");
+        let step = if w[0] < p.plan_start_s {
+            on_lead_in
+        } else {
+            stops.grid_s
+        };
+        assert!(w[1] > w[0] && w[1] - w[0] <= step + 1e-9, "{w:?}");
     }
     assert!(p.stops_end_s - departures.last().unwrap() <= stops.grid_s + 1e-9);
 }

@@ -118,9 +118,18 @@ fn off_the_start_with_move_to_start_the_run_completes_from_the_reported_pose() {
         let b = moved.main.motion(t + t_move).pose.position_m;
         assert!((a - b).norm() < 1e-12);
     }
-    // The stop table covers the move and the plan.
+    // The stop table covers the move (every 100 ms), the lead-in (every
+    // `lead_in_stride` grid steps) and the plan.
     let wait = moved.longest_stop_wait();
-    assert!(wait.wait_s <= 0.1 + 1e-9, "{wait:?}");
+    assert!(
+        (wait.wait_s - p.longest_stop_wait().wait_s).abs() < 1e-9,
+        "{wait:?}"
+    );
+    let stops = StopOptions::default();
+    assert!(
+        wait.wait_s <= stops.lead_in_stride() as f64 * stops.grid_s + 1e-9,
+        "{wait:?}"
+    );
     assert!(moved.stops.iter().filter(|s| s.depart_s < t_move).count() >= (t_move / 0.1) as usize);
     for s in moved.stops.iter().filter(|s| s.depart_s < t_move) {
         let a = moved.main.motion(s.depart_s);
