@@ -1,7 +1,13 @@
 //! `cspr run`'s preparation before anything moves: re-verification of the
 //! plan, the lead-in from rest and the lead-out to rest, and the stop table
-//! (a verified stop every 100 ms), for the 8-cable and the 6-DOF examples
-//! (target: under 1 s each). Nothing is cached across iterations.
+//! (a verified stop every 100 ms, on a lead-in every 500 ms), for the
+//! 8-cable, the 6-DOF and the slowest planar examples (target: under 1 s
+//! each). Nothing is cached across iterations.
+//!
+//! The planar horizontal rotation has a 47.5 s lead-in (and lead-out): its
+//! stop table is about a hundred join blends from the lead-in. The 6-DOF
+//! sequence and 19-point tilts have no join: every stop is a blend
+//! straight to rest of several seconds, verified in full.
 //!
 //! The planar translation line has a 23 s lead-in (and lead-out): its
 //! stops join the lead-out, so the stop table verifies short blends
@@ -40,7 +46,13 @@ fn prepare(c: &mut Criterion) {
             "6dof-constant-orientation-ellipse.json",
         ),
         ("6dof_tilt_combined", "6dof-tilt-combined.json"),
+        ("6dof_sequence", "6dof-sequence.json"),
+        ("6dof_19_point_tilts", "6dof-19-point-tilts.json"),
         ("planar_translation_line", "planar-translation-line.json"),
+        (
+            "planar_horizontal_rotation",
+            "planar-horizontal-rotation.json",
+        ),
     ] {
         let l = loaded(example);
         let full =

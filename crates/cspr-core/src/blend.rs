@@ -17,7 +17,7 @@
 
 use crate::motion::Motion;
 use crate::quat;
-use nalgebra::{Matrix3, UnitQuaternion, Vector3};
+use nalgebra::{UnitQuaternion, Vector3};
 
 /// The time function `U(τ)` of a transition.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
@@ -168,18 +168,69 @@ fn jacobian_coefficients(theta: f64) -> (f64, f64, f64, f64) {
     }
 }
 
-/// Right Jacobian `J_r(φ)` and its time derivative `J̇_r` along `φ̇`, so
-/// that the body angular velocity of `R = Exp(φ)` is `ω = J_r φ̇` and
-/// `ω̇ = J_r φ̈ + J̇_r φ̇`.
-fn right_jacobian(phi: &Vector3<f64>, dphi: &Vector3<f64>) -> (Matrix3<f64>, Matrix3<f64>) {
-    let (a, b, da, db) = jacobian_coefficients(phi.norm());
-    let p = phi.cross_matrix();
-    let dp = dphi.cross_matrix();
-    let p2 = p * p;
-    let rate = phi.dot(dphi);
-    let j = Matrix3::identity() - p * a + p2 * b;
-    let dj = -p * (da * rate) - dp * a + p2 * (db * rate) + (dp * p + p * dp) * b;
-    (j, dj)
+/// Coefficient `c = 1/θ² − cot(θ/2)/(2θ)` of the inverse right Jacobian
+/// `J_r(φ)⁻¹ = I + ½[φ]× + c[φ]×²` (θ = |φ| < 2π); its Taylor series below
+/// 0.05 rad (from `x cot x`, truncation < 1e-20), where the closed form
+/// loses digits to cancellation.
+fn inverse_jacobian_coefficient(theta: f64) -> f64 {
+    let t2 = theta * theta;
+    if theta < 0.05 {
+        1.0 / 12.0 + t2 * (1.0 / 720.0 + t2 * (1.0 / 30240.0 + t2 / 1209600.0))
+    } else {
+        let h = 0.5 * theta;
+        (1.0 - h * h.cos() / h.sin()) / t2
+    }
+}
+
+/// The right Jacobian `J_r(φ) = I − a[φ]× + b[φ]×²` of the rotation
+/// exponential at `φ` ([`jacobian_coefficients`]), applied to vectors with
+/// cross products (no 3×3 matrices): the body angular velocity of
+/// `R = Exp(φ)` is `ω = J_r φ̇` and `ω̇ = J_r φ̈ + J̇_r φ̇`.
+struct RightJacobian {
+    phi: Vector3<f64>,
+    theta: f64,
+    a: f64,
+    b: f64,
+    da: f64,
+    db: f64,
+}
+
+impl RightJacobian {
+    fn at(phi: &Vector3<f64>) -> RightJacobian {
+        let theta = phi.norm();
+        let (a, b, da, db) = jacobian_coefficients(theta);
+        RightJacobian {
+            phi: *phi,
+            theta,
+            a,
+            b,
+            da,
+            db,
+        }
+    }
+
+    /// `J_r v`.
+    fn times(&self, v: &Vector3<f64>) -> Vector3<f64> {
+        let pv = self.phi.cross(v);
+        v - pv * self.a + self.phi.cross(&pv) * self.b
+    }
+
+    /// `J̇_r v` along `φ̇`: `−(a'/θ)(φ·φ̇)[φ]×v − a[φ̇]×v + (b'/θ)(φ·φ̇)[φ]×²v
+    /// + b([φ̇]×[φ]× + [φ]×[φ̇]×)v`.
+    fn rate_times(&self, dphi: &Vector3<f64>, v: &Vector3<f64>) -> Vector3<f64> {
+        let rate = self.phi.dot(dphi);
+        let pv = self.phi.cross(v);
+        let dv = dphi.cross(v);
+        -pv * (self.da * rate) - dv * self.a
+            + self.phi.cross(&pv) * (self.db * rate)
+            + (dphi.cross(&pv) + self.phi.cross(&dv)) * self.b
+    }
+
+    /// `J_r⁻¹ v = v + ½ φ × v + c φ × (φ × v)` ([`inverse_jacobian_coefficient`]).
+    fn solve(&self, v: &Vector3<f64>) -> Vector3<f64> {
+        let pv = self.phi.cross(v);
+        v + pv * 0.5 + self.phi.cross(&pv) * inverse_jacobian_coefficient(self.theta)
+    }
 }
 
 /// Blend two motions with `U` (Eqs. 7.8 and 7.10 for the position; the
@@ -239,25 +290,26 @@ fn general_rotation(
     let qa = a.pose.orientation;
     let psi = quat::log(d) * 2.0;
     let (wa, dwa) = (a.angular_velocity_rps, a.angular_acceleration_rps2);
-    let wa_in_d = d.inverse() * wa;
+    let d_inv = d.inverse();
+    let wa_in_d = d_inv * wa;
     let w_d = b.angular_velocity_rps - wa_in_d;
-    let dw_d = b.angular_acceleration_rps2 - d.inverse() * dwa + w_d.cross(&wa_in_d);
-    let (jd, _) = right_jacobian(&psi, &Vector3::zeros());
-    let jd_inv = jd.try_inverse().unwrap_or_else(Matrix3::identity);
-    let dpsi = jd_inv * w_d;
-    let (_, djd) = right_jacobian(&psi, &dpsi);
-    let ddpsi = jd_inv * (dw_d - djd * dpsi);
+    let dw_d = b.angular_acceleration_rps2 - d_inv * dwa + w_d.cross(&wa_in_d);
+    let jd = RightJacobian::at(&psi);
+    let dpsi = jd.solve(&w_d);
+    let ddpsi = jd.solve(&(dw_d - jd.rate_times(&dpsi, &dpsi)));
 
     let phi = psi * u.u;
     let dphi = psi * u.du + dpsi * u.u;
     let ddphi = psi * u.ddu + dpsi * (2.0 * u.du) + ddpsi * u.u;
     let r: UnitQuaternion<f64> = quat::exp(&(phi * 0.5));
-    let (jr, djr) = right_jacobian(&phi, &dphi);
-    let w_r = jr * dphi;
-    let wa_in_r = r.inverse() * wa;
+    let jr = RightJacobian::at(&phi);
+    let w_r = jr.times(&dphi);
+    let r_inv = r.inverse();
+    let wa_in_r = r_inv * wa;
     m.pose.orientation = qa * r;
     m.angular_velocity_rps = wa_in_r + w_r;
-    m.angular_acceleration_rps2 = r.inverse() * dwa - w_r.cross(&wa_in_r) + jr * ddphi + djr * dphi;
+    m.angular_acceleration_rps2 =
+        r_inv * dwa - w_r.cross(&wa_in_r) + jr.times(&ddphi) + jr.rate_times(&dphi, &dphi);
 }
 
 /// The axis `n` about which the relative rotation `D = Q_a* Q_b` and both
@@ -415,6 +467,44 @@ mod tests {
                 );
             }
         }
+    }
+
+    /// The matrix form of the right Jacobian and its rate (the header's
+    /// closed form, as the blend computed it before [`RightJacobian`]).
+    fn right_jacobian_matrices(
+        phi: &Vector3<f64>,
+        dphi: &Vector3<f64>,
+    ) -> (nalgebra::Matrix3<f64>, nalgebra::Matrix3<f64>) {
+        let (a, b, da, db) = jacobian_coefficients(phi.norm());
+        let p = phi.cross_matrix();
+        let dp = dphi.cross_matrix();
+        let p2 = p * p;
+        let rate = phi.dot(dphi);
+        let j = nalgebra::Matrix3::identity() - p * a + p2 * b;
+        let dj = -p * (da * rate) - dp * a + p2 * (db * rate) + (dp * p + p * dp) * b;
+        (j, dj)
+    }
+
+    #[test]
+    fn right_jacobian_by_cross_products_equals_the_matrices() {
+        let v = Vector3::new(0.3, -1.1, 0.7);
+        let dphi = Vector3::new(-0.4, 0.2, 0.9);
+        for theta in [0.0, 1e-9, 2e-4, 0.04, 0.06, 0.3, 0.5, 1.0, 2.0, 3.1] {
+            let phi = Vector3::new(0.6, -0.48, 0.64) * theta;
+            let (j, dj) = right_jacobian_matrices(&phi, &dphi);
+            let jr = RightJacobian::at(&phi);
+            assert_relative_eq!(jr.times(&v), j * v, epsilon = 1e-14);
+            assert_relative_eq!(jr.rate_times(&dphi, &v), dj * v, epsilon = 1e-13);
+            let inv = j.try_inverse().unwrap();
+            assert_relative_eq!(jr.solve(&v), inv * v, epsilon = 1e-13);
+            assert_relative_eq!(jr.times(&jr.solve(&v)), v, epsilon = 1e-13);
+        }
+        // The series and the closed form of the inverse's coefficient agree.
+        let (below, above) = (
+            inverse_jacobian_coefficient(0.05 * (1.0 - 1e-12)),
+            inverse_jacobian_coefficient(0.05 * (1.0 + 1e-12)),
+        );
+        assert_relative_eq!(below, above, epsilon = 1e-12);
     }
 
     #[test]
