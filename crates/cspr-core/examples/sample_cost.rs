@@ -11,16 +11,17 @@
 //! The difference of the two runs' instruction counts over the difference of
 //! their sample counts (printed) is the cost of one sample, without setup.
 //! Modes: `grid` (the grid64 bench's loop: `motions_on_grid` then
-//! `inverse_dynamics_block` for the square robots, `inverse_dynamics_into`
-//! for the others), `verify` ([`verify`]), `dynamics`
+//! `inverse_dynamics_block` for the square robots, `inverse_dynamics_warm`
+//! for the others, one stream), `verify` ([`verify`]), `dynamics`
 //! ([`verify_dynamics`]), `screen` ([`screen`]). Cases: the hot-path
 //! bench's `3dof`, `6dof`, `4cable`, `8cable`.
 
-use cspr_core::dynamics::inverse_dynamics_into;
+use cspr_core::dynamics::inverse_dynamics_warm;
 use cspr_core::feasibility::{VerifyOptions, screen, verify, verify_dynamics};
 use cspr_core::kinematics::CableKinematics;
 use cspr_core::robot::{Cable, PlatformKind};
 use cspr_core::square_block::{self, SampleBlock, inverse_dynamics_block};
+use cspr_core::tension_distribution::ActiveSet;
 use cspr_core::trajectory::{Periodic, Trajectory, periodic};
 use cspr_core::{Robot, quat};
 use nalgebra::{Matrix3, UnitQuaternion, Vector3};
@@ -120,6 +121,7 @@ fn main() {
         "grid" => {
             let mut motions = [traj.motion(0.0); 64];
             let mut kin = CableKinematics::ZERO;
+            let mut guess = ActiveSet::Unknown;
             let mut block = SampleBlock::new();
             let mut sum = 0.0;
             for first in (0..samples / 64).map(|b| b * 64) {
@@ -134,7 +136,7 @@ fn main() {
                     continue;
                 }
                 for m in &motions {
-                    if let Ok(f) = inverse_dynamics_into(&robot, m, &mut kin) {
+                    if let Ok(f) = inverse_dynamics_warm(&robot, m, &mut kin, &mut guess) {
                         sum += f.tension_n[0];
                     }
                 }
