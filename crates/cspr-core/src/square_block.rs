@@ -242,7 +242,7 @@ fn run<const N: usize>(robot: &Robot, motions: &[Motion], out: &mut SampleBlock,
     // for a whole block at constant orientation).
     let mut seen: Seen<N> = None;
     for (c, chunk) in motions.chunks(LANES).enumerate() {
-        let mut spin = false;
+        let mut spins = [false; LANES];
         for l in 0..LANES {
             // A short last chunk repeats its last motion (its lanes land
             // in the block's unused samples).
@@ -253,8 +253,12 @@ fn run<const N: usize>(robot: &Robot, motions: &[Motion], out: &mut SampleBlock,
                 inp.acc[k][l] = m.acceleration_mps2[k];
             }
             if !point {
-                spin |= prepare_rotation(robot, m, l, &mut inp, &mut seen);
+                spins[l] = prepare_rotation(robot, m, l, &mut inp, &mut seen);
             }
+        }
+        let spin = spins.contains(&true);
+        if spin {
+            fill_still_rates(&mut inp, &spins);
         }
         let branch = match (point, spin) {
             (true, _) => Branch::Point,
@@ -303,12 +307,8 @@ fn prepare_rotation<const N: usize>(
         inp.moment[k][l] = w[3 + k];
     }
     if still {
-        for j in 0..N {
-            for k in 0..3 {
-                inp.rho_dot[j][k][l] = m.velocity_mps[k];
-                inp.rho_ddot[j][k][l] = m.acceleration_mps2[k];
-            }
-        }
+        // Its per-cable ρ̇ = ṗ, ρ̈ = p̈ are filled in only if another lane
+        // of the chunk rotates ([`fill_still_rates`]).
         return false;
     }
     let w = q * m.angular_velocity_rps;
@@ -323,6 +323,20 @@ fn prepare_rotation<const N: usize>(
         }
     }
     true
+}
+
+/// The per-cable `ρ̇_j = ṗ`, `ρ̈_j = p̈` of the lanes that do not rotate,
+/// in a chunk where some lane does (`spins`).
+#[inline(always)]
+fn fill_still_rates<const N: usize>(inp: &mut Inputs<N>, spins: &[bool; LANES]) {
+    for l in (0..LANES).filter(|&l| !spins[l]) {
+        for j in 0..N {
+            for k in 0..3 {
+                inp.rho_dot[j][k][l] = inp.v[k][l];
+                inp.rho_ddot[j][k][l] = inp.acc[k][l];
+            }
+        }
+    }
 }
 
 /// Whether two orientations have the same coordinates bit for bit (so
