@@ -25,10 +25,11 @@
 //! interval midpoints from the grid recurrence instead of a `sin_cos` each.
 
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
-use cspr_core::dynamics::{inverse_dynamics, inverse_dynamics_into};
+use cspr_core::dynamics::{inverse_dynamics, inverse_dynamics_into, inverse_dynamics_warm};
 use cspr_core::feasibility::{VerifyOptions, verify, verify_parallel};
 use cspr_core::kinematics::CableKinematics;
 use cspr_core::square_block::{self, SampleBlock, inverse_dynamics_block};
+use cspr_core::tension_distribution::ActiveSet;
 use cspr_core::trajectory::{Periodic, Trajectory, periodic};
 use cspr_core::{Robot, quat};
 use cspr_suite::{rigid8, skycam};
@@ -115,8 +116,11 @@ fn per_sample(c: &mut Criterion) {
         // (`Trajectory::motions_on_grid`, a recurrence for the periodic
         // family), then the inverse kinematics and dynamics of the block
         // across SIMD lanes for the square robots (`square_block`), of each
-        // motion in place for the others. Per sample: the time over GRID.
+        // motion in place for the others, a redundant robot's distribution
+        // warm-started from the previous sample's active set (one stream).
+        // Per sample: the time over GRID.
         const GRID: usize = square_block::BLOCK;
+        let mut guess = ActiveSet::Unknown;
         let mut motions = [traj.motion(0.0); GRID];
         let mut block = SampleBlock::new();
         let steps = (traj.duration_s() / 1e-3) as usize;
@@ -139,7 +143,7 @@ fn per_sample(c: &mut Criterion) {
                     }
                 } else {
                     for m in &motions {
-                        if let Ok(f) = inverse_dynamics_into(&robot, m, &mut kin) {
+                        if let Ok(f) = inverse_dynamics_warm(&robot, m, &mut kin, &mut guess) {
                             sum += f.tension_n[0];
                         }
                     }
