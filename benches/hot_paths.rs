@@ -23,6 +23,25 @@
 //! square robots' tension rates from the derivative of the balance instead
 //! of a second inverse dynamics at t + 1 µs, and the rate partners and
 //! interval midpoints from the grid recurrence instead of a `sin_cos` each.
+//!
+//! Then (same day, second session) the square robots' block kernel
+//! (`cspr_core::square_block`: a block of 64 samples across SIMD lanes,
+//! AVX2 by runtime dispatch, bit for bit the scalar path), used by the
+//! grid64 bench and by verification for the interval midpoints:
+//!
+//! | per sample              | 3-DOF | 6-DOF |
+//! |-------------------------|-------|-------|
+//! | grid64, instructions    | 548 → 223 | 1972 → 1107 |
+//! | grid64, criterion       | 125 → 79 ns | 464 → 344 ns |
+//! | verify 1 kHz, criterion | 608 → 579 ns | 1.58 → 1.47 µs |
+//!
+//! (criterion: the binaries before and after run alternately, twice for
+//! grid64, at load 6.4–7.2 on the 2 cores; the lead's quiet-machine
+//! grid64 before was 55.8 and 226 ns. Verify instruction counts are not
+//! an A/B for the square robots any more: under valgrind the AVX2 kernel's
+//! results differ from the native ones, which changes the extremum scan's
+//! bisection there; natively they are the scalar path's bits, and
+//! verification's output is unchanged.)
 
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
 use cspr_core::dynamics::{inverse_dynamics, inverse_dynamics_into, inverse_dynamics_warm};

@@ -10,6 +10,10 @@
 //!
 //! The difference of the two runs' instruction counts over the difference of
 //! their sample counts (printed) is the cost of one sample, without setup.
+//! (The square robots' block kernel, `cspr_core::square_block`, runs its
+//! AVX2 compilation where the CPU has it; under valgrind its results are
+//! not always the native bits, so `verify`/`dynamics` counts of those
+//! robots include extra bisection there; `grid` has no such feedback.)
 //! Modes: `grid` (the grid64 bench's loop: `motions_on_grid` then
 //! `inverse_dynamics_block` for the square robots, `inverse_dynamics_warm`
 //! for the others, one stream), `verify` ([`verify`]), `dynamics`
