@@ -42,6 +42,25 @@
 //! results differ from the native ones, which changes the extremum scan's
 //! bisection there; natively they are the scalar path's bits, and
 //! verification's output is unchanged.)
+//!
+//! And the redundant robots' distribution (same session): the kernels'
+//! row count a const generic, the previous sample's active set as a
+//! certified warm start (`tension_distribution::ActiveSet`, used by the
+//! grid64 bench's stream and by verification's samples, rate partners,
+//! midpoints and refinements), the certified max-margin walk bounded:
+//!
+//! | per sample            | 4-cable | 8-cable |
+//! |-----------------------|---------|---------|
+//! | grid64, instructions  | 2909 → 2594 | 19549 → 7787 |
+//! | verify, instructions  | 15500 → 12069 | 146299 → 59102 |
+//! | grid64, criterion     | 325 → 314 ns | 2.14 µs → 795 ns |
+//!
+//! (criterion before: the lead's quiet machine; after at load 7.6 on the
+//! 2 cores. The 8-cable case is outside its wrench-feasible set at every
+//! sample, so every sample is a max-margin LP: warm, one certified vertex
+//! instead of the sorted guess's walk. `cspr plan
+//! examples/8cable-rigid-ellipse.json`: 12.59 G → 7.15 G instructions,
+//! 88 % of it the plots' static-workspace slices.)
 
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
 use cspr_core::dynamics::{inverse_dynamics, inverse_dynamics_into, inverse_dynamics_warm};
