@@ -61,6 +61,17 @@
 //! instead of the sorted guess's walk. `cspr plan
 //! examples/8cable-rigid-ellipse.json`: 12.59 G → 7.15 G instructions,
 //! 88 % of it the plots' static-workspace slices.)
+//!
+//! All of the above on the quiet machine (load 0.5–1.3, nothing else
+//! running; one criterion run each, grid64, per sample = time / 64),
+//! main at the start of the session (06:50) and at its end (08:45), and
+//! the targets of issue 13:
+//!
+//! | per sample | 3-DOF | 6-DOF | 4-cable | 8-cable |
+//! |------------|-------|-------|---------|---------|
+//! | start      | 55.8 ns | 226 ns | 325 ns | 2.14 µs |
+//! | end        | 38.8 ns | 147 ns | 296 ns | 773 ns |
+//! | target     | 30 ns | 80 ns | — | 600 ns |
 
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
 use cspr_core::dynamics::{inverse_dynamics, inverse_dynamics_into, inverse_dynamics_warm};
