@@ -243,7 +243,8 @@ fn staged_leftovers(dir: &Path) -> Vec<String> {
 }
 
 /// Prints `text` if the case is still running after a minute (dropping the
-/// guard ends the watch).
+/// guard ends the watch). Written to the process's stderr directly: the
+/// test harness captures `eprintln!`, so a stuck case would stay silent.
 fn watchdog(text: &str) -> std::sync::mpsc::Sender<()> {
     let (tx, rx) = std::sync::mpsc::channel::<()>();
     let text = text.to_string();
@@ -251,7 +252,11 @@ fn watchdog(text: &str) -> std::sync::mpsc::Sender<()> {
         if let Err(std::sync::mpsc::RecvTimeoutError::Timeout) =
             rx.recv_timeout(std::time::Duration::from_secs(60))
         {
-            eprintln!("fuzz case still running after 60 s: {text}");
+            use std::io::Write;
+            let _ = writeln!(
+                std::io::stderr(),
+                "fuzz case still running after 60 s: {text}"
+            );
         }
     });
     tx
