@@ -120,7 +120,7 @@ fn solve<const N: usize, const K: usize>(
 /// sides later ([`Factors::solve`]).
 #[derive(Debug, Clone, Copy)]
 struct Factors<const N: usize> {
-    /// `U` on and above the diagonal (below: round-off, unused).
+    /// `U` on and above the diagonal (below: left-over entries, unused).
     u: [[f64; N]; N],
     /// The multipliers of `L` below the diagonal.
     l: [[f64; N]; N],
@@ -144,7 +144,7 @@ impl<const N: usize> Factors<N> {
         let mut x = [0.0f64; N];
         for c in (0..N).rev() {
             let mut s = y[c];
-            for k in 0..N {
+            for k in c + 1..N {
                 s -= self.u[c][k] * x[k];
             }
             x[c] = s * self.inv_pivot[c];
@@ -186,8 +186,10 @@ fn solve_factored<const N: usize, const K: usize, const FACTORS: bool>(
         // indices (N is fixed, the loops unroll) the matrix stays in registers.
         for r in c + 1..N {
             if a[r][c].abs() > a[c][c].abs() {
+                // Columns before c hold round-off below the diagonal and
+                // nothing the solution reads: only columns c.. move.
                 let (top, rest) = a.split_at_mut(r);
-                std::mem::swap(&mut top[c], &mut rest[0]);
+                top[c][c..].swap_with_slice(&mut rest[0][c..]);
                 if FACTORS {
                     l.swap(c, r);
                     perm.swap(c, r);
@@ -217,9 +219,9 @@ fn solve_factored<const N: usize, const K: usize, const FACTORS: bool>(
             if FACTORS {
                 l[r][c] = f;
             }
-            // Whole fixed-length rows (the leading entries are already zero
-            // or irrelevant): lets the compiler unroll and vectorise.
-            for k in 0..N {
+            // Column c of the row becomes zero (not stored: it is never
+            // read again), the columns after it are reduced.
+            for k in c + 1..N {
                 a[r][k] -= f * pivot_row[k];
             }
             for b in &mut b {
@@ -230,9 +232,8 @@ fn solve_factored<const N: usize, const K: usize, const FACTORS: bool>(
     let mut x = [[0.0f64; N]; K];
     for (x, b) in x.iter_mut().zip(&b) {
         for c in (0..N).rev() {
-            // x[k] is still 0 for k ≤ c, so the full row sums only k > c.
             let mut s = b[c];
-            for k in 0..N {
+            for k in c + 1..N {
                 s -= a[c][k] * x[k];
             }
             x[c] = s * inv_pivot[c];

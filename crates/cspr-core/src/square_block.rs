@@ -63,6 +63,8 @@ pub struct SampleBlock {
     accel_mps2: [[f64; BLOCK]; MAX_SQUARE],
     tension_n: [[f64; BLOCK]; MAX_SQUARE],
     pivot_ratio: [f64; BLOCK],
+    /// The verdict of [`SampleBlock::solved`], computed across the lanes.
+    solved: [bool; BLOCK],
 }
 
 impl Default for SampleBlock {
@@ -85,6 +87,7 @@ impl SampleBlock {
             accel_mps2: [[0.0; BLOCK]; MAX_SQUARE],
             tension_n: [[0.0; BLOCK]; MAX_SQUARE],
             pivot_ratio: [0.0; BLOCK],
+            solved: [false; BLOCK],
         }
     }
 
@@ -99,8 +102,7 @@ impl SampleBlock {
     /// finite), without building the value.
     #[inline]
     pub fn solved(&self, i: usize) -> bool {
-        self.pivot_ratio[i] >= SINGULAR_PIVOT_RATIO
-            && (0..self.n).all(|j| self.tension_n[j][i].is_finite())
+        self.solved[i]
     }
 
     /// The tensions of sample `i` as [`crate::dynamics::tensions`] returns
@@ -239,21 +241,43 @@ fn run<const N: usize>(robot: &Robot, motions: &[Motion], out: &mut SampleBlock,
     };
     let point = robot.kind == PlatformKind::PointMass;
     // The orientation of the last lane prepared and its `Q a_j` (the same
-    // for a whole block at constant orientation).
+    // for a whole block at constant orientation), and whether every lane of
+    // `inp.qa` holds those offsets.
     let mut seen: Seen<N> = None;
+    let mut qa_is_seen = false;
     for (c, chunk) in motions.chunks(LANES).enumerate() {
+        // A short last chunk repeats its last motion (its lanes land in
+        // the block's unused samples).
+        let ms: [&Motion; LANES] = std::array::from_fn(|l| &chunk[l.min(chunk.len() - 1)]);
+        // Whole lanes at once: each quantity is built in a register and
+        // stored as one vector, so the kernel's loads of it are forwarded.
+        for k in 0..3 {
+            inp.p[k] = map(|l| ms[l].pose.position_m[k]);
+            inp.v[k] = map(|l| ms[l].velocity_mps[k]);
+            inp.acc[k] = map(|l| ms[l].acceleration_mps2[k]);
+        }
         let mut spins = [false; LANES];
-        for l in 0..LANES {
-            // A short last chunk repeats its last motion (its lanes land
-            // in the block's unused samples).
-            let m = &chunk[l.min(chunk.len() - 1)];
-            for k in 0..3 {
-                inp.p[k][l] = m.pose.position_m[k];
-                inp.v[k][l] = m.velocity_mps[k];
-                inp.acc[k][l] = m.acceleration_mps2[k];
-            }
-            if !point {
-                spins[l] = prepare_rotation(robot, m, l, &mut inp, &mut seen);
+        if !point {
+            if still_at_seen(&ms, &seen) {
+                // The common case of the periodic family: no lane rotates
+                // and all are at the orientation already prepared, so the
+                // offsets are those of the last chunk and the moment rows
+                // are zero, as `required_wrench` has them at ω = ω̇ = 0.
+                if !qa_is_seen {
+                    let (_, _, qa) = seen.as_ref().expect("still_at_seen needs it");
+                    for j in 0..N {
+                        for k in 0..3 {
+                            inp.qa[j][k] = [qa[j][k]; LANES];
+                        }
+                    }
+                    qa_is_seen = true;
+                }
+                inp.moment = [[0.0; LANES]; 3];
+            } else {
+                for (l, m) in ms.iter().enumerate() {
+                    spins[l] = prepare_rotation(robot, m, l, &mut inp, &mut seen);
+                }
+                qa_is_seen = false;
             }
         }
         let spin = spins.contains(&true);
@@ -339,6 +363,20 @@ fn fill_still_rates<const N: usize>(inp: &mut Inputs<N>, spins: &[bool; LANES]) 
     }
 }
 
+/// Whether no motion of `ms` rotates (`ω = ω̇ = 0`) and each is at the
+/// orientation of `seen`, bit for bit.
+#[inline(always)]
+fn still_at_seen<const N: usize>(ms: &[&Motion; LANES], seen: &Seen<N>) -> bool {
+    let Some((o, _, _)) = seen else {
+        return false;
+    };
+    ms.iter().all(|m| {
+        m.angular_velocity_rps == Vector3::zeros()
+            && m.angular_acceleration_rps2 == Vector3::zeros()
+            && same_bits(o, &m.pose.orientation)
+    })
+}
+
 /// Whether two orientations have the same coordinates bit for bit (so
 /// their rotation matrices are the same).
 #[inline(always)]
@@ -350,7 +388,7 @@ fn same_bits(a: &UnitQuaternion<f64>, b: &UnitQuaternion<f64>) -> bool {
 }
 
 #[inline(always)]
-fn map(f: impl Fn(usize) -> f64) -> V {
+fn map<T>(f: impl Fn(usize) -> T) -> [T; LANES] {
     std::array::from_fn(f)
 }
 
@@ -374,7 +412,8 @@ fn lanes<const N: usize, const BRANCH: u8>(
     let (point, spin) = (BRANCH == 0, BRANCH == 2);
     // |ṗ|² of every cable without rotation.
     let v2 = dot3(&inp.v, &inp.v);
-    // The structure matrix' columns [e_j; e_j × Qa_j] (balanced rows).
+    // The structure matrix' columns [e_j; e_j × Qa_j] (balanced rows),
+    // stored by column: `a[j][i]` is row i of column j.
     let mut a = [[[0.0; LANES]; N]; N];
     for j in 0..N {
         let b = robot.cables[j].base_m;
@@ -401,7 +440,7 @@ fn lanes<const N: usize, const BRANCH: u8>(
         let edd = dot3(&e, rdd);
         let accel = map(|l| (rd2[l] - rate[l] * rate[l]) * inv[l] + edd[l]);
         for (i, &r) in rows.iter().enumerate() {
-            a[i][j] = match r {
+            a[j][i] = match r {
                 0..=2 => e[r],
                 // e × Qa (nalgebra's cross).
                 3 => map(|l| e[1][l] * qa[2][l] - e[2][l] * qa[1][l]),
@@ -428,35 +467,70 @@ fn lanes<const N: usize, const BRANCH: u8>(
     });
     let (x, ratio) = eliminate(a, wrench);
     out.pivot_ratio[base..base + LANES].copy_from_slice(&ratio);
+    let mut solved = map(|l| ratio[l] >= SINGULAR_PIVOT_RATIO);
     for j in 0..N {
         out.tension_n[j][base..base + LANES].copy_from_slice(&x[j]);
+        solved = std::array::from_fn(|l| solved[l] & x[j][l].is_finite());
     }
+    out.solved[base..base + LANES].copy_from_slice(&solved);
 }
 
-/// `solve_factored` of [`crate::dynamics`] across the lanes: Gaussian
+/// `$body` for each index `$i < $n` (`$n` at most [`MAX_SQUARE`] + 1), the
+/// loop written out: every index is a constant in its copy of the body, so
+/// the elimination's rows and columns are fixed places, not a loop's.
+macro_rules! each {
+    ($i:ident < $n:expr, $body:block) => {
+        each!(@ $i < $n, $body, 0 1 2 3 4 5 6)
+    };
+    (@ $i:ident < $n:expr, $body:block, $($k:literal)*) => {
+        $(
+            if $k < $n {
+                let $i: usize = $k;
+                $body
+            }
+        )*
+    };
+}
+
+/// Lanes `m` of `v[c]` and `v[r]` exchanged (one row swap of a column).
+#[inline(always)]
+fn swap_where<const N: usize>(m: &[bool; LANES], v: &mut [V; N], c: usize, r: usize) {
+    let (top, low) = (v[c], v[r]);
+    v[c] = map(|l| if m[l] { low[l] } else { top[l] });
+    v[r] = map(|l| if m[l] { top[l] } else { low[l] });
+}
+
+/// `solve_factored` of [`crate::dynamics`] across the lanes, for the
+/// matrix stored by column (`a[k][r]`: row r of column k): Gaussian
 /// elimination with partial pivoting by compare-and-swap against each
-/// lower row (a select per lane), back substitution with `1/U_ii`, the
-/// pivot ratio; a lane with a zero pivot gets NaN and ratio 0, as the
-/// scalar path's early return.
+/// lower row (a select per lane; only the columns from the pivot's on, as
+/// there), back substitution with `1/U_ii`, the pivot ratio; a lane with
+/// a zero pivot gets NaN and ratio 0, as the scalar path's early return.
+///
+/// Each element sees the scalar path's operations in its order, but the
+/// work goes a column at a time: the pivot column's compare-and-swaps give
+/// the swap of each lower row, then every later column (copied into
+/// registers) takes those swaps and its reduction and is stored back whole.
+/// (Row by row, with the matrix on the stack, the compiler turns each swap
+/// into masked stores, which are slow and defeat store forwarding.)
 #[inline(always)]
 fn eliminate<const N: usize>(mut a: [[V; N]; N], mut b: [V; N]) -> ([V; N], V) {
+    const { assert!(N <= MAX_SQUARE) };
     let mut pmin = [f64::INFINITY; LANES];
     let mut pmax = [0.0f64; LANES];
     let mut zero = [false; LANES];
     let mut inv_pivot = [[0.0f64; LANES]; N];
-    for c in 0..N {
-        for r in c + 1..N {
-            let swap: [bool; LANES] = std::array::from_fn(|l| a[r][c][l].abs() > a[c][c][l].abs());
-            for k in 0..N {
-                let (top, low) = (a[c][k], a[r][k]);
-                a[c][k] = map(|l| if swap[l] { low[l] } else { top[l] });
-                a[r][k] = map(|l| if swap[l] { top[l] } else { low[l] });
+    each!(c < N, {
+        let mut pivot_col = a[c];
+        let mut swaps = [[false; LANES]; N];
+        each!(r < N, {
+            if r > c {
+                swaps[r] = std::array::from_fn(|l| pivot_col[r][l].abs() > pivot_col[c][l].abs());
+                swap_where(&swaps[r], &mut pivot_col, c, r);
             }
-            let (top, low) = (b[c], b[r]);
-            b[c] = map(|l| if swap[l] { low[l] } else { top[l] });
-            b[r] = map(|l| if swap[l] { top[l] } else { low[l] });
-        }
-        let piv = a[c][c];
+        });
+        a[c] = pivot_col;
+        let piv = pivot_col[c];
         for l in 0..LANES {
             pmin[l] = pmin[l].min(piv[l].abs());
             pmax[l] = pmax[l].max(piv[l].abs());
@@ -464,26 +538,46 @@ fn eliminate<const N: usize>(mut a: [[V; N]; N], mut b: [V; N]) -> ([V; N], V) {
         }
         let inv = map(|l| 1.0 / piv[l]);
         inv_pivot[c] = inv;
-        let pivot_row = a[c];
-        for r in c + 1..N {
-            let f = map(|l| a[r][c][l] * inv[l]);
-            for k in 0..N {
-                a[r][k] = map(|l| a[r][k][l] - f[l] * pivot_row[k][l]);
+        let f: [V; N] = std::array::from_fn(|r| map(|l| pivot_col[r][l] * inv[l]));
+        // Columns c+1.. and the right-hand side (index N).
+        each!(k < N + 1, {
+            if k > c {
+                let mut col = if k < N { a[k] } else { b };
+                each!(r < N, {
+                    if r > c {
+                        swap_where(&swaps[r], &mut col, c, r);
+                    }
+                });
+                each!(r < N, {
+                    if r > c {
+                        col[r] = map(|l| col[r][l] - f[r][l] * col[c][l]);
+                    }
+                });
+                if k < N {
+                    a[k] = col;
+                } else {
+                    b = col;
+                }
             }
-            b[r] = map(|l| b[r][l] - f[l] * b[c][l]);
-        }
-    }
+        });
+    });
     let mut x = [[0.0f64; LANES]; N];
-    for c in (0..N).rev() {
+    each!(i < N, {
+        let c = N - 1 - i;
         let mut s = b[c];
-        for k in 0..N {
-            s = map(|l| s[l] - a[c][k][l] * x[k][l]);
-        }
-        x[c] = map(|l| s[l] * inv_pivot[c][l]);
-    }
-    for c in 0..N {
-        x[c] = map(|l| if zero[l] { f64::NAN } else { x[c][l] });
-    }
+        each!(k < N, {
+            if k > c {
+                s = map(|l| s[l] - a[k][c][l] * x[k][l]);
+            }
+        });
+        x[c] = map(|l| {
+            if zero[l] {
+                f64::NAN
+            } else {
+                s[l] * inv_pivot[c][l]
+            }
+        });
+    });
     let ratio = map(|l| {
         if zero[l] {
             0.0
