@@ -24,7 +24,9 @@ use crate::kinematics::CableKinematics;
 use crate::kinematics::cable_kinematics_into;
 use crate::motion::{Motion, Seconds};
 use crate::robot::{MAX_CABLES, Robot, within_lower, within_upper};
-use crate::square_block::{self, SampleBlock, inverse_dynamics_block};
+use crate::square_block::{
+    self, RateRequest, SampleBlock, inverse_dynamics_block, inverse_dynamics_rates_block,
+};
 use crate::tension_distribution::ActiveSet;
 use crate::trajectory::Trajectory;
 
@@ -199,6 +201,14 @@ fn node(
 
 /// The time of the finite-difference partner of `t`: `t + FD_STEP_S`, or
 /// `t − FD_STEP_S` at the end of the trajectory.
+/// Grid sample `i`'s unclamped time `i dt` and its time `t`, clamped to
+/// the duration.
+#[inline(always)]
+fn sample_time(i: usize, dt: f64, duration: f64) -> (f64, f64) {
+    let at = i as f64 * dt;
+    (at, at.min(duration))
+}
+
 fn partner(t: f64, duration: f64) -> f64 {
     if t + FD_STEP_S <= duration {
         t + FD_STEP_S
@@ -670,6 +680,14 @@ fn verify_range(grid: &Grid, lo: usize, hi: usize, on_sample: &mut impl FnMut(&S
     // The midpoints' tensions a block at a time across SIMD lanes, for
     // the robots `square_block` computes (the same bits as one at a time).
     let mut mid_block = square_block::applies(robot).then(|| Box::new(SampleBlock::new()));
+    // Where the rates are analytic, the samples themselves a block at a
+    // time too: their motions, the rates' partners and steps, and the
+    // tensions, static verdicts and rates (`tensions_with_rate`'s bits).
+    let mut main_block = rated.then(|| Box::new(SampleBlock::new()));
+    let mut mains = block;
+    let mut laters = block;
+    let mut steps_s = [0.0; GRID_BLOCK];
+    let lower = grid.classify_static.then_some(0.0);
     // The kinematics of evaluations between samples (rates, midpoints).
     let mut scratch = CableKinematics::ZERO;
     let first = lo.saturating_sub(1);
@@ -685,7 +703,7 @@ fn verify_range(grid: &Grid, lo: usize, hi: usize, on_sample: &mut impl FnMut(&S
         first
     };
     for i in from..=hi {
-        let t = (i as f64 * dt).min(duration);
+        let (_, t) = sample_time(i, dt, duration);
         if i % GRID_BLOCK == 0 || i == from {
             let start = i - i % GRID_BLOCK;
             let k = GRID_BLOCK.min(steps + 1 - start);
@@ -697,30 +715,49 @@ fn verify_range(grid: &Grid, lo: usize, hi: usize, on_sample: &mut impl FnMut(&S
             if let Some(b) = &mut mid_block {
                 inverse_dynamics_block(robot, &midpoints[..k], b);
             }
+            if let Some(b) = &mut main_block {
+                for q in 0..k {
+                    let (at, t) = sample_time(start + q, dt, duration);
+                    mains[q] = if at > duration {
+                        traj.motion(t)
+                    } else {
+                        block[q]
+                    };
+                    // The motion at the difference partner only.
+                    let th = partner(t, duration);
+                    laters[q] = if th > t && at == t {
+                        partners[q]
+                    } else {
+                        traj.motion(th)
+                    };
+                    steps_s[q] = th - t;
+                }
+                let request = RateRequest {
+                    later: &laters[..k],
+                    dt_s: &steps_s[..k],
+                    static_lower: lower,
+                };
+                inverse_dynamics_rates_block(robot, &mains[..k], &request, b);
+            }
         }
         sample.t_s = t;
-        sample.motion = if i as f64 * dt > duration {
+        let q = i % GRID_BLOCK;
+        sample.motion = if main_block.is_some() {
+            mains[q]
+        } else if i as f64 * dt > duration {
             traj.motion(t)
         } else {
-            block[i % GRID_BLOCK]
+            block[q]
         };
         let motion = sample.motion;
-        cable_kinematics_into(robot, &motion, &mut sample.kin);
-        let kin = &sample.kin;
         // The static check from the same elimination as the tensions.
-        // With the rates where they are analytic (`rated`: the motion at
-        // the difference partner only).
-        let (ten, outside_static, rate) = if rated {
-            let th = partner(t, duration);
-            let lower = grid.classify_static.then_some(0.0);
-            let later = if th > t && i as f64 * dt == t {
-                partners[i % GRID_BLOCK]
-            } else {
-                traj.motion(th)
-            };
-            let (ten, held, rate) = tensions_with_rate(robot, kin, &motion, &later, th - t, lower);
-            (ten.ok(), !held, rate)
+        // With the rates where they are analytic (`rated`).
+        let (ten, outside_static, rate) = if let Some(b) = &main_block {
+            b.kinematics_into(q, &mut sample.kin);
+            (b.tensions(q, &motion).ok(), !b.held(q), b.tension_rate(q))
         } else {
+            cable_kinematics_into(robot, &motion, &mut sample.kin);
+            let kin = &sample.kin;
             if chain_start(i) == i {
                 warm = Warm::default();
             }
@@ -732,6 +769,7 @@ fn verify_range(grid: &Grid, lo: usize, hi: usize, on_sample: &mut impl FnMut(&S
                 (ten.ok(), false, None)
             }
         };
+        let kin = &sample.kin;
         if i < first {
             continue;
         }

@@ -21,6 +21,8 @@
 //! translations at constant orientation, the periodic family, that is a
 //! handful of subtractions), the rest runs across the lanes.
 
+#[cfg(doc)]
+use crate::dynamics::tensions_with_rate;
 use crate::dynamics::{SINGULAR_PIVOT_RATIO, Singular, Tensions, checked, required_wrench};
 use crate::kinematics::CableKinematics;
 use crate::motion::Motion;
@@ -65,6 +67,10 @@ pub struct SampleBlock {
     pivot_ratio: [f64; BLOCK],
     /// The verdict of [`SampleBlock::solved`], computed across the lanes.
     solved: [bool; BLOCK],
+    /// [`inverse_dynamics_rates_block`]'s tension rates [N/s] and static
+    /// verdicts (unset by [`inverse_dynamics_block`]).
+    tension_rate_nps: [[f64; BLOCK]; MAX_SQUARE],
+    held: [bool; BLOCK],
 }
 
 impl Default for SampleBlock {
@@ -88,6 +94,8 @@ impl SampleBlock {
             tension_n: [[0.0; BLOCK]; MAX_SQUARE],
             pivot_ratio: [0.0; BLOCK],
             solved: [false; BLOCK],
+            tension_rate_nps: [[0.0; BLOCK]; MAX_SQUARE],
+            held: [false; BLOCK],
         }
     }
 
@@ -103,6 +111,27 @@ impl SampleBlock {
     #[inline]
     pub fn solved(&self, i: usize) -> bool {
         self.solved[i]
+    }
+
+    /// After [`inverse_dynamics_rates_block`]: sample `i`'s tension rates
+    /// as [`tensions_with_rate`] gives them (`None` where the tensions
+    /// are not solved).
+    #[inline]
+    pub fn tension_rate(&self, i: usize) -> Option<[f64; MAX_CABLES]> {
+        self.solved[i].then(|| {
+            let mut df = [0.0; MAX_CABLES];
+            for (j, df) in df[..self.n].iter_mut().enumerate() {
+                *df = self.tension_rate_nps[j][i];
+            }
+            df
+        })
+    }
+
+    /// After [`inverse_dynamics_rates_block`]: sample `i`'s static verdict
+    /// as [`tensions_with_rate`] gives it (`true` without a lower limit).
+    #[inline]
+    pub fn held(&self, i: usize) -> bool {
+        self.held[i]
     }
 
     /// The tensions of sample `i` as [`crate::dynamics::tensions`] returns
@@ -153,17 +182,63 @@ pub fn inverse_dynamics_block(robot: &Robot, motions: &[Motion], out: &mut Sampl
     out.len = motions.len();
     out.n = robot.cables.len();
     out.point = robot.kind == PlatformKind::PointMass;
-    dispatch::block(robot, motions, out);
+    dispatch::block(robot, motions, None, out);
+}
+
+/// What verification asks of each sample besides its tensions
+/// ([`tensions_with_rate`]'s inputs): the motion `later[i]` at
+/// `t_i + dt_s[i]` for the tension rate, and the lower limit of the static
+/// check, if any.
+#[derive(Debug, Clone, Copy)]
+pub struct RateRequest<'a> {
+    /// The motions the wrench's forward difference goes to.
+    pub later: &'a [Motion],
+    /// Their time steps [s] (nonzero).
+    pub dt_s: &'a [f64],
+    /// The static check's lower tension limit [N] (`None`: no check).
+    pub static_lower: Option<f64>,
+}
+
+/// [`inverse_dynamics_block`] with, for each sample, what
+/// [`tensions_with_rate`] returns besides the tensions: the tension rates
+/// ([`SampleBlock::tension_rate`]) and the static verdict
+/// ([`SampleBlock::held`]), bit for bit.
+///
+/// # Panics
+/// As [`inverse_dynamics_block`], or if `rates` does not give one later
+/// motion and step per motion.
+pub fn inverse_dynamics_rates_block(
+    robot: &Robot,
+    motions: &[Motion],
+    rates: &RateRequest,
+    out: &mut SampleBlock,
+) {
+    assert!(applies(robot) && motions.len() <= BLOCK);
+    assert!(rates.later.len() == motions.len() && rates.dt_s.len() == motions.len());
+    out.len = motions.len();
+    out.n = robot.cables.len();
+    out.point = robot.kind == PlatformKind::PointMass;
+    dispatch::block(robot, motions, Some(rates), out);
 }
 
 /// The kernel for `robot`'s kind, compiled for the instruction set of its
-/// caller ([`dispatch`]).
+/// caller ([`dispatch`]); with the rates if `rates`.
 #[inline(always)]
-fn block_for_kind(robot: &Robot, motions: &[Motion], out: &mut SampleBlock) {
-    match robot.kind {
-        PlatformKind::PointMass => run::<3>(robot, motions, out, [0, 1, 2]),
-        PlatformKind::Planar => run::<3>(robot, motions, out, [0, 1, 5]),
-        PlatformKind::Rigid => run::<6>(robot, motions, out, [0, 1, 2, 3, 4, 5]),
+fn block_for_kind(
+    robot: &Robot,
+    motions: &[Motion],
+    rates: Option<&RateRequest>,
+    out: &mut SampleBlock,
+) {
+    match (robot.kind, rates) {
+        (PlatformKind::PointMass, None) => run::<3, false>(robot, motions, None, out, [0, 1, 2]),
+        (PlatformKind::Planar, None) => run::<3, false>(robot, motions, None, out, [0, 1, 5]),
+        (PlatformKind::Rigid, None) => {
+            run::<6, false>(robot, motions, None, out, [0, 1, 2, 3, 4, 5])
+        }
+        (PlatformKind::PointMass, r) => run::<3, true>(robot, motions, r, out, [0, 1, 2]),
+        (PlatformKind::Planar, r) => run::<3, true>(robot, motions, r, out, [0, 1, 5]),
+        (PlatformKind::Rigid, r) => run::<6, true>(robot, motions, r, out, [0, 1, 2, 3, 4, 5]),
     }
 }
 
@@ -177,25 +252,35 @@ fn block_for_kind(robot: &Robot, motions: &[Motion], out: &mut SampleBlock) {
 /// bit for bit (the tests run both against the scalar path).
 #[allow(unsafe_code)]
 mod dispatch {
-    use super::{Motion, Robot, SampleBlock, block_for_kind};
+    use super::{Motion, RateRequest, Robot, SampleBlock, block_for_kind};
 
     #[inline]
-    pub(super) fn block(robot: &Robot, motions: &[Motion], out: &mut SampleBlock) {
+    pub(super) fn block(
+        robot: &Robot,
+        motions: &[Motion],
+        rates: Option<&RateRequest>,
+        out: &mut SampleBlock,
+    ) {
         #[cfg(target_arch = "x86_64")]
         if std::arch::is_x86_feature_detected!("avx2") {
             // SAFETY: the CPU supports AVX2 (checked just above), the only
             // requirement for calling a `#[target_feature(enable = "avx2")]`
             // function; the function itself is safe code.
-            return unsafe { block_avx2(robot, motions, out) };
+            return unsafe { block_avx2(robot, motions, rates, out) };
         }
-        block_for_kind(robot, motions, out)
+        block_for_kind(robot, motions, rates, out)
     }
 
     /// [`block_for_kind`] compiled with AVX2.
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx2")]
-    unsafe fn block_avx2(robot: &Robot, motions: &[Motion], out: &mut SampleBlock) {
-        block_for_kind(robot, motions, out)
+    unsafe fn block_avx2(
+        robot: &Robot,
+        motions: &[Motion],
+        rates: Option<&RateRequest>,
+        out: &mut SampleBlock,
+    ) {
+        block_for_kind(robot, motions, rates, out)
     }
 }
 
@@ -227,8 +312,71 @@ enum Branch {
     Spin,
 }
 
+/// The per-lane inputs of the tension rates ([`tensions_with_rate`]):
+/// the later motion's acceleration and moment rows (its wrench), `1/dt`,
+/// and the angular velocity in the world frame `ω_w = q ω` (zero for the
+/// point mass and where `ω = 0`, as there).
+struct RateInputs {
+    acc_later: [V; 3],
+    moment_later: [V; 3],
+    inv_dt: V,
+    w_world: [V; 3],
+}
+
+impl RateInputs {
+    /// Lanes `ms` (at `first` of the request) by the scalar path's own
+    /// expressions; whole zero vectors where no lane rotates.
+    #[inline(always)]
+    fn of(robot: &Robot, rates: &RateRequest, first: usize, ms: &[&Motion; LANES]) -> RateInputs {
+        let last = rates.later.len() - 1;
+        let later: [&Motion; LANES] = std::array::from_fn(|l| &rates.later[(first + l).min(last)]);
+        let zero = [[0.0; LANES]; 3];
+        let mut inp = RateInputs {
+            acc_later: std::array::from_fn(|k| map(|l| later[l].acceleration_mps2[k])),
+            moment_later: zero,
+            inv_dt: map(|l| 1.0 / rates.dt_s[(first + l).min(last)]),
+            w_world: zero,
+        };
+        if robot.kind == PlatformKind::PointMass {
+            return inp;
+        }
+        let still = |m: &Motion| {
+            m.angular_velocity_rps == Vector3::zeros()
+                && m.angular_acceleration_rps2 == Vector3::zeros()
+        };
+        if !later.iter().all(|m| still(m)) {
+            for (l, m) in later.iter().enumerate() {
+                let w = required_wrench(robot, m);
+                for k in 0..3 {
+                    inp.moment_later[k][l] = w[3 + k];
+                }
+            }
+        }
+        if !ms
+            .iter()
+            .all(|m| m.angular_velocity_rps == Vector3::zeros())
+        {
+            for (l, m) in ms.iter().enumerate() {
+                if m.angular_velocity_rps != Vector3::zeros() {
+                    let w = m.pose.orientation * m.angular_velocity_rps;
+                    for k in 0..3 {
+                        inp.w_world[k][l] = w[k];
+                    }
+                }
+            }
+        }
+        inp
+    }
+}
+
 #[inline(always)]
-fn run<const N: usize>(robot: &Robot, motions: &[Motion], out: &mut SampleBlock, rows: [usize; N]) {
+fn run<const N: usize, const RATED: bool>(
+    robot: &Robot,
+    motions: &[Motion],
+    rates: Option<&RateRequest>,
+    out: &mut SampleBlock,
+    rows: [usize; N],
+) {
     let z3 = [[0.0; LANES]; 3];
     let mut inp = Inputs::<N> {
         p: z3,
@@ -289,11 +437,17 @@ fn run<const N: usize>(robot: &Robot, motions: &[Motion], out: &mut SampleBlock,
             (false, false) => Branch::Still,
             (false, true) => Branch::Spin,
         };
+        let base = c * LANES;
+        let rated = match rates {
+            Some(r) if RATED => Some((RateInputs::of(robot, r, base, &ms), r.static_lower)),
+            _ => None,
+        };
+        let rated = rated.as_ref().map(|(inp, lower)| (inp, *lower));
         // One body for the three cases, so each compiles without the others' work.
         match branch {
-            Branch::Point => lanes::<N, 0>(robot, &inp, &rows, out, c * LANES),
-            Branch::Still => lanes::<N, 1>(robot, &inp, &rows, out, c * LANES),
-            Branch::Spin => lanes::<N, 2>(robot, &inp, &rows, out, c * LANES),
+            Branch::Point => lanes::<N, 0, RATED>(robot, &inp, rated, &rows, out, base),
+            Branch::Still => lanes::<N, 1, RATED>(robot, &inp, rated, &rows, out, base),
+            Branch::Spin => lanes::<N, 2, RATED>(robot, &inp, rated, &rows, out, base),
         }
     }
 }
@@ -402,9 +556,10 @@ fn dot3(a: &[V; 3], b: &[V; 3]) -> V {
 /// stored at samples `base..base + LANES` (`BRANCH`: 0 [`Branch::Point`],
 /// 1 [`Branch::Still`], 2 [`Branch::Spin`]).
 #[inline(always)]
-fn lanes<const N: usize, const BRANCH: u8>(
+fn lanes<const N: usize, const BRANCH: u8, const RATED: bool>(
     robot: &Robot,
     inp: &Inputs<N>,
+    rated: Option<(&RateInputs, Option<f64>)>,
     rows: &[usize; N],
     out: &mut SampleBlock,
     base: usize,
@@ -465,22 +620,100 @@ fn lanes<const N: usize, const BRANCH: u8>(
         r @ 0..=2 => map(|l| (g[r] - inp.acc[r][l]) * mass),
         r => inp.moment[r - 3],
     });
-    let (x, ratio) = eliminate(a, wrench);
-    out.pivot_ratio[base..base + LANES].copy_from_slice(&ratio);
-    let mut solved = map(|l| ratio[l] >= SINGULAR_PIVOT_RATIO);
+    let at = base..base + LANES;
+    let Some((rate_inp, static_lower)) = rated.filter(|_| RATED) else {
+        let ([x], ratio, _) = eliminate::<N, 1, false>(a, [wrench]);
+        out.pivot_ratio[at.clone()].copy_from_slice(&ratio);
+        let solved = store_tensions(out, &x, &ratio, base);
+        out.solved[at].copy_from_slice(&solved);
+        return;
+    };
+    // With the rates (`tensions_with_rate`): the wrench at rest `[m g; 0]`
+    // for the static check from the same elimination.
+    let at_rest: [V; N] = std::array::from_fn(|i| match rows[i] {
+        r @ 0..=2 => [(g[r] - 0.0) * mass; LANES],
+        _ => [0.0; LANES],
+    });
+    let ([x, x_rest], ratio, lu) = eliminate::<N, 2, true>(a, [wrench, at_rest]);
+    let lu = lu.expect("asked for the factors");
+    out.pivot_ratio[at.clone()].copy_from_slice(&ratio);
+    let solved = store_tensions(out, &x, &ratio, base);
+    out.solved[at.clone()].copy_from_slice(&solved);
+    let held: [bool; LANES] = match static_lower {
+        None => [true; LANES],
+        Some(lower) => map(|l| {
+            let mut min = f64::INFINITY;
+            let mut finite = ratio[l] >= SINGULAR_PIVOT_RATIO;
+            for x in &x_rest {
+                finite &= x[l].is_finite();
+                if x[l] < min {
+                    min = x[l];
+                }
+            }
+            finite && crate::robot::within_lower(min, lower)
+        }),
+    };
+    out.held[at.clone()].copy_from_slice(&held);
+    // ẇ − Ȧ f in the balanced rows: the wrench's forward difference, less
+    // each column's rate (ė_j; ė_j × Qa_j + e_j × (ω_w × Qa_j)) times f_j.
+    let full = |i: usize, acc: &[V; 3], moment: &[V; 3]| -> V {
+        if i < 3 {
+            map(|l| (g[i] - acc[i][l]) * mass)
+        } else {
+            moment[i - 3]
+        }
+    };
+    let mut rhs: [V; N] = rows.map(|r| {
+        let (w, w_later) = (
+            full(r, &inp.acc, &inp.moment),
+            full(r, &rate_inp.acc_later, &rate_inp.moment_later),
+        );
+        map(|l| (w_later[l] - w[l]) * rate_inp.inv_dt[l])
+    });
+    let cross = |a: &[V; 3], b: &[V; 3]| -> [V; 3] {
+        [
+            map(|l| a[1][l] * b[2][l] - a[2][l] * b[1][l]),
+            map(|l| a[2][l] * b[0][l] - a[0][l] * b[2][l]),
+            map(|l| a[0][l] * b[1][l] - a[1][l] * b[0][l]),
+        ]
+    };
     for j in 0..N {
-        out.tension_n[j][base..base + LANES].copy_from_slice(&x[j]);
-        solved = std::array::from_fn(|l| solved[l] & x[j][l].is_finite());
+        let e: [V; 3] = std::array::from_fn(|k| slot(&out.unit[j][k], base));
+        let rate = slot(&out.rate_mps[j], base);
+        let len = slot(&out.length_m[j], base);
+        let inv = map(|l| 1.0 / len[l]);
+        let col: [V; 6] = if point {
+            // ρ̇_j = ṗ, and no moment rows.
+            let e_dot: [V; 3] =
+                std::array::from_fn(|k| map(|l| (inp.v[k][l] - e[k][l] * rate[l]) * inv[l]));
+            let z = [0.0; LANES];
+            [e_dot[0], e_dot[1], e_dot[2], z, z, z]
+        } else {
+            let qa = &inp.qa[j];
+            let wqa = cross(&rate_inp.w_world, qa);
+            let e_dot: [V; 3] = std::array::from_fn(|k| {
+                map(|l| (inp.v[k][l] + wqa[k][l] - e[k][l] * rate[l]) * inv[l])
+            });
+            let (m1, m2) = (cross(&e_dot, qa), cross(&e, &wqa));
+            let m_dot: [V; 3] = std::array::from_fn(|k| map(|l| m1[k][l] + m2[k][l]));
+            [e_dot[0], e_dot[1], e_dot[2], m_dot[0], m_dot[1], m_dot[2]]
+        };
+        for (i, &r) in rows.iter().enumerate() {
+            rhs[i] = map(|l| rhs[i][l] - x[j][l] * col[r][l]);
+        }
     }
-    out.solved[base..base + LANES].copy_from_slice(&solved);
+    let df = lu.solve(rhs);
+    for j in 0..N {
+        out.tension_rate_nps[j][at.clone()].copy_from_slice(&df[j]);
+    }
 }
 
-/// `$body` for each index `$i < $n` (`$n` at most [`MAX_SQUARE`] + 1), the
+/// `$body` for each index `$i < $n` (`$n` at most 8), the
 /// loop written out: every index is a constant in its copy of the body, so
 /// the elimination's rows and columns are fixed places, not a loop's.
 macro_rules! each {
     ($i:ident < $n:expr, $body:block) => {
-        each!(@ $i < $n, $body, 0 1 2 3 4 5 6)
+        each!(@ $i < $n, $body, 0 1 2 3 4 5 6 7)
     };
     (@ $i:ident < $n:expr, $body:block, $($k:literal)*) => {
         $(
@@ -492,6 +725,29 @@ macro_rules! each {
     };
 }
 
+/// The tensions `x` stored at samples `base..`; the lanes' `solved`
+/// verdicts (pivot ratio at least [`SINGULAR_PIVOT_RATIO`], all finite).
+#[inline(always)]
+fn store_tensions<const N: usize>(
+    out: &mut SampleBlock,
+    x: &[V; N],
+    ratio: &V,
+    base: usize,
+) -> [bool; LANES] {
+    let mut solved = map(|l| ratio[l] >= SINGULAR_PIVOT_RATIO);
+    for j in 0..N {
+        out.tension_n[j][base..base + LANES].copy_from_slice(&x[j]);
+        solved = map(|l| solved[l] & x[j][l].is_finite());
+    }
+    solved
+}
+
+/// Lanes `base..base + LANES` of a stored quantity.
+#[inline(always)]
+fn slot(x: &[f64; BLOCK], base: usize) -> V {
+    std::array::from_fn(|l| x[base + l])
+}
+
 /// Lanes `m` of `v[c]` and `v[r]` exchanged (one row swap of a column).
 #[inline(always)]
 fn swap_where<const N: usize>(m: &[bool; LANES], v: &mut [V; N], c: usize, r: usize) {
@@ -501,11 +757,12 @@ fn swap_where<const N: usize>(m: &[bool; LANES], v: &mut [V; N], c: usize, r: us
 }
 
 /// `solve_factored` of [`crate::dynamics`] across the lanes, for the
-/// matrix stored by column (`a[k][r]`: row r of column k): Gaussian
-/// elimination with partial pivoting by compare-and-swap against each
-/// lower row (a select per lane; only the columns from the pivot's on, as
-/// there), back substitution with `1/U_ii`, the pivot ratio; a lane with
-/// a zero pivot gets NaN and ratio 0, as the scalar path's early return.
+/// matrix stored by column (`a[k][r]`: row r of column k) and `K`
+/// right-hand sides: Gaussian elimination with partial pivoting by
+/// compare-and-swap against each lower row (a select per lane; only the
+/// columns from the pivot's on, as there), back substitution with
+/// `1/U_ii`, the pivot ratio, the factors; a lane with a zero pivot gets
+/// NaN and ratio 0, as the scalar path's early return.
 ///
 /// Each element sees the scalar path's operations in its order, but the
 /// work goes a column at a time: the pivot column's compare-and-swaps give
@@ -514,12 +771,17 @@ fn swap_where<const N: usize>(m: &[bool; LANES], v: &mut [V; N], c: usize, r: us
 /// (Row by row, with the matrix on the stack, the compiler turns each swap
 /// into masked stores, which are slow and defeat store forwarding.)
 #[inline(always)]
-fn eliminate<const N: usize>(mut a: [[V; N]; N], mut b: [V; N]) -> ([V; N], V) {
-    const { assert!(N <= MAX_SQUARE) };
+fn eliminate<const N: usize, const K: usize, const FACTORS: bool>(
+    mut a: [[V; N]; N],
+    mut b: [[V; N]; K],
+) -> ([[V; N]; K], V, Option<Lu<N>>) {
+    const { assert!(N <= MAX_SQUARE && N + K <= 8) };
     let mut pmin = [f64::INFINITY; LANES];
     let mut pmax = [0.0f64; LANES];
     let mut zero = [false; LANES];
-    let mut inv_pivot = [[0.0f64; LANES]; N];
+    let mut inv_pivot = [[0.0; LANES]; N];
+    let mut all_swaps = [[[false; LANES]; N]; N];
+    let mut all_f = [[[0.0; LANES]; N]; N];
     each!(c < N, {
         let mut pivot_col = a[c];
         let mut swaps = [[false; LANES]; N];
@@ -539,44 +801,26 @@ fn eliminate<const N: usize>(mut a: [[V; N]; N], mut b: [V; N]) -> ([V; N], V) {
         let inv = map(|l| 1.0 / piv[l]);
         inv_pivot[c] = inv;
         let f: [V; N] = std::array::from_fn(|r| map(|l| pivot_col[r][l] * inv[l]));
-        // Columns c+1.. and the right-hand side (index N).
-        each!(k < N + 1, {
+        // Columns c+1.. and the right-hand sides (from index N).
+        each!(k < N + K, {
             if k > c {
-                let mut col = if k < N { a[k] } else { b };
-                each!(r < N, {
-                    if r > c {
-                        swap_where(&swaps[r], &mut col, c, r);
-                    }
-                });
-                each!(r < N, {
-                    if r > c {
-                        col[r] = map(|l| col[r][l] - f[r][l] * col[c][l]);
-                    }
-                });
+                let mut col = if k < N { a[k] } else { b[k - N] };
+                reduce(c, &swaps, &f, &mut col);
                 if k < N {
                     a[k] = col;
                 } else {
-                    b = col;
+                    b[k - N] = col;
                 }
             }
         });
+        if FACTORS {
+            all_swaps[c] = swaps;
+            all_f[c] = f;
+        }
     });
-    let mut x = [[0.0f64; LANES]; N];
-    each!(i < N, {
-        let c = N - 1 - i;
-        let mut s = b[c];
-        each!(k < N, {
-            if k > c {
-                s = map(|l| s[l] - a[k][c][l] * x[k][l]);
-            }
-        });
-        x[c] = map(|l| {
-            if zero[l] {
-                f64::NAN
-            } else {
-                s[l] * inv_pivot[c][l]
-            }
-        });
+    let mut x = [[[0.0; LANES]; N]; K];
+    each!(q < K, {
+        x[q] = back_substitute(&a, &inv_pivot, &zero, &b[q]);
     });
     let ratio = map(|l| {
         if zero[l] {
@@ -587,13 +831,92 @@ fn eliminate<const N: usize>(mut a: [[V; N]; N], mut b: [V; N]) -> ([V; N], V) {
             0.0
         }
     });
-    (x, ratio)
+    let lu = FACTORS.then_some(Lu {
+        swaps: all_swaps,
+        f: all_f,
+        u: a,
+        inv_pivot,
+        zero,
+    });
+    (x, ratio, lu)
+}
+
+/// The back substitution of a reduced right-hand side `b` with `U` (by
+/// column) and `1/U_ii` (NaN in the lanes with a zero pivot).
+#[inline(always)]
+fn back_substitute<const N: usize>(
+    u: &[[V; N]; N],
+    inv_pivot: &[V; N],
+    zero: &[bool; LANES],
+    b: &[V; N],
+) -> [V; N] {
+    let mut x = [[0.0f64; LANES]; N];
+    each!(i < N, {
+        let c = N - 1 - i;
+        let mut s = b[c];
+        each!(k < N, {
+            if k > c {
+                s = map(|l| s[l] - u[k][c][l] * x[k][l]);
+            }
+        });
+        x[c] = map(|l| {
+            if zero[l] {
+                f64::NAN
+            } else {
+                s[l] * inv_pivot[c][l]
+            }
+        });
+    });
+    x
+}
+
+/// Pivot step `c` (its row swaps `swaps[r]` and multipliers `f[r]`)
+/// applied to a column or right-hand side held in registers: the swaps,
+/// then the reduction of the rows below.
+#[inline(always)]
+fn reduce<const N: usize>(c: usize, swaps: &[[bool; LANES]; N], f: &[V; N], col: &mut [V; N]) {
+    each!(r < N, {
+        if r > c {
+            swap_where(&swaps[r], col, c, r);
+        }
+    });
+    each!(r < N, {
+        if r > c {
+            col[r] = map(|l| col[r][l] - f[r][l] * col[c][l]);
+        }
+    });
+}
+
+/// The factors of one [`eliminate`] (`P A = L U` across the lanes): each
+/// pivot step's row swaps and multipliers, `U` by column, `1/U_ii`, and
+/// the lanes with a zero pivot.
+struct Lu<const N: usize> {
+    /// `swaps[c][r]`: the lanes whose rows c and r step c exchanged.
+    swaps: [[[bool; LANES]; N]; N],
+    /// `f[c][r]`: step c's multiplier of row r (r > c).
+    f: [[V; N]; N],
+    u: [[V; N]; N],
+    inv_pivot: [V; N],
+    zero: [bool; LANES],
+}
+
+impl<const N: usize> Lu<N> {
+    /// `x` with `A x = b` for a later right-hand side: the elimination's
+    /// steps on `b`, then the back substitution (`Factors::solve` of the
+    /// scalar path, the same operations in the same order).
+    #[inline(always)]
+    fn solve(&self, mut b: [V; N]) -> [V; N] {
+        each!(c < N, {
+            reduce(c, &self.swaps[c], &self.f[c], &mut b);
+        });
+        back_substitute(&self.u, &self.inv_pivot, &self.zero, &b)
+    }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::dynamics::inverse_dynamics_into;
+    use crate::dynamics::{inverse_dynamics_into, tensions_with_rate};
     use crate::motion::Pose;
     use crate::quat;
     use proptest::prelude::*;
@@ -613,7 +936,7 @@ mod tests {
         // The portable compilation (SSE2) gives the same bits as the
         // dispatched one (AVX2 where the CPU has it).
         let mut portable = block.clone();
-        block_for_kind(robot, motions, &mut portable);
+        block_for_kind(robot, motions, None, &mut portable);
         assert_eq!(format!("{portable:?}"), format!("{block:?}"));
         let mut kin = CableKinematics::ZERO;
         let mut got = CableKinematics::ZERO;
@@ -658,7 +981,51 @@ mod tests {
                 (g, w) => panic!("sample {i}: {g:?} vs {w:?}"),
             }
         }
+        assert_rates_are_scalar(robot, motions);
         singular
+    }
+
+    /// [`inverse_dynamics_rates_block`] equals [`tensions_with_rate`] bit
+    /// for bit (tensions, static verdict, rates), the later motions the
+    /// next ones of `motions` (rotating where those rotate), forward and
+    /// backward steps, with and without a static check.
+    fn assert_rates_are_scalar(robot: &Robot, motions: &[Motion]) {
+        let n = motions.len();
+        let later: Vec<Motion> = (0..n).map(|i| motions[(i + 1) % n]).collect();
+        let dt: Vec<f64> = (0..n).map(|i| [1e-6, -1e-6, 2.5e-4][i % 3]).collect();
+        let mut kin = CableKinematics::ZERO;
+        for lower in [None, Some(0.0), Some(2.0)] {
+            let req = RateRequest {
+                later: &later,
+                dt_s: &dt,
+                static_lower: lower,
+            };
+            let mut block = SampleBlock::new();
+            inverse_dynamics_rates_block(robot, motions, &req, &mut block);
+            let mut portable = block.clone();
+            block_for_kind(robot, motions, Some(&req), &mut portable);
+            assert_eq!(format!("{portable:?}"), format!("{block:?}"));
+            for (i, m) in motions.iter().enumerate() {
+                crate::kinematics::cable_kinematics_into(robot, m, &mut kin);
+                let (ten, held, rate) = tensions_with_rate(robot, &kin, m, &later[i], dt[i], lower);
+                assert_eq!(block.held(i), held, "{i} {lower:?}");
+                assert_eq!(block.solved(i), ten.is_ok(), "{i}");
+                match (block.tension_rate(i), rate) {
+                    (Some(g), Some(w)) => {
+                        for j in 0..kin.n {
+                            assert!(same(g[j], w[j]), "{i} {j}: {} {}", g[j], w[j]);
+                        }
+                    }
+                    (None, None) => {}
+                    (g, w) => panic!("sample {i}: {g:?} vs {w:?}"),
+                }
+                if let (Ok(w), Ok(g)) = (ten, block.tensions(i, m)) {
+                    for j in 0..kin.n {
+                        assert!(same(g.tension_n[j], w.tension_n[j]), "{i} {j}");
+                    }
+                }
+            }
+        }
     }
 
     /// A motion from 16 numbers in [−1, 1]: position about `centre`,
