@@ -314,20 +314,27 @@ fn redundant(
 
 /// Each cable's upper limit and reference tension.
 fn tension_range(robot: &Robot) -> ([f64; MAX_CABLES], [f64; MAX_CABLES]) {
-    let mut upper = [f64::INFINITY; MAX_CABLES];
-    let mut reference = [0.0; MAX_CABLES];
-    for j in 0..robot.cables.len() {
-        upper[j] = robot.tension_limit_n(j);
-        reference[j] = robot.reference_tension_n(j);
-    }
-    (upper, reference)
+    robot.tension_ranges_n()
 }
 
 /// The balanced rows of `[e_j; e_j × Qa_j]` and of the required wrench.
 fn wrench_system(robot: &Robot, kin: &CableKinematics, wrench: &[f64; 6]) -> WrenchSystem {
     let rows = balanced_rows(robot.kind);
     let mut sys = WrenchSystem::zeros(rows.len(), kin.n);
-    for j in 0..kin.n {
+    let n = kin.n.min(MAX_CABLES);
+    if robot.kind == PlatformKind::Rigid {
+        // Every row, in order: no row table.
+        for j in 0..n {
+            let e = kin.unit[j];
+            let m = e.cross(&kin.attach_world_m[j]);
+            for (i, v) in [e.x, e.y, e.z, m.x, m.y, m.z].into_iter().enumerate() {
+                sys.w[i][j] = v;
+            }
+        }
+        sys.wrench = *wrench;
+        return sys;
+    }
+    for j in 0..n {
         let e = kin.unit[j];
         let m = e.cross(&kin.attach_world_m[j]);
         let col = [e.x, e.y, e.z, m.x, m.y, m.z];

@@ -134,10 +134,14 @@ pub fn cable_kinematics_into(robot: &Robot, motion: &Motion, out: &mut CableKine
     }
 }
 
-/// [`fill`] for any cable count (out of line: the redundant robots).
+/// [`fill`] for any cable count (out of line: the redundant robots; the
+/// common eight-cable platform with a loop of fixed length too).
 #[inline(never)]
 fn fill_any(robot: &Robot, motion: &Motion, out: &mut CableKinematics) {
-    fill::<0>(robot, motion, out)
+    match robot.cables.len() {
+        8 => fill::<8>(robot, motion, out),
+        _ => fill::<0>(robot, motion, out),
+    }
 }
 
 /// The kinematics of the cables `0..N` (`N = 0`: all of them).

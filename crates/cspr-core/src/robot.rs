@@ -278,11 +278,36 @@ impl Robot {
     /// without an upper limit `min_tension_n` plus the platform's weight
     /// shared equally, `m‖g‖/n`.
     pub fn reference_tension_n(&self, j: usize) -> f64 {
+        self.reference_with_share_n(j, self.weight_share_n())
+    }
+
+    /// Every cable's upper limit ([`Self::tension_limit_n`]) and reference
+    /// tension ([`Self::reference_tension_n`]), the weight's share computed
+    /// once; `∞` and 0 past the robot's cables.
+    pub fn tension_ranges_n(&self) -> ([f64; MAX_CABLES], [f64; MAX_CABLES]) {
+        let mut upper = [f64::INFINITY; MAX_CABLES];
+        let mut reference = [0.0; MAX_CABLES];
+        let share = self.weight_share_n();
+        for j in 0..self.cables.len().min(MAX_CABLES) {
+            upper[j] = self.tension_limit_n(j);
+            reference[j] = self.reference_with_share_n(j, share);
+        }
+        (upper, reference)
+    }
+
+    /// The platform's weight shared equally among the cables, `m‖g‖/n`.
+    fn weight_share_n(&self) -> f64 {
+        self.mass_kg * self.gravity_mps2.norm() / self.cables.len() as f64
+    }
+
+    /// [`Self::reference_tension_n`] given [`Self::weight_share_n`].
+    #[inline(always)]
+    fn reference_with_share_n(&self, j: usize, share_n: f64) -> f64 {
         let upper = self.tension_limit_n(j);
         if upper.is_finite() {
             0.5 * (self.min_tension_n + upper)
         } else {
-            self.min_tension_n + self.mass_kg * self.gravity_mps2.norm() / self.cables.len() as f64
+            self.min_tension_n + share_n
         }
     }
 
