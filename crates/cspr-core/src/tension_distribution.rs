@@ -147,44 +147,79 @@ macro_rules! by_rows {
 /// orthonormal rows. The redundant counterpart of the square solver's
 /// pivot ratio.
 pub fn pivot_ratio(sys: &WrenchSystem) -> f64 {
-    by_rows!(sys.m, pivot_ratio_rows(sys))
+    // The common shapes with the cable count a constant too (the loops
+    // unroll): the 8-cable rigid platform, the 4-cable point mass.
+    match (sys.m, sys.n) {
+        (6, 8) => pivot_ratio_of::<6, 8>(sys),
+        (3, 4) => pivot_ratio_of::<3, 4>(sys),
+        _ => by_rows!(sys.m, pivot_ratio_rows(sys)),
+    }
 }
 
-/// [`pivot_ratio`] of a system of `M` rows.
+/// [`pivot_ratio`] of a system of `M` rows and any number of columns.
 fn pivot_ratio_rows<const M: usize>(sys: &WrenchSystem) -> f64 {
-    let (m, n) = (M, sys.n);
+    pivot_ratio_of::<M, MAX_CABLES>(sys)
+}
+
+/// [`pivot_ratio`] of a system of `M` rows, stored in `W` columns (`W = n`,
+/// or [`MAX_CABLES`] for any `n`).
+///
+/// The pivots of the elimination as first written (search the remaining
+/// block for its first largest entry in row-major order, swap it to the
+/// diagonal, eliminate below it over every column), bit for bit, with less
+/// work: each step's search runs as the previous step's elimination writes
+/// the entries (in the same row-major order, so the same first largest
+/// entry), and the elimination touches only the columns still to be
+/// searched (the others are never read again).
+fn pivot_ratio_of<const M: usize, const W: usize>(sys: &WrenchSystem) -> f64 {
+    // W columns of storage, the first n used: the fixed shapes have W = n.
+    let (m, n) = (M, if W == MAX_CABLES { sys.n.min(W) } else { W });
     // Columns are swapped in place (not through an index table): the same
     // pivots in the same search order and the same operations on every
     // entry, so the same ratio bit for bit, at a fraction of the cost.
-    let mut a = sys.w;
+    let mut a = [[0.0; W]; M];
+    for (row, given) in a.iter_mut().zip(&sys.w) {
+        row.copy_from_slice(&given[..W]);
+    }
     let (mut pmin, mut pmax) = (f64::INFINITY, 0.0f64);
-    for c in 0..m {
-        let (mut br, mut bc, mut best) = (c, c, -1.0);
-        for r in c..m {
-            for k in c..n {
-                let v = a[r][k].abs();
-                if v > best {
-                    (br, bc, best) = (r, k, v);
-                }
+    // The first largest entry in row-major order, as `r * W + k`.
+    let (mut at, mut best) = (0, -1.0);
+    for (r, row) in a.iter().enumerate() {
+        for (k, &v) in row[..n].iter().enumerate() {
+            if v.abs() > best {
+                (at, best) = (r * W + k, v.abs());
             }
         }
+    }
+    for c in 0..m {
+        let (br, bc) = (at / W, at % W);
         a.swap(c, br);
         if bc != c {
-            for row in a.iter_mut() {
+            for row in a[c..].iter_mut() {
                 row.swap(c, bc);
             }
         }
         let piv = a[c][c];
-        pmin = pmin.min(piv.abs());
-        pmax = pmax.max(piv.abs());
+        // `f64::min`/`max` without their NaN branch: a NaN pivot leaves
+        // both, as they would (neither starts as NaN).
+        if piv.abs() < pmin {
+            pmin = piv.abs();
+        }
+        if piv.abs() > pmax {
+            pmax = piv.abs();
+        }
         if piv == 0.0 {
             return 0.0;
         }
         let pivot_row = a[c];
-        for r in c + 1..m {
-            let f = a[r][c] / piv;
-            for k in 0..MAX_CABLES {
-                a[r][k] -= f * pivot_row[k];
+        (at, best) = ((c + 1) * W + c + 1, -1.0);
+        for (r, row) in a.iter_mut().enumerate().skip(c + 1) {
+            let f = row[c] / piv;
+            for k in c + 1..n {
+                row[k] -= f * pivot_row[k];
+                if row[k].abs() > best {
+                    (at, best) = (r * W + k, row[k].abs());
+                }
             }
         }
     }
@@ -469,10 +504,14 @@ impl<const K: usize> Lu<K> {
     #[inline(always)]
     fn new(mut a: [[f64; MAX_ROWS]; MAX_ROWS]) -> Option<Lu<K>> {
         let k = K;
+        // The largest |entry| (`f64::max` without its NaN branch: the same
+        // value, as the scale never is NaN).
         let mut scale = 0.0f64;
-        for r in 0..k {
-            for q in 0..k {
-                scale = scale.max(a[r][q].abs());
+        for row in &a[..k] {
+            for v in &row[..k] {
+                if v.abs() > scale {
+                    scale = v.abs();
+                }
             }
         }
         let mut perm: [usize; MAX_ROWS] = std::array::from_fn(|i| i);
@@ -687,11 +726,28 @@ struct MarginVertex<const M: usize> {
 impl<const M: usize> MarginVertex<M> {
     fn at(sys: &WrenchSystem, order: &[usize; MAX_CABLES], s: usize) -> Option<MarginVertex<M>> {
         let (m, n) = (M, sys.n);
+        // Column by column (one bound check per cable). The first: the sum
+        // of the margin cables' columns, from the first (as `Iterator::sum`
+        // from −0.0 would: the same bits).
         let mut a = [[0.0; MAX_ROWS]; MAX_ROWS];
+        let col = |j: usize| -> [f64; M] {
+            let j = j.min(MAX_CABLES - 1);
+            std::array::from_fn(|i| sys.w[i][j])
+        };
+        let first = col(order[0]);
         for i in 0..m {
-            a[i][0] = order[..s].iter().map(|&j| sys.w[i][j]).sum();
-            for (c, &j) in order[s..n].iter().enumerate() {
-                a[i][c + 1] = sys.w[i][j];
+            a[i][0] = first[i];
+        }
+        for &j in &order[1..s] {
+            let w = col(j);
+            for i in 0..m {
+                a[i][0] += w[i];
+            }
+        }
+        for (c, &j) in order[s..n].iter().enumerate() {
+            let w = col(j);
+            for i in 0..m {
+                a[i][c + 1] = w[i];
             }
         }
         let lu = Lu::<M>::new(a)?;
