@@ -174,6 +174,9 @@ fn pivot_ratio_rows<const M: usize>(sys: &WrenchSystem) -> f64 {
 fn pivot_ratio_of<const M: usize, const W: usize>(sys: &WrenchSystem) -> f64 {
     // W columns of storage, the first n used: the fixed shapes have W = n.
     let (m, n) = (M, if W == MAX_CABLES { sys.n.min(W) } else { W });
+    if m == 0 {
+        return 0.0;
+    }
     // Columns are swapped in place (not through an index table): the same
     // pivots in the same search order and the same operations on every
     // entry, so the same ratio bit for bit, at a fraction of the cost.
@@ -191,39 +194,69 @@ fn pivot_ratio_of<const M: usize, const W: usize>(sys: &WrenchSystem) -> f64 {
             }
         }
     }
-    for c in 0..m {
-        let (br, bc) = (at / W, at % W);
-        a.swap(c, br);
-        if bc != c {
-            for row in a[c..].iter_mut() {
-                row.swap(c, bc);
-            }
-        }
-        let piv = a[c][c];
-        // `f64::min`/`max` without their NaN branch: a NaN pivot leaves
-        // both, as they would (neither starts as NaN).
-        if piv.abs() < pmin {
-            pmin = piv.abs();
-        }
-        if piv.abs() > pmax {
-            pmax = piv.abs();
-        }
-        if piv == 0.0 {
-            return 0.0;
-        }
-        let pivot_row = a[c];
-        (at, best) = ((c + 1) * W + c + 1, -1.0);
-        for (r, row) in a.iter_mut().enumerate().skip(c + 1) {
-            let f = row[c] / piv;
-            for k in c + 1..n {
-                row[k] -= f * pivot_row[k];
-                if row[k].abs() > best {
-                    (at, best) = (r * W + k, row[k].abs());
+    // One step per pivot, the step's index a constant (its loops unroll
+    // where the column count is one too); as many steps as MAX_ROWS.
+    const { assert!(MAX_ROWS == 6) };
+    macro_rules! steps {
+        ($($c:literal)*) => {
+            $(
+                if $c < m
+                    && !pivot_step::<$c, M, W>(&mut a, n, &mut at, &mut best, &mut pmin, &mut pmax)
+                {
+                    return 0.0;
                 }
+            )*
+        };
+    }
+    steps!(0 1 2 3 4 5);
+    if pmax > 0.0 { pmin / pmax } else { 0.0 }
+}
+
+/// Step `C` of [`pivot_ratio_of`]: the pivot found at `at` (flat index
+/// `r * W + k`) swapped to `(C, C)` and taken into `pmin`, `pmax`, the rows
+/// below eliminated, and the next step's pivot searched as they are.
+/// `false` for a zero pivot.
+#[inline(always)]
+fn pivot_step<const C: usize, const M: usize, const W: usize>(
+    a: &mut [[f64; W]; M],
+    n: usize,
+    at: &mut usize,
+    best: &mut f64,
+    pmin: &mut f64,
+    pmax: &mut f64,
+) -> bool {
+    let c = C;
+    let (br, bc) = (*at / W, *at % W);
+    a.swap(c, br);
+    if bc != c {
+        for row in a[c..].iter_mut() {
+            row.swap(c, bc);
+        }
+    }
+    let piv = a[c][c];
+    // `f64::min`/`max` without their NaN branch: a NaN pivot leaves
+    // both, as they would (neither starts as NaN).
+    if piv.abs() < *pmin {
+        *pmin = piv.abs();
+    }
+    if piv.abs() > *pmax {
+        *pmax = piv.abs();
+    }
+    if piv == 0.0 {
+        return false;
+    }
+    let pivot_row = a[c];
+    (*at, *best) = ((c + 1) * W + c + 1, -1.0);
+    for (r, row) in a.iter_mut().enumerate().skip(c + 1) {
+        let f = row[c] / piv;
+        for k in c + 1..n {
+            row[k] -= f * pivot_row[k];
+            if row[k].abs() > *best {
+                (*at, *best) = (r * W + k, row[k].abs());
             }
         }
     }
-    if pmax > 0.0 { pmin / pmax } else { 0.0 }
+    true
 }
 
 /// The dense tableau of the standard-form LP.
@@ -516,30 +549,53 @@ impl<const K: usize> Lu<K> {
         }
         let mut perm: [usize; MAX_ROWS] = std::array::from_fn(|i| i);
         let mut inv_diag = [0.0; MAX_ROWS];
-        for c in 0..k {
-            let mut p = c;
-            for r in c + 1..k {
-                if a[r][c].abs() > a[p][c].abs() {
-                    p = r;
-                }
-            }
-            if !(a[p][c].abs() > 1e-12 * scale) {
-                return None;
-            }
-            a.swap(c, p);
-            perm.swap(c, p);
-            let inv = 1.0 / a[c][c];
-            inv_diag[c] = inv;
-            let pivot_row = a[c];
-            for r in c + 1..k {
-                let f = a[r][c] * inv;
-                a[r][c] = f;
-                for q in c + 1..k {
-                    a[r][q] -= f * pivot_row[q];
-                }
+        // One step per column, its index a constant (the loops unroll).
+        macro_rules! steps {
+            ($($c:literal)*) => {
+                $(
+                    if $c < k && !Self::step::<$c>(&mut a, &mut perm, &mut inv_diag, scale) {
+                        return None;
+                    }
+                )*
+            };
+        }
+        const { assert!(MAX_ROWS == 6) };
+        steps!(0 1 2 3 4 5);
+        Some(Lu { a, perm, inv_diag })
+    }
+
+    /// Column `C` of [`Self::new`]: the partial pivot swapped up, the rows
+    /// below eliminated; `false` if the pivot is below `1e-12 * scale`.
+    #[inline(always)]
+    fn step<const C: usize>(
+        a: &mut [[f64; MAX_ROWS]; MAX_ROWS],
+        perm: &mut [usize; MAX_ROWS],
+        inv_diag: &mut [f64; MAX_ROWS],
+        scale: f64,
+    ) -> bool {
+        let (c, k) = (C, K);
+        let mut p = c;
+        for r in c + 1..k {
+            if a[r][c].abs() > a[p][c].abs() {
+                p = r;
             }
         }
-        Some(Lu { a, perm, inv_diag })
+        if !(a[p][c].abs() > 1e-12 * scale) {
+            return false;
+        }
+        a.swap(c, p);
+        perm.swap(c, p);
+        let inv = 1.0 / a[c][c];
+        inv_diag[c] = inv;
+        let pivot_row = a[c];
+        for r in c + 1..k {
+            let f = a[r][c] * inv;
+            a[r][c] = f;
+            for q in c + 1..k {
+                a[r][q] -= f * pivot_row[q];
+            }
+        }
+        true
     }
 
     /// `x` with `A x = b`.
