@@ -418,6 +418,41 @@ mod tests {
     use super::*;
     use approx::assert_relative_eq;
 
+    /// The ranges of every cable at once are the per-cable methods' bit
+    /// for bit, and the reference is the formula as first written, with
+    /// and without upper limits.
+    #[test]
+    fn tension_ranges_are_the_per_cable_ones() {
+        let mut robots = vec![Robot::laval_3dof(), Robot::laval_6dof(0.035)];
+        let mut limited = Robot::laval_6dof(0.035);
+        limited.max_tension_n = 120.0;
+        limited.cable_max_tension_n[2] = 80.0;
+        limited.min_tension_n = 3.0;
+        robots.push(limited);
+        for robot in &robots {
+            let (upper, reference) = robot.tension_ranges_n();
+            for j in 0..MAX_CABLES {
+                if j < robot.cables.len() {
+                    assert_eq!(upper[j].to_bits(), robot.tension_limit_n(j).to_bits());
+                    assert_eq!(
+                        reference[j].to_bits(),
+                        robot.reference_tension_n(j).to_bits()
+                    );
+                    let limit = robot.tension_limit_n(j);
+                    let first = if limit.is_finite() {
+                        0.5 * (robot.min_tension_n + limit)
+                    } else {
+                        robot.min_tension_n
+                            + robot.mass_kg * robot.gravity_mps2.norm() / robot.cables.len() as f64
+                    };
+                    assert_eq!(reference[j].to_bits(), first.to_bits());
+                } else {
+                    assert_eq!((upper[j], reference[j]), (f64::INFINITY, 0.0));
+                }
+            }
+        }
+    }
+
     #[test]
     fn table_2_1_anchors() {
         let r = Robot::laval_3dof();

@@ -1702,6 +1702,87 @@ mod tests {
         }
     }
 
+    /// The margin vertex's LU as first written (a loop over the columns):
+    /// `(a, perm, inv_diag)`, `None` for a small pivot.
+    #[allow(clippy::type_complexity)]
+    fn lu_looped(
+        mut a: [[f64; MAX_ROWS]; MAX_ROWS],
+        k: usize,
+    ) -> Option<(
+        [[f64; MAX_ROWS]; MAX_ROWS],
+        [usize; MAX_ROWS],
+        [f64; MAX_ROWS],
+    )> {
+        let mut scale = 0.0f64;
+        for row in &a[..k] {
+            for v in &row[..k] {
+                scale = scale.max(v.abs());
+            }
+        }
+        let mut perm: [usize; MAX_ROWS] = std::array::from_fn(|i| i);
+        let mut inv_diag = [0.0; MAX_ROWS];
+        for c in 0..k {
+            let mut p = c;
+            for r in c + 1..k {
+                if a[r][c].abs() > a[p][c].abs() {
+                    p = r;
+                }
+            }
+            if !(a[p][c].abs() > 1e-12 * scale) {
+                return None;
+            }
+            a.swap(c, p);
+            perm.swap(c, p);
+            let inv = 1.0 / a[c][c];
+            inv_diag[c] = inv;
+            let pivot_row = a[c];
+            for r in c + 1..k {
+                let f = a[r][c] * inv;
+                a[r][c] = f;
+                for q in c + 1..k {
+                    a[r][q] -= f * pivot_row[q];
+                }
+            }
+        }
+        Some((a, perm, inv_diag))
+    }
+
+    /// The LU with its steps unrolled (a constant column index each) is
+    /// the looped one bit for bit, singular matrices included.
+    #[test]
+    fn unrolled_lu_is_the_looped_one_bit_for_bit() {
+        fn check<const K: usize>(rng: &mut Rng, case: usize) {
+            let mut a = [[0.0; MAX_ROWS]; MAX_ROWS];
+            for row in a.iter_mut().take(K) {
+                for v in row.iter_mut().take(K) {
+                    *v = rng.next();
+                }
+            }
+            if case.is_multiple_of(7) && K > 1 {
+                // Rank deficient: a row a multiple of another.
+                a[K - 1] = a[0].map(|v| -3.0 * v);
+            }
+            let lu = Lu::<K>::new(a);
+            let looped = lu_looped(a, K);
+            assert_eq!(lu.is_some(), looped.is_some(), "K = {K} case {case}");
+            let (Some(lu), Some((la, lperm, ldiag))) = (lu, looped) else {
+                return;
+            };
+            let bits = |m: &[[f64; MAX_ROWS]; MAX_ROWS]| m.map(|r| r.map(f64::to_bits));
+            assert_eq!(bits(&lu.a), bits(&la), "K = {K} case {case}");
+            assert_eq!(lu.perm, lperm);
+            assert_eq!(lu.inv_diag.map(f64::to_bits), ldiag.map(f64::to_bits));
+        }
+        let mut rng = Rng(0x3C6E_F372_FE94_F82B);
+        for case in 0..300 {
+            check::<1>(&mut rng, case);
+            check::<2>(&mut rng, case);
+            check::<3>(&mut rng, case);
+            check::<5>(&mut rng, case);
+            check::<6>(&mut rng, case);
+        }
+    }
+
     /// Where the guessed vertex is certified, it is the simplex's optimum
     /// (the margin and every tension); and it is certified on most
     /// systems, so the fast path is in use.
