@@ -185,12 +185,28 @@ fn pivot_ratio_of<const M: usize, const W: usize>(sys: &WrenchSystem) -> f64 {
         row.copy_from_slice(&given[..W]);
     }
     let (mut pmin, mut pmax) = (f64::INFINITY, 0.0f64);
-    // The first largest entry in row-major order, as `r * W + k`.
-    let (mut at, mut best) = (0, -1.0);
-    for (r, row) in a.iter().enumerate() {
-        for (k, &v) in row[..n].iter().enumerate() {
-            if v.abs() > best {
-                (at, best) = (r * W + k, v.abs());
+    // The first largest |entry| in row-major order, as `r * W + k` (as in
+    // each step: the columns' maxima, their largest, its first occurrence).
+    let mut most = [-1.0f64; W];
+    for row in &a {
+        for (m, v) in most[..n].iter_mut().zip(row) {
+            if v.abs() > *m {
+                *m = v.abs();
+            }
+        }
+    }
+    let mut best = -1.0f64;
+    for &v in &most[..n] {
+        if v > best {
+            best = v;
+        }
+    }
+    let mut at = 0;
+    'search: for (r, row) in a.iter().enumerate() {
+        for (k, v) in row[..n].iter().enumerate() {
+            if v.abs() == best {
+                at = r * W + k;
+                break 'search;
             }
         }
     }
@@ -201,7 +217,7 @@ fn pivot_ratio_of<const M: usize, const W: usize>(sys: &WrenchSystem) -> f64 {
         ($($c:literal)*) => {
             $(
                 if $c < m
-                    && !pivot_step::<$c, M, W>(&mut a, n, &mut at, &mut best, &mut pmin, &mut pmax)
+                    && !pivot_step::<$c, M, W>(&mut a, n, &mut at, &mut pmin, &mut pmax)
                 {
                     return 0.0;
                 }
@@ -214,14 +230,14 @@ fn pivot_ratio_of<const M: usize, const W: usize>(sys: &WrenchSystem) -> f64 {
 
 /// Step `C` of [`pivot_ratio_of`]: the pivot found at `at` (flat index
 /// `r * W + k`) swapped to `(C, C)` and taken into `pmin`, `pmax`, the rows
-/// below eliminated, and the next step's pivot searched as they are.
-/// `false` for a zero pivot.
+/// below eliminated, and the next step's pivot searched. `false` for a
+/// zero pivot. (No chain of comparisons entry by entry, each waiting for
+/// the last: the next step's swap waits for the search.)
 #[inline(always)]
 fn pivot_step<const C: usize, const M: usize, const W: usize>(
     a: &mut [[f64; W]; M],
     n: usize,
     at: &mut usize,
-    best: &mut f64,
     pmin: &mut f64,
     pmax: &mut f64,
 ) -> bool {
@@ -246,13 +262,33 @@ fn pivot_step<const C: usize, const M: usize, const W: usize>(
         return false;
     }
     let pivot_row = a[c];
-    (*at, *best) = ((c + 1) * W + c + 1, -1.0);
-    for (r, row) in a.iter_mut().enumerate().skip(c + 1) {
+    // Each column's largest |entry| below the pivot row as the rows are
+    // eliminated (independent running maxima), then the largest of them,
+    // then its first occurrence in row-major order: the entry the scan
+    // entry by entry finds (NaNs compare false either way; all NaN, the
+    // first entry of the block, as there).
+    let mut most = [-1.0f64; W];
+    for row in a.iter_mut().skip(c + 1) {
         let f = row[c] / piv;
         for k in c + 1..n {
             row[k] -= f * pivot_row[k];
-            if row[k].abs() > *best {
-                (*at, *best) = (r * W + k, row[k].abs());
+            if row[k].abs() > most[k] {
+                most[k] = row[k].abs();
+            }
+        }
+    }
+    let mut largest = -1.0f64;
+    for &v in &most[c + 1..n] {
+        if v > largest {
+            largest = v;
+        }
+    }
+    *at = (c + 1) * W + c + 1;
+    'search: for (r, row) in a.iter().enumerate().skip(c + 1) {
+        for k in c + 1..n {
+            if row[k].abs() == largest {
+                *at = r * W + k;
+                break 'search;
             }
         }
     }
