@@ -855,7 +855,12 @@ impl<const M: usize> MarginVertex<M> {
         for (c, &j) in order[s..n].iter().enumerate() {
             f[j] = x[c + 1];
         }
-        let tol = 1e-12 * (1.0 + f[..n].iter().fold(0.0f64, |s, v| s.max(v.abs())));
+        // The largest |f_j| (`f64::max` without its NaN branch: the same,
+        // as the running value never is NaN).
+        let largest = f[..n]
+            .iter()
+            .fold(0.0f64, |s, v| if v.abs() > s { v.abs() } else { s });
+        let tol = 1e-12 * (1.0 + largest);
         let mut e1 = [0.0; MAX_ROWS];
         e1[0] = 1.0;
         let nu = lu.solve_transposed(&e1);
