@@ -54,6 +54,7 @@
 //! | grid64, instructions  | 2909 → 2594 | 19549 → 7787 |
 //! | verify, instructions  | 15500 → 12069 | 146299 → 59102 |
 //! | grid64, criterion     | 325 → 314 ns | 2.14 µs → 795 ns |
+//! | grid64, instructions, then issue 13 (pivot ratio, margin LU unrolled) | 2594 → 2054 | 7786 → 5053 |
 //!
 //! (criterion before: the lead's quiet machine; after at load 7.6 on the
 //! 2 cores. The 8-cable case is outside its wrench-feasible set at every
