@@ -6,7 +6,10 @@
 //! difference: of the tensions for redundant robots and cables over
 //! pulleys; for the square robots, of the required wrench only, in the
 //! derivative of the balance `A ḟ = ẇ − Ȧ f` solved with the sample's own
-//! elimination ([`crate::dynamics::tensions_with_rate`]). Each sample
+//! elimination ([`crate::dynamics::tensions_with_rate`]; computed for a
+//! block of samples at once across SIMD lanes by
+//! [`crate::square_block::inverse_dynamics_rates_block`], the same bits,
+//! and the interval midpoints by [`crate::square_block`] too). Each sample
 //! interval is then checked at its midpoint against the cubic Hermite
 //! interpolant of the end values and rates; where they
 //! disagree (a feature narrower than the sampling, or a kink) the interval is

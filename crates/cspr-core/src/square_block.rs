@@ -14,6 +14,19 @@
 //! scalar result bit for bit; the tests assert that, and verification's
 //! output does not depend on which path ran.
 //!
+//! Verification's samples come with their tension rates and the static
+//! check ([`inverse_dynamics_rates_block`], [`tensions_with_rate`]'s
+//! bits): the elimination takes the at-rest wrench as a second right-hand
+//! side and keeps its factors (each pivot step's swap masks and
+//! multipliers, `U`), which then solve the rates' right-hand side.
+//!
+//! The elimination goes a column at a time with the matrix stored by
+//! column, each column copied into registers, swapped and reduced there,
+//! and stored whole: written row by row on the stack, LLVM turns each
+//! conditional swap into masked stores (`vmaskmovpd`), microcoded on AMD
+//! cores and fatal to store forwarding; that alone was about a quarter of
+//! the 6-DOF sample's time.
+//!
 //! What differs from the scalar path is only where the arithmetic of a
 //! sample is not the same for every lane: the attachment offsets `Q a_j`,
 //! the rotating terms of `ρ̇_j`, `ρ̈_j` and the required wrench are
