@@ -170,7 +170,7 @@ fn per_sample(c: &mut Criterion) {
         // warm-started from the previous sample's active set (one stream).
         // Per sample: the time over GRID.
         const GRID: usize = square_block::BLOCK;
-        let mut guess = ActiveSet::Unknown;
+        let mut guess = ActiveSet::default();
         let mut motions = [traj.motion(0.0); GRID];
         let mut block = SampleBlock::new();
         let steps = (traj.duration_s() / 1e-3) as usize;

@@ -125,7 +125,7 @@ fn main() {
         "grid" => {
             let mut motions = [traj.motion(0.0); 64];
             let mut kin = CableKinematics::ZERO;
-            let mut guess = ActiveSet::Unknown;
+            let mut guess = ActiveSet::default();
             let mut block = SampleBlock::new();
             let mut sum = 0.0;
             for first in (0..samples / 64).map(|b| b * 64) {

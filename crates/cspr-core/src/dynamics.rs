@@ -300,13 +300,14 @@ fn redundant(
     guess: &mut ActiveSet,
 ) -> ([f64; MAX_CABLES], f64) {
     let sys = wrench_system(robot, kin, wrench);
-    let ratio = tension_distribution::pivot_ratio(&sys);
+    let ratio = tension_distribution::pivot_ratio_from(&sys, &mut guess.pivots);
     if !(ratio >= SINGULAR_PIVOT_RATIO) {
         return ([f64::NAN; MAX_CABLES], ratio);
     }
     let (upper, reference) = tension_range(robot);
     let lower = robot.min_tension_n;
-    match tension_distribution::closest_to_reference_from(&sys, lower, &upper, &reference, guess) {
+    let bounds = &mut guess.bounds;
+    match tension_distribution::closest_to_reference_from(&sys, lower, &upper, &reference, bounds) {
         Some(f) => (f, ratio),
         None => ([f64::NAN; MAX_CABLES], 0.0),
     }
@@ -442,7 +443,7 @@ pub fn tensions(
     kin: &CableKinematics,
     motion: &Motion,
 ) -> Result<Tensions, Singular> {
-    tensions_warm(robot, kin, motion, &mut ActiveSet::Unknown)
+    tensions_warm(robot, kin, motion, &mut ActiveSet::default())
 }
 
 /// [`tensions`] for one sample of a stream: a redundant robot's
@@ -750,7 +751,7 @@ pub fn holds_statically(
     pose: &Pose,
     min_tension_n: f64,
 ) -> bool {
-    holds_statically_warm(robot, kin, pose, min_tension_n, &mut ActiveSet::Unknown)
+    holds_statically_warm(robot, kin, pose, min_tension_n, &mut ActiveSet::default())
 }
 
 /// [`holds_statically`], the distribution at rest warm-started from

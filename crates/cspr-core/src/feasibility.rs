@@ -361,7 +361,7 @@ impl Scope<'_> {
                 .map(|x| x.tension_n);
             let back_t = (k - FD_STEP_S).max(left.map_or(k, |l| l.t));
             let back = (back_t < k)
-                .then(|| tensions_at(robot, traj, back_t, kin, &mut ActiveSet::Unknown))
+                .then(|| tensions_at(robot, traj, back_t, kin, &mut ActiveSet::default()))
                 .flatten();
             let end = match (before, back) {
                 (Some(f), Some(fb)) => {
@@ -375,17 +375,17 @@ impl Scope<'_> {
                 _ => None,
             };
             if let (Some(l), Some(e)) = (left, end) {
-                self.scan(&l, &e, SCAN_DEPTH, out, kin, None, ActiveSet::Unknown);
+                self.scan(&l, &e, SCAN_DEPTH, out, kin, None, ActiveSet::default());
             }
             // The right limit at k is the motion there.
-            let mut guess = ActiveSet::Unknown;
+            let mut guess = ActiveSet::default();
             left = tensions_at(robot, traj, k, kin, &mut guess).and_then(|x| {
                 note(k, &x.tension_n);
                 node(robot, traj, k, Some(x.tension_n), self.duration, kin, guess)
             });
         }
         if let Some(l) = left {
-            self.scan(&l, b, SCAN_DEPTH, out, kin, None, ActiveSet::Unknown);
+            self.scan(&l, b, SCAN_DEPTH, out, kin, None, ActiveSet::default());
         }
     }
 }
@@ -395,7 +395,7 @@ impl Scope<'_> {
 fn refine(robot: &Robot, traj: &dyn Trajectory, j: usize, a: f64, b: f64, sign: f64) -> (f64, f64) {
     let mut kin = CableKinematics::ZERO;
     // Each evaluation warm-starts from the previous one (all in the bracket).
-    let mut guess = ActiveSet::Unknown;
+    let mut guess = ActiveSet::default();
     let (t, v) = golden_section_min(
         |t: f64| sign * tension_of(robot, traj, t, j, &mut kin, &mut guess),
         a,
@@ -944,7 +944,8 @@ fn merge(grid: &Grid, opts: &VerifyOptions, parts: Vec<Part>) -> Verification {
     let mut scratch = CableKinematics::ZERO;
     for (s, seg) in grid.segments.iter().enumerate() {
         for t in [seg.start_s, (seg.start_s + seg.duration_s).min(duration)] {
-            if let Some(ten) = tensions_at(robot, traj, t, &mut scratch, &mut ActiveSet::Unknown) {
+            if let Some(ten) = tensions_at(robot, traj, t, &mut scratch, &mut ActiveSet::default())
+            {
                 let (j, v) = ten.min();
                 if v < seg_min[s].value_n {
                     seg_min[s] = Extremum {

@@ -105,14 +105,27 @@ impl WrenchSystem {
     }
 }
 
+/// The warm-start state of one stream of samples: which constraints the
+/// previous sample's distribution met with equality ([`Bounds`]) and the
+/// pivot order of its structure matrix's elimination ([`PivotOrder`]).
+/// The motion is smooth, so the next sample's are almost always the same;
+/// each is used only where it is verified, so it changes the work, not
+/// the answer. `ActiveSet::default()` starts cold.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct ActiveSet {
+    /// The distribution's active constraints.
+    pub bounds: Bounds,
+    /// The pivots of [`pivot_ratio_from`].
+    pub pivots: PivotOrder,
+}
+
 /// Which constraints a distribution met with equality, carried from one
 /// sample of a stream to the next as the first guess of its solve (warm
-/// start; [`closest_to_reference_from`]). The motion is smooth, so the
-/// next sample's active set is almost always the same; a guess is used
-/// only where the optimality conditions certify it, so it changes the
-/// work, not the answer (the same optimum, up to round-off).
+/// start; [`closest_to_reference_from`]). A guess is used only where the
+/// optimality conditions certify it, so it changes the work, not the
+/// answer (the same optimum, up to round-off).
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
-pub enum ActiveSet {
+pub enum Bounds {
     /// No guess: the solve starts cold.
     #[default]
     Unknown,
@@ -122,6 +135,21 @@ pub enum ActiveSet {
     /// No distribution lies in the range: the max-margin LP's vertex
     /// with these cables at the margin.
     Margin([bool; MAX_CABLES]),
+}
+
+/// The pivot sequence of a [`pivot_ratio`] elimination, remembered for
+/// the next sample of a stream ([`pivot_ratio_from`]): the rows and
+/// columns of `W` in the order the steps took them as pivots. Written
+/// only by the complete search, so a permutation of its system's rows and
+/// columns.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct PivotOrder {
+    /// `[m, n, W]` of the elimination that found it (`m = 0`: none yet).
+    shape: [u8; 3],
+    /// Step `c`'s pivot row of `W`.
+    rows: [u8; MAX_ROWS],
+    /// Step `c`'s pivot column of `W` (then the columns never pivoted).
+    cols: [u8; MAX_CABLES],
 }
 
 /// `f::<M>(args)` for the system's row count `M = m` (0 to
@@ -147,22 +175,166 @@ macro_rules! by_rows {
 /// orthonormal rows. The redundant counterpart of the square solver's
 /// pivot ratio.
 pub fn pivot_ratio(sys: &WrenchSystem) -> f64 {
+    pivot_ratio_from(sys, &mut PivotOrder::default())
+}
+
+/// [`pivot_ratio`], bit for bit, for one sample of a stream: `order`, the
+/// previous sample's pivot sequence, is eliminated with directly (no
+/// search between the steps, so no chain through it), and each step's
+/// complete search runs beside it only to check that it picks the same
+/// pivot (the same largest entry, the same first occurrence). The same
+/// pivots make the same arithmetic, so a checked order gives the cold
+/// ratio; where any step's differs, the elimination runs again with the
+/// search (cold) and `order` becomes its pivots.
+pub fn pivot_ratio_from(sys: &WrenchSystem, order: &mut PivotOrder) -> f64 {
     // The common shapes with the cable count a constant too (the loops
     // unroll): the 8-cable rigid platform, the 4-cable point mass.
     match (sys.m, sys.n) {
-        (6, 8) => pivot_ratio_of::<6, 8>(sys),
-        (3, 4) => pivot_ratio_of::<3, 4>(sys),
-        _ => by_rows!(sys.m, pivot_ratio_rows(sys)),
+        (6, 8) => pivot_ratio_of::<6, 8>(sys, order),
+        (3, 4) => pivot_ratio_of::<3, 4>(sys, order),
+        _ => by_rows!(sys.m, pivot_ratio_rows(sys, order)),
     }
 }
 
-/// [`pivot_ratio`] of a system of `M` rows and any number of columns.
-fn pivot_ratio_rows<const M: usize>(sys: &WrenchSystem) -> f64 {
-    pivot_ratio_of::<M, MAX_CABLES>(sys)
+/// [`pivot_ratio_from`] of a system of `M` rows and any number of columns.
+fn pivot_ratio_rows<const M: usize>(sys: &WrenchSystem, order: &mut PivotOrder) -> f64 {
+    pivot_ratio_of::<M, MAX_CABLES>(sys, order)
 }
 
-/// [`pivot_ratio`] of a system of `M` rows, stored in `W` columns (`W = n`,
-/// or [`MAX_CABLES`] for any `n`).
+/// [`pivot_ratio_from`] of a system of `M` rows, stored in `W` columns
+/// (`W = n`, or [`MAX_CABLES`] for any `n`): warm with `order` where it
+/// is of this shape and checks, else cold.
+fn pivot_ratio_of<const M: usize, const W: usize>(
+    sys: &WrenchSystem,
+    order: &mut PivotOrder,
+) -> f64 {
+    let n = if W == MAX_CABLES { sys.n.min(W) } else { W };
+    if M == 0 {
+        return 0.0;
+    }
+    const { assert!(M * W <= u8::MAX as usize) };
+    let shape = [M as u8, n as u8, W as u8];
+    if order.shape == shape
+        && let Some(ratio) = eliminate_in_order::<M, W>(sys, n, order)
+    {
+        return ratio;
+    }
+    // Every step's position on the diagonal until the search finds it
+    // (the steps after a zero pivot keep theirs).
+    let mut at: [u8; MAX_ROWS] = std::array::from_fn(|c| (c.min(M - 1) * W + c.min(n - 1)) as u8);
+    let ratio = eliminate::<M, W>(sys, n, &mut at);
+    // The swaps as permutations of `W`'s rows and columns.
+    order.shape = shape;
+    order.rows = std::array::from_fn(|i| i as u8);
+    order.cols = std::array::from_fn(|j| j as u8);
+    for (c, &at) in at.iter().enumerate().take(M) {
+        order.rows.swap(c, at as usize / W);
+        order.cols.swap(c, at as usize % W);
+    }
+    ratio
+}
+
+/// The warm elimination of [`pivot_ratio_of`]: `W`'s rows and columns
+/// gathered in `order`'s pivot order, then eliminated on the diagonal (no
+/// search and no swaps between the steps). Each step's pivot is checked
+/// to be the only largest |entry| of its block, which makes it the one
+/// the search picks (whatever the order of the block's rows and columns)
+/// and so the arithmetic the cold elimination's: the same ratio bit for
+/// bit. `None` where a check fails (ties too).
+#[inline(always)]
+fn eliminate_in_order<const M: usize, const W: usize>(
+    sys: &WrenchSystem,
+    n: usize,
+    order: &PivotOrder,
+) -> Option<f64> {
+    let mut a = [[0.0; W]; M];
+    for (row, &r) in a.iter_mut().zip(&order.rows) {
+        let given = &sys.w[r as usize % M];
+        for (v, &k) in row[..n].iter_mut().zip(&order.cols) {
+            *v = given[k as usize % W];
+        }
+    }
+    // The first pivot the only largest |entry| of `W`.
+    let mut most = [-1.0f64; W];
+    for (r, row) in a.iter().enumerate() {
+        for (k, (m, v)) in most[..n].iter_mut().zip(row).enumerate() {
+            if (r, k) != (0, 0) && v.abs() > *m {
+                *m = v.abs();
+            }
+        }
+    }
+    let mut same = a[0][0].abs() > largest(&most[..n]);
+    let (mut pmin, mut pmax) = (f64::INFINITY, 0.0f64);
+    const { assert!(MAX_ROWS == 6) };
+    macro_rules! steps {
+        ($($c:literal)*) => {
+            $(
+                if $c < M
+                    && !step_in_order::<$c, M, W>(&mut a, n, &mut same, &mut pmin, &mut pmax)
+                {
+                    return same.then_some(0.0);
+                }
+            )*
+        };
+    }
+    steps!(0 1 2 3 4 5);
+    same.then_some(if pmax > 0.0 { pmin / pmax } else { 0.0 })
+}
+
+/// The largest of `v` (−1 if empty), NaNs skipped.
+#[inline(always)]
+fn largest(v: &[f64]) -> f64 {
+    let mut best = -1.0f64;
+    for &x in v {
+        if x > best {
+            best = x;
+        }
+    }
+    best
+}
+
+/// Step `C` of [`eliminate_in_order`]: the pivot `(C, C)` taken into
+/// `pmin`, `pmax`, the rows below eliminated, and `same` kept only if the
+/// next pivot `(C + 1, C + 1)` is the only largest |entry| of its block.
+/// `false` for a zero pivot.
+#[inline(always)]
+fn step_in_order<const C: usize, const M: usize, const W: usize>(
+    a: &mut [[f64; W]; M],
+    n: usize,
+    same: &mut bool,
+    pmin: &mut f64,
+    pmax: &mut f64,
+) -> bool {
+    let c = C;
+    let piv = a[c][c];
+    if piv.abs() < *pmin {
+        *pmin = piv.abs();
+    }
+    if piv.abs() > *pmax {
+        *pmax = piv.abs();
+    }
+    if piv == 0.0 {
+        return false;
+    }
+    let pivot_row = a[c];
+    let mut most = [-1.0f64; W];
+    for (r, row) in a.iter_mut().enumerate().skip(c + 1) {
+        let f = row[c] / piv;
+        for k in c + 1..n {
+            row[k] -= f * pivot_row[k];
+            if (r, k) != (c + 1, c + 1) && row[k].abs() > most[k] {
+                most[k] = row[k].abs();
+            }
+        }
+    }
+    if c + 1 < M {
+        *same &= a[c + 1][c + 1].abs() > largest(&most[c + 1..n]);
+    }
+    true
+}
+
+/// The elimination of [`pivot_ratio_of`] (`M` rows, stored in `W`
+/// columns, the first `n` used).
 ///
 /// The pivots of the elimination as first written (search the remaining
 /// block for its first largest entry in row-major order, swap it to the
@@ -171,12 +343,16 @@ fn pivot_ratio_rows<const M: usize>(sys: &WrenchSystem) -> f64 {
 /// the entries (in the same row-major order, so the same first largest
 /// entry), and the elimination touches only the columns still to be
 /// searched (the others are never read again).
-fn pivot_ratio_of<const M: usize, const W: usize>(sys: &WrenchSystem) -> f64 {
-    // W columns of storage, the first n used: the fixed shapes have W = n.
-    let (m, n) = (M, if W == MAX_CABLES { sys.n.min(W) } else { W });
-    if m == 0 {
-        return 0.0;
-    }
+///
+/// Each step pivots where its search found, and `at` becomes those
+/// positions.
+#[inline(always)]
+fn eliminate<const M: usize, const W: usize>(
+    sys: &WrenchSystem,
+    n: usize,
+    at: &mut [u8; MAX_ROWS],
+) -> f64 {
+    let m = M;
     // Columns are swapped in place (not through an index table): the same
     // pivots in the same search order and the same operations on every
     // entry, so the same ratio bit for bit, at a fraction of the cost.
@@ -201,11 +377,11 @@ fn pivot_ratio_of<const M: usize, const W: usize>(sys: &WrenchSystem) -> f64 {
             best = v;
         }
     }
-    let mut at = 0;
+    let mut found = 0;
     'search: for (r, row) in a.iter().enumerate() {
         for (k, v) in row[..n].iter().enumerate() {
             if v.abs() == best {
-                at = r * W + k;
+                found = r * W + k;
                 break 'search;
             }
         }
@@ -216,10 +392,11 @@ fn pivot_ratio_of<const M: usize, const W: usize>(sys: &WrenchSystem) -> f64 {
     macro_rules! steps {
         ($($c:literal)*) => {
             $(
-                if $c < m
-                    && !pivot_step::<$c, M, W>(&mut a, n, &mut at, &mut pmin, &mut pmax)
-                {
-                    return 0.0;
+                if $c < m {
+                    at[$c] = found as u8;
+                    if !pivot_step::<$c, M, W>(&mut a, n, found, &mut found, &mut pmin, &mut pmax) {
+                        return 0.0;
+                    }
                 }
             )*
         };
@@ -228,21 +405,22 @@ fn pivot_ratio_of<const M: usize, const W: usize>(sys: &WrenchSystem) -> f64 {
     if pmax > 0.0 { pmin / pmax } else { 0.0 }
 }
 
-/// Step `C` of [`pivot_ratio_of`]: the pivot found at `at` (flat index
-/// `r * W + k`) swapped to `(C, C)` and taken into `pmin`, `pmax`, the rows
-/// below eliminated, and the next step's pivot searched. `false` for a
-/// zero pivot. (No chain of comparisons entry by entry, each waiting for
-/// the last: the next step's swap waits for the search.)
+/// Step `C` of [`eliminate`]: the pivot at `at` (flat index `r * W + k`)
+/// swapped to `(C, C)` and taken into `pmin`, `pmax`, the rows below
+/// eliminated, and the next step's pivot searched into `next`. `false`
+/// for a zero pivot. (No chain of comparisons entry by entry, each waiting
+/// for the last: the next step's swap waits for the search, when cold.)
 #[inline(always)]
 fn pivot_step<const C: usize, const M: usize, const W: usize>(
     a: &mut [[f64; W]; M],
     n: usize,
-    at: &mut usize,
+    at: usize,
+    next: &mut usize,
     pmin: &mut f64,
     pmax: &mut f64,
 ) -> bool {
     let c = C;
-    let (br, bc) = (*at / W, *at % W);
+    let (br, bc) = (at / W, at % W);
     a.swap(c, br);
     if bc != c {
         for row in a[c..].iter_mut() {
@@ -283,11 +461,11 @@ fn pivot_step<const C: usize, const M: usize, const W: usize>(
             largest = v;
         }
     }
-    *at = (c + 1) * W + c + 1;
+    *next = (c + 1) * W + c + 1;
     'search: for (r, row) in a.iter().enumerate().skip(c + 1) {
         for k in c + 1..n {
             if row[k].abs() == largest {
-                *at = r * W + k;
+                *next = r * W + k;
                 break 'search;
             }
         }
@@ -1336,7 +1514,7 @@ pub fn closest_to_reference(
     upper_n: &[f64; MAX_CABLES],
     reference_n: &[f64; MAX_CABLES],
 ) -> Option<[f64; MAX_CABLES]> {
-    closest_to_reference_from(sys, lower_n, upper_n, reference_n, &mut ActiveSet::Unknown)
+    closest_to_reference_from(sys, lower_n, upper_n, reference_n, &mut Bounds::Unknown)
 }
 
 /// [`closest_to_reference`] started from `guess`, the active set of the
@@ -1347,13 +1525,13 @@ pub fn closest_to_reference(
 /// positive duals whose margin misses the range (so no distribution lies
 /// in it, and the cold solve would return that vertex too). Otherwise the
 /// cold solve runs. Same answer as [`closest_to_reference`] up to round-off
-/// (a certified optimum is unique); with [`ActiveSet::Unknown`] exactly it.
+/// (a certified optimum is unique); with [`Bounds::Unknown`] exactly it.
 pub fn closest_to_reference_from(
     sys: &WrenchSystem,
     lower_n: f64,
     upper_n: &[f64; MAX_CABLES],
     reference_n: &[f64; MAX_CABLES],
-    guess: &mut ActiveSet,
+    guess: &mut Bounds,
 ) -> Option<[f64; MAX_CABLES]> {
     by_rows!(
         sys.m,
@@ -1367,26 +1545,26 @@ fn closest_rows<const M: usize>(
     lower_n: f64,
     upper_n: &[f64; MAX_CABLES],
     reference_n: &[f64; MAX_CABLES],
-    guess: &mut ActiveSet,
+    guess: &mut Bounds,
 ) -> Option<[f64; MAX_CABLES]> {
     let n = sys.n;
     let in_range = |f: &[f64; MAX_CABLES]| {
         (0..n).all(|j| within_lower(f[j], lower_n) && within_upper(f[j], upper_n[j]))
     };
     match *guess {
-        ActiveSet::Held(held) if held[..n].iter().any(|&h| h != 0) => {
+        Bounds::Held(held) if held[..n].iter().any(|&h| h != 0) => {
             if let Some((f, nu)) = solve_held::<M>(sys, &held, lower_n, upper_n, reference_n)
                 && is_optimal::<M>(sys, lower_n, upper_n, reference_n, &held, &f, &nu)
             {
                 return Some(f);
             }
         }
-        ActiveSet::Margin(margin) => {
+        Bounds::Margin(margin) => {
             if let Some((f, margin)) = certified_max_margin_at::<M>(sys, &margin)
                 && (0..n).all(|j| within_upper(f[j], upper_n[j]))
                 && !in_range(&f)
             {
-                *guess = ActiveSet::Margin(margin);
+                *guess = Bounds::Margin(margin);
                 return Some(f);
             }
         }
@@ -1395,11 +1573,11 @@ fn closest_rows<const M: usize>(
     // f₀ = r + Wᵀμ with (W Wᵀ) μ = w − W r: nothing held.
     let (f0, mu) = solve_held::<M>(sys, &[0; MAX_CABLES], lower_n, upper_n, reference_n)?;
     if in_range(&f0) {
-        *guess = ActiveSet::Held([0; MAX_CABLES]);
+        *guess = Bounds::Held([0; MAX_CABLES]);
         return Some(f0);
     }
     if let Some((f, held)) = closest_by_clipping::<M>(sys, lower_n, upper_n, reference_n, f0, mu) {
-        *guess = ActiveSet::Held(held);
+        *guess = Bounds::Held(held);
         return Some(f);
     }
     let (f, next) = closest_through_lp::<M>(sys, lower_n, upper_n, reference_n, Some(&f0))?;
@@ -1417,17 +1595,17 @@ fn closest_through_lp<const M: usize>(
     upper_n: &[f64; MAX_CABLES],
     reference_n: &[f64; MAX_CABLES],
     hint: Option<&[f64; MAX_CABLES]>,
-) -> Option<([f64; MAX_CABLES], ActiveSet)> {
+) -> Option<([f64; MAX_CABLES], Bounds)> {
     let n = sys.n;
     let in_range = |f: &[f64; MAX_CABLES]| {
         (0..n).all(|j| within_lower(f[j], lower_n) && within_upper(f[j], upper_n[j]))
     };
     let (x, margin) = max_margin_from::<M>(sys, upper_n, hint)?;
     if !in_range(&x) {
-        return Some((x, margin.map_or(ActiveSet::Unknown, ActiveSet::Margin)));
+        return Some((x, margin.map_or(Bounds::Unknown, Bounds::Margin)));
     }
     let (f, held) = closest_in_range::<M>(sys, lower_n, upper_n, reference_n, x);
-    Some((f, ActiveSet::Held(held)))
+    Some((f, Bounds::Held(held)))
 }
 
 #[cfg(test)]
@@ -1743,6 +1921,155 @@ mod tests {
         }
     }
 
+    /// Whether `order` answers [`pivot_ratio_from`] for `sys` warm (its
+    /// shape, and every step's check passed), as the dispatch there.
+    fn warm_answers(sys: &WrenchSystem, order: &PivotOrder) -> bool {
+        fn rows<const M: usize>(sys: &WrenchSystem, order: &PivotOrder) -> bool {
+            order.shape == [M as u8, sys.n as u8, MAX_CABLES as u8]
+                && eliminate_in_order::<M, MAX_CABLES>(sys, sys.n, order).is_some()
+        }
+        match (sys.m, sys.n) {
+            (0, _) => false,
+            (6, 8) => {
+                order.shape == [6, 8, 8] && eliminate_in_order::<6, 8>(sys, 8, order).is_some()
+            }
+            (3, 4) => {
+                order.shape == [3, 4, 4] && eliminate_in_order::<3, 4>(sys, 4, order).is_some()
+            }
+            _ => by_rows!(sys.m, rows(sys, order)),
+        }
+    }
+
+    /// Along a path of systems, the pivot order carried from sample to
+    /// sample gives the cold ratio (and the one as first written) bit for
+    /// bit at every sample, answers warm at most of them, and changes where
+    /// the pivots do; rank-deficient, zero, NaN and tied samples on the way
+    /// give the cold bits too.
+    #[test]
+    fn warm_pivot_order_gives_the_cold_bits_along_a_path() {
+        let mut rng = Rng(0x243F_6A88_85A3_08D3);
+        let (mut samples, mut warm, mut changed) = (0, 0, 0);
+        for &(m, n) in &[(3, 4), (3, 9), (2, 5), (6, 6), (6, 8), (6, 12), (5, 7)] {
+            for case in 0..10 {
+                let a = random_system(&mut rng, m, n);
+                let b = random_system(&mut rng, m, n);
+                let mut order = PivotOrder::default();
+                for k in 0..=200 {
+                    let s = k as f64 / 200.0;
+                    let mut sys = a;
+                    for i in 0..m {
+                        for j in 0..n {
+                            sys.w[i][j] = (1.0 - s) * a.w[i][j] + s * b.w[i][j];
+                        }
+                    }
+                    match k {
+                        // Rank deficient: one row a multiple of another.
+                        50 | 51 if m > 1 => sys.w[1] = sys.w[0].map(|v| 2.0 * v),
+                        // A zero column and a zero row.
+                        80 => (0..m).for_each(|i| sys.w[i][case % n] = 0.0),
+                        81 => sys.w[m - 1] = [0.0; MAX_CABLES],
+                        // All zero, then a NaN.
+                        100 => sys.w = [[0.0; MAX_CABLES]; MAX_ROWS],
+                        101 => sys.w[case % m][case % n] = f64::NAN,
+                        // Ties: the largest entry twice, and everywhere.
+                        120 => {
+                            let (mut big, mut at) = (0.0f64, (0, 0));
+                            for i in 0..m {
+                                for j in 0..n {
+                                    if sys.w[i][j].abs() > big {
+                                        (big, at) = (sys.w[i][j].abs(), (i, j));
+                                    }
+                                }
+                            }
+                            sys.w[(at.0 + 1) % m][(at.1 + 1) % n] = -big;
+                        }
+                        121 => {
+                            for i in 0..m {
+                                for j in 0..n {
+                                    sys.w[i][j] = if (i + j) % 2 == 0 { 1.0 } else { -1.0 };
+                                }
+                            }
+                        }
+                        _ => {}
+                    }
+                    let before = order;
+                    let answered_warm = warm_answers(&sys, &order);
+                    let r = pivot_ratio_from(&sys, &mut order);
+                    let cold = pivot_ratio(&sys);
+                    assert_eq!(
+                        r.to_bits(),
+                        cold.to_bits(),
+                        "{m}×{n} case {case} sample {k}"
+                    );
+                    let first = pivot_ratio_indexed(&sys);
+                    assert_eq!(
+                        r.to_bits(),
+                        first.to_bits(),
+                        "{m}×{n} case {case} sample {k}"
+                    );
+                    if answered_warm {
+                        assert_eq!(order, before, "a warm answer keeps its order");
+                    }
+                    samples += 1;
+                    warm += answered_warm as usize;
+                    changed += (before.shape == order.shape && before != order) as usize;
+                }
+            }
+        }
+        assert!(
+            warm * 10 >= samples * 8 && changed >= 100,
+            "{warm} of {samples} samples warm, the order changed at {changed}"
+        );
+    }
+
+    /// A remembered order that is not the search's (another matrix's, a
+    /// swapped row or column, another shape) is found out: the ratio is the
+    /// cold one and the order becomes the cold elimination's.
+    #[test]
+    fn wrong_pivot_order_is_detected() {
+        let mut rng = Rng(0x1319_8A2E_0370_7344);
+        let mut detected = 0;
+        for &(m, n) in &[(3, 4), (3, 9), (6, 8), (6, 12)] {
+            for case in 0..50 {
+                let sys = random_system(&mut rng, m, n);
+                let mut right = PivotOrder::default();
+                let cold = pivot_ratio_from(&sys, &mut right);
+                assert!(warm_answers(&sys, &right), "{m}×{n} case {case}");
+                let mut wrong = Vec::new();
+                for c in 0..m - 1 {
+                    let mut o = right;
+                    o.rows.swap(c, c + 1);
+                    wrong.push(o);
+                    let mut o = right;
+                    o.cols.swap(c, n - 1);
+                    wrong.push(o);
+                }
+                let other = random_system(&mut rng, m, n);
+                let mut o = PivotOrder::default();
+                pivot_ratio_from(&other, &mut o);
+                wrong.push(o);
+                let mut o = PivotOrder::default();
+                pivot_ratio_from(&random_system(&mut rng, 3, 5), &mut o);
+                wrong.push(o);
+                for (i, mut o) in wrong.into_iter().enumerate() {
+                    if o == right {
+                        continue;
+                    }
+                    // Step `c`'s swap only: the steps before are right,
+                    // and this one's pivot is not the block's largest.
+                    if i < 2 * (m - 1) {
+                        assert!(!warm_answers(&sys, &o), "{m}×{n} case {case} order {i}");
+                        detected += 1;
+                    }
+                    let r = pivot_ratio_from(&sys, &mut o);
+                    assert_eq!(r.to_bits(), cold.to_bits(), "{m}×{n} case {case} order {i}");
+                    assert_eq!(o, right, "{m}×{n} case {case} order {i}");
+                }
+            }
+        }
+        assert!(detected > 1000, "{detected}");
+    }
+
     /// The margin vertex's LU as first written (a loop over the columns):
     /// `(a, perm, inv_diag)`, `None` for a small pivot.
     #[allow(clippy::type_complexity)]
@@ -2038,7 +2365,7 @@ mod tests {
                     b.wrench[i] += 0.5 * rng.next();
                 }
                 let (lower, upper, reference) = random_range(&mut rng, n, case);
-                let mut guess = ActiveSet::Unknown;
+                let mut guess = Bounds::Unknown;
                 for k in 0..=100 {
                     let s = k as f64 / 100.0;
                     let mut sys = a;
@@ -2051,7 +2378,7 @@ mod tests {
                     let zeros = [0; MAX_CABLES];
                     let prev_guess = guess;
                     let reused = match guess {
-                        ActiveSet::Held(h) if h != zeros => {
+                        Bounds::Held(h) if h != zeros => {
                             by_rows!(m, solve_held(&sys, &h, lower, &upper, &reference))
                                 .is_some_and(|(f, nu)| {
                                     by_rows!(
@@ -2062,7 +2389,7 @@ mod tests {
                                 .then(|| held_used += 1)
                                 .is_some()
                         }
-                        ActiveSet::Margin(g) => by_rows!(m, certified_max_margin_at(&sys, &g))
+                        Bounds::Margin(g) => by_rows!(m, certified_max_margin_at(&sys, &g))
                             .is_some()
                             .then(|| margin_used += 1)
                             .is_some(),
@@ -2082,7 +2409,7 @@ mod tests {
                     }
                     // Steps with a guess to try (none after the simplex with
                     // upper-limit rows: no margin vertex to carry).
-                    if prev_guess != ActiveSet::Unknown && prev_guess != ActiveSet::Held(zeros) {
+                    if prev_guess != Bounds::Unknown && prev_guess != Bounds::Held(zeros) {
                         steps += 1;
                         certified += reused as usize;
                     }
