@@ -788,13 +788,17 @@ impl<const K: usize> Lu<K> {
         scale: f64,
     ) -> bool {
         let (c, k) = (C, K);
-        let mut p = c;
+        // The first largest |entry| of the column, its value carried (no
+        // load at the running index: the chain is the comparisons alone).
+        let (mut p, mut best) = (c, a[c][c].abs());
         for r in c + 1..k {
-            if a[r][c].abs() > a[p][c].abs() {
+            let v = a[r][c].abs();
+            if v > best {
                 p = r;
+                best = v;
             }
         }
-        if !(a[p][c].abs() > 1e-12 * scale) {
+        if !(best > 1e-12 * scale) {
             return false;
         }
         a.swap(c, p);
