@@ -133,9 +133,15 @@ pub enum Bounds {
     /// limit, `+1` the upper one, `0` free).
     Held([i8; MAX_CABLES]),
     /// No distribution lies in the range: the max-margin LP's vertex
-    /// with these cables at the margin.
-    Margin([bool; MAX_CABLES]),
+    /// with these cables at the margin, and its factors' row order.
+    Margin([bool; MAX_CABLES], LuOrder),
 }
+
+/// The row order of a margin vertex's LU factors (its partial pivots),
+/// remembered for the next sample's vertex ([`Lu::new_from`]). Written
+/// only from factors, so a permutation where it is one of the right size.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct LuOrder([u8; MAX_ROWS]);
 
 /// The pivot sequence of a [`pivot_ratio`] elimination, remembered for
 /// the next sample of a stream ([`pivot_ratio_from`]): the rows and
@@ -778,6 +784,100 @@ impl<const K: usize> Lu<K> {
         Some(Lu { a, perm, inv_diag })
     }
 
+    /// [`Self::new`], bit for bit, started from `order`, the previous
+    /// sample's row order, which it replaces by this one's: the rows
+    /// gathered in that order and eliminated on the diagonal (no search
+    /// and no swap between the steps), each pivot checked to be its
+    /// column's only largest |entry| below the diagonal, so the one the
+    /// search picks; where any is not, [`Self::new`].
+    #[inline(always)]
+    fn new_from(a: [[f64; MAX_ROWS]; MAX_ROWS], order: &mut LuOrder) -> Option<Lu<K>> {
+        let k = K;
+        // A permutation of the K rows (the default is not one for K > 1).
+        let mut seen = 0u32;
+        for &r in &order.0[..k] {
+            seen |= 1 << (r as usize % MAX_ROWS);
+        }
+        if seen == (1 << k) - 1 && order.0[..k].iter().all(|&r| (r as usize) < k) {
+            let perm: [usize; MAX_ROWS] = std::array::from_fn(|i| order.0[i] as usize % MAX_ROWS);
+            let mut g: [[f64; MAX_ROWS]; MAX_ROWS] =
+                std::array::from_fn(|i| if i < k { a[perm[i]] } else { a[i] });
+            let mut scale = 0.0f64;
+            for row in &a[..k] {
+                for v in &row[..k] {
+                    if v.abs() > scale {
+                        scale = v.abs();
+                    }
+                }
+            }
+            let mut inv_diag = [0.0; MAX_ROWS];
+            let mut same = true;
+            let mut small = false;
+            macro_rules! steps {
+                ($($c:literal)*) => {
+                    $(
+                        if $c < k && !small {
+                            small = !Self::step_in_order::<$c>(&mut g, &mut inv_diag, scale, &mut same);
+                        }
+                    )*
+                };
+            }
+            const { assert!(MAX_ROWS == 6) };
+            steps!(0 1 2 3 4 5);
+            if same {
+                return (!small).then_some(Lu {
+                    a: g,
+                    perm,
+                    inv_diag,
+                });
+            }
+        }
+        Self::new_cold(a, order)
+    }
+
+    /// [`Self::new`] where [`Self::new_from`]'s order fails, `order` its
+    /// row order (out of line: the warm path keeps its registers).
+    #[cold]
+    #[inline(never)]
+    fn new_cold(a: [[f64; MAX_ROWS]; MAX_ROWS], order: &mut LuOrder) -> Option<Lu<K>> {
+        let lu = Self::new(a);
+        if let Some(lu) = &lu {
+            order.0 = std::array::from_fn(|i| lu.perm[i] as u8);
+        }
+        lu
+    }
+
+    /// Column `C` of [`Self::new_from`]: the pivot `(C, C)`, `same` kept
+    /// only if it is the column's only largest |entry| on and below the
+    /// diagonal; `false` if it is below `1e-12 * scale`.
+    #[inline(always)]
+    fn step_in_order<const C: usize>(
+        a: &mut [[f64; MAX_ROWS]; MAX_ROWS],
+        inv_diag: &mut [f64; MAX_ROWS],
+        scale: f64,
+        same: &mut bool,
+    ) -> bool {
+        let (c, k) = (C, K);
+        let best = a[c][c].abs();
+        for r in c + 1..k {
+            *same &= best > a[r][c].abs();
+        }
+        if !(best > 1e-12 * scale) {
+            return false;
+        }
+        let inv = 1.0 / a[c][c];
+        inv_diag[c] = inv;
+        let pivot_row = a[c];
+        for r in c + 1..k {
+            let f = a[r][c] * inv;
+            a[r][c] = f;
+            for q in c + 1..k {
+                a[r][q] -= f * pivot_row[q];
+            }
+        }
+        true
+    }
+
     /// Column `C` of [`Self::new`]: the partial pivot swapped up, the rows
     /// below eliminated; `false` if the pivot is below `1e-12 * scale`.
     #[inline(always)]
@@ -888,7 +988,7 @@ fn certified_max_margin<const M: usize>(
     // smallest entries of the hint.
     let mut order: [usize; MAX_CABLES] = std::array::from_fn(|j| j);
     order[..n].sort_unstable_by(|&x, &y| hint[x].total_cmp(&hint[y]).then(x.cmp(&y)));
-    margin_walk::<M>(sys, order, CERTIFY_STEPS)
+    margin_walk::<M>(sys, order, CERTIFY_STEPS, &mut LuOrder::default())
 }
 
 /// [`certified_max_margin`] from the guess that the cables of `margin`
@@ -896,6 +996,7 @@ fn certified_max_margin<const M: usize>(
 fn certified_max_margin_at<const M: usize>(
     sys: &WrenchSystem,
     margin: &[bool; MAX_CABLES],
+    lu: &mut LuOrder,
 ) -> Option<([f64; MAX_CABLES], [bool; MAX_CABLES])> {
     let (m, n) = (M, sys.n);
     if n <= m || m == 0 || margin[..n].iter().filter(|&&b| b).count() != n + 1 - m {
@@ -912,7 +1013,7 @@ fn certified_max_margin_at<const M: usize>(
             b += 1;
         }
     }
-    margin_walk::<M>(sys, order, WARM_STEPS)
+    margin_walk::<M>(sys, order, WARM_STEPS, lu)
 }
 
 /// Steps of [`certified_max_margin_at`]: a guess from the previous sample
@@ -929,13 +1030,14 @@ fn margin_walk<const M: usize>(
     sys: &WrenchSystem,
     mut order: [usize; MAX_CABLES],
     steps: usize,
+    lu: &mut LuOrder,
 ) -> Option<([f64; MAX_CABLES], [bool; MAX_CABLES])> {
     let n = sys.n;
     let at_margin = n + 1 - M;
-    let order_vertex = |order: &mut [usize; MAX_CABLES]| {
+    let mut order_vertex = |order: &mut [usize; MAX_CABLES]| {
         order[..at_margin].sort_unstable();
         order[at_margin..n].sort_unstable();
-        MarginVertex::<M>::at(sys, order, at_margin)
+        MarginVertex::<M>::at(sys, order, at_margin, lu)
     };
     let mut vertex = order_vertex(&mut order)?;
     for _ in 0..steps {
@@ -998,7 +1100,12 @@ struct MarginVertex<const M: usize> {
 }
 
 impl<const M: usize> MarginVertex<M> {
-    fn at(sys: &WrenchSystem, order: &[usize; MAX_CABLES], s: usize) -> Option<MarginVertex<M>> {
+    fn at(
+        sys: &WrenchSystem,
+        order: &[usize; MAX_CABLES],
+        s: usize,
+        lu_order: &mut LuOrder,
+    ) -> Option<MarginVertex<M>> {
         let (m, n) = (M, sys.n);
         // Column by column (one bound check per cable). The first: the sum
         // of the margin cables' columns, from the first (as `Iterator::sum`
@@ -1024,7 +1131,7 @@ impl<const M: usize> MarginVertex<M> {
                 a[i][c + 1] = w[i];
             }
         }
-        let lu = Lu::<M>::new(a)?;
+        let lu = Lu::<M>::new_from(a, lu_order)?;
         let x = lu.solve(&sys.wrench);
         let t = x[0];
         if !t.is_finite() {
@@ -1563,12 +1670,12 @@ fn closest_rows<const M: usize>(
                 return Some(f);
             }
         }
-        Bounds::Margin(margin) => {
-            if let Some((f, margin)) = certified_max_margin_at::<M>(sys, &margin)
+        Bounds::Margin(margin, mut lu) => {
+            if let Some((f, margin)) = certified_max_margin_at::<M>(sys, &margin, &mut lu)
                 && (0..n).all(|j| within_upper(f[j], upper_n[j]))
                 && !in_range(&f)
             {
-                *guess = Bounds::Margin(margin);
+                *guess = Bounds::Margin(margin, lu);
                 return Some(f);
             }
         }
@@ -1606,7 +1713,10 @@ fn closest_through_lp<const M: usize>(
     };
     let (x, margin) = max_margin_from::<M>(sys, upper_n, hint)?;
     if !in_range(&x) {
-        return Some((x, margin.map_or(Bounds::Unknown, Bounds::Margin)));
+        return Some((
+            x,
+            margin.map_or(Bounds::Unknown, |m| Bounds::Margin(m, LuOrder::default())),
+        ));
     }
     let (f, held) = closest_in_range::<M>(sys, lower_n, upper_n, reference_n, x);
     Some((f, Bounds::Held(held)))
@@ -2121,6 +2231,102 @@ mod tests {
 
     /// The LU with its steps unrolled (a constant column index each) is
     /// the looped one bit for bit, singular matrices included.
+    /// Along a path of matrices, the LU started from the previous one's
+    /// row order is the cold one bit for bit (factors, permutation, inverse
+    /// diagonal, or `None`) at every step, answers from the order at most
+    /// of them and takes the new order where the pivots change; singular
+    /// and tied matrices on the way, and wrong or invalid orders (another
+    /// matrix's, two rows swapped, repeated or out-of-range rows), give
+    /// the cold answer and leave its order.
+    #[test]
+    fn warm_lu_order_gives_the_cold_bits() {
+        fn same<const K: usize>(x: &Option<Lu<K>>, y: &Option<Lu<K>>) -> bool {
+            let bits = |m: &[[f64; MAX_ROWS]; MAX_ROWS]| m.map(|r| r.map(f64::to_bits));
+            match (x, y) {
+                (None, None) => true,
+                (Some(x), Some(y)) => {
+                    bits(&x.a) == bits(&y.a)
+                        && x.perm[..K] == y.perm[..K]
+                        && x.inv_diag.map(f64::to_bits) == y.inv_diag.map(f64::to_bits)
+                }
+                _ => false,
+            }
+        }
+        fn check<const K: usize>(rng: &mut Rng, counts: &mut [usize; 3]) {
+            let random = |rng: &mut Rng| {
+                let mut a = [[0.0; MAX_ROWS]; MAX_ROWS];
+                for row in a.iter_mut().take(K) {
+                    for v in row.iter_mut().take(K) {
+                        *v = rng.next();
+                    }
+                }
+                a
+            };
+            let (from, to) = (random(rng), random(rng));
+            let mut order = LuOrder::default();
+            for step in 0..=100 {
+                let s = step as f64 / 100.0;
+                let mut a = [[0.0; MAX_ROWS]; MAX_ROWS];
+                for i in 0..K {
+                    for j in 0..K {
+                        a[i][j] = (1.0 - s) * from[i][j] + s * to[i][j];
+                    }
+                }
+                match step {
+                    // Rank deficient, zero, a NaN, a tie for the pivot.
+                    30 if K > 1 => a[K - 1] = a[0].map(|v| -3.0 * v),
+                    31 => a = [[0.0; MAX_ROWS]; MAX_ROWS],
+                    32 => a[K / 2][0] = f64::NAN,
+                    33 if K > 1 => a[1][0] = -a[0][0],
+                    _ => {}
+                }
+                let cold = Lu::<K>::new(a);
+                let before = order;
+                let warm = Lu::<K>::new_from(a, &mut order);
+                assert!(same(&warm, &cold), "K = {K} step {step}");
+                if let Some(lu) = &cold {
+                    assert!(
+                        order.0[..K]
+                            .iter()
+                            .zip(&lu.perm)
+                            .all(|(&o, &p)| o as usize == p)
+                    );
+                }
+                counts[0] += 1;
+                counts[1] += (before == order && cold.is_some()) as usize;
+                counts[2] += (before != order && before != LuOrder::default()) as usize;
+                // Wrong and invalid orders: the cold answer all the same.
+                let mut wrong = vec![LuOrder::default(), LuOrder([K as u8; MAX_ROWS])];
+                if K > 1 {
+                    let mut o = order;
+                    o.0.swap(0, K - 1);
+                    wrong.push(o);
+                    let mut o = order;
+                    o.0[0] = o.0[1];
+                    wrong.push(o);
+                }
+                for mut o in wrong {
+                    let lu = Lu::<K>::new_from(a, &mut o);
+                    assert!(same(&lu, &cold), "K = {K} step {step} order {o:?}");
+                }
+            }
+        }
+        let mut rng = Rng(0x5BE0_CD19_137E_2179);
+        let mut counts = [0; 3];
+        for _ in 0..40 {
+            check::<1>(&mut rng, &mut counts);
+            check::<2>(&mut rng, &mut counts);
+            check::<3>(&mut rng, &mut counts);
+            check::<5>(&mut rng, &mut counts);
+            check::<6>(&mut rng, &mut counts);
+        }
+        let [steps, kept, changed] = counts;
+        assert!(
+            kept * 10 >= steps * 8 && changed >= 100,
+            "{kept} of {steps} steps kept the order, it changed at {changed}"
+        );
+    }
+
     #[test]
     fn unrolled_lu_is_the_looped_one_bit_for_bit() {
         fn check<const K: usize>(rng: &mut Rng, case: usize) {
@@ -2393,10 +2599,12 @@ mod tests {
                                 .then(|| held_used += 1)
                                 .is_some()
                         }
-                        Bounds::Margin(g) => by_rows!(m, certified_max_margin_at(&sys, &g))
-                            .is_some()
-                            .then(|| margin_used += 1)
-                            .is_some(),
+                        Bounds::Margin(g, mut lu) => {
+                            { by_rows!(m, certified_max_margin_at(&sys, &g, &mut lu)) }
+                                .is_some()
+                                .then(|| margin_used += 1)
+                                .is_some()
+                        }
                         _ => false,
                     };
                     let cold = closest_to_reference(&sys, lower, &upper, &reference).unwrap();
