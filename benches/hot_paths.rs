@@ -55,6 +55,7 @@
 //! | verify, instructions  | 15500 → 12069 | 146299 → 59102 |
 //! | grid64, criterion     | 325 → 314 ns | 2.14 µs → 795 ns |
 //! | grid64, instructions, then issue 13 (pivot ratio, margin LU unrolled) | 2594 → 2054 | 7786 → 5053 |
+//! | grid64, issue 13 round 2 (warm pivot orders, load ≈ 1.4): instructions; native `sample_cost`; criterion | 2061 → 2000; 303 → 251 ns; — | 5066 → 4618; 714 → 526 ns; 713 → 501 ns |
 //!
 //! (criterion before: the lead's quiet machine; after at load 7.6 on the
 //! 2 cores. The 8-cable case is outside its wrench-feasible set at every
