@@ -235,23 +235,18 @@ pub fn inverse_dynamics_rates_block(
 }
 
 /// The kernel for `robot`'s kind, compiled for the instruction set of its
-/// caller ([`dispatch`]); with the rates if `rates`.
+/// caller ([`dispatch`]); with the rates if `RATED` (and `rates` given).
 #[inline(always)]
-fn block_for_kind(
+fn block_for_kind<const RATED: bool>(
     robot: &Robot,
     motions: &[Motion],
     rates: Option<&RateRequest>,
     out: &mut SampleBlock,
 ) {
-    match (robot.kind, rates) {
-        (PlatformKind::PointMass, None) => run::<3, false>(robot, motions, None, out, [0, 1, 2]),
-        (PlatformKind::Planar, None) => run::<3, false>(robot, motions, None, out, [0, 1, 5]),
-        (PlatformKind::Rigid, None) => {
-            run::<6, false>(robot, motions, None, out, [0, 1, 2, 3, 4, 5])
-        }
-        (PlatformKind::PointMass, r) => run::<3, true>(robot, motions, r, out, [0, 1, 2]),
-        (PlatformKind::Planar, r) => run::<3, true>(robot, motions, r, out, [0, 1, 5]),
-        (PlatformKind::Rigid, r) => run::<6, true>(robot, motions, r, out, [0, 1, 2, 3, 4, 5]),
+    match robot.kind {
+        PlatformKind::PointMass => run::<3, RATED>(robot, motions, rates, out, [0, 1, 2]),
+        PlatformKind::Planar => run::<3, RATED>(robot, motions, rates, out, [0, 1, 5]),
+        PlatformKind::Rigid => run::<6, RATED>(robot, motions, rates, out, [0, 1, 2, 3, 4, 5]),
     }
 }
 
@@ -274,26 +269,48 @@ mod dispatch {
         rates: Option<&RateRequest>,
         out: &mut SampleBlock,
     ) {
+        // The kernels with and without the rates are separate functions
+        // (each compiles as if the other did not exist).
         #[cfg(target_arch = "x86_64")]
         if std::arch::is_x86_feature_detected!("avx2") {
             // SAFETY: the CPU supports AVX2 (checked just above), the only
             // requirement for calling a `#[target_feature(enable = "avx2")]`
             // function; the function itself is safe code.
-            return unsafe { block_avx2(robot, motions, rates, out) };
+            return unsafe {
+                match rates {
+                    None => block_avx2::<false>(robot, motions, rates, out),
+                    Some(_) => block_avx2::<true>(robot, motions, rates, out),
+                }
+            };
         }
-        block_for_kind(robot, motions, rates, out)
+        match rates {
+            None => portable::<false>(robot, motions, rates, out),
+            Some(_) => portable::<true>(robot, motions, rates, out),
+        }
     }
 
-    /// [`block_for_kind`] compiled with AVX2.
-    #[cfg(target_arch = "x86_64")]
-    #[target_feature(enable = "avx2")]
-    unsafe fn block_avx2(
+    /// [`block_for_kind`] for the instruction set of the build.
+    #[inline(never)]
+    fn portable<const RATED: bool>(
         robot: &Robot,
         motions: &[Motion],
         rates: Option<&RateRequest>,
         out: &mut SampleBlock,
     ) {
-        block_for_kind(robot, motions, rates, out)
+        block_for_kind::<RATED>(robot, motions, rates, out)
+    }
+
+    /// [`block_for_kind`] compiled with AVX2.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    #[inline(never)]
+    unsafe fn block_avx2<const RATED: bool>(
+        robot: &Robot,
+        motions: &[Motion],
+        rates: Option<&RateRequest>,
+        out: &mut SampleBlock,
+    ) {
+        block_for_kind::<RATED>(robot, motions, rates, out)
     }
 }
 
@@ -406,6 +423,8 @@ fn run<const N: usize, const RATED: bool>(
     // `inp.qa` holds those offsets.
     let mut seen: Seen<N> = None;
     let mut qa_is_seen = false;
+    // The structure matrix of a chunk ([`lanes`] writes all of it).
+    let mut a = [[[0.0; LANES]; N]; N];
     for (c, chunk) in motions.chunks(LANES).enumerate() {
         // A short last chunk repeats its last motion (its lanes land in
         // the block's unused samples).
@@ -458,9 +477,9 @@ fn run<const N: usize, const RATED: bool>(
         let rated = rated.as_ref().map(|(inp, lower)| (inp, *lower));
         // One body for the three cases, so each compiles without the others' work.
         match branch {
-            Branch::Point => lanes::<N, 0, RATED>(robot, &inp, rated, &rows, out, base),
-            Branch::Still => lanes::<N, 1, RATED>(robot, &inp, rated, &rows, out, base),
-            Branch::Spin => lanes::<N, 2, RATED>(robot, &inp, rated, &rows, out, base),
+            Branch::Point => lanes::<N, 0, RATED>(robot, &inp, rated, &rows, &mut a, out, base),
+            Branch::Still => lanes::<N, 1, RATED>(robot, &inp, rated, &rows, &mut a, out, base),
+            Branch::Spin => lanes::<N, 2, RATED>(robot, &inp, rated, &rows, &mut a, out, base),
         }
     }
 }
@@ -574,6 +593,7 @@ fn lanes<const N: usize, const BRANCH: u8, const RATED: bool>(
     inp: &Inputs<N>,
     rated: Option<(&RateInputs, Option<f64>)>,
     rows: &[usize; N],
+    a: &mut [[V; N]; N],
     out: &mut SampleBlock,
     base: usize,
 ) {
@@ -581,8 +601,8 @@ fn lanes<const N: usize, const BRANCH: u8, const RATED: bool>(
     // |ṗ|² of every cable without rotation.
     let v2 = dot3(&inp.v, &inp.v);
     // The structure matrix' columns [e_j; e_j × Qa_j] (balanced rows),
-    // stored by column: `a[j][i]` is row i of column j.
-    let mut a = [[[0.0; LANES]; N]; N];
+    // stored by column: `a[j][i]` is row i of column j (every entry
+    // written: the caller's scratch, so it is not zeroed chunk by chunk).
     for j in 0..N {
         let b = robot.cables[j].base_m;
         let qa = &inp.qa[j];
@@ -635,7 +655,7 @@ fn lanes<const N: usize, const BRANCH: u8, const RATED: bool>(
     });
     let at = base..base + LANES;
     let Some((rate_inp, static_lower)) = rated.filter(|_| RATED) else {
-        let ([x], ratio, _) = eliminate::<N, 1, false>(a, [wrench]);
+        let ([x], ratio, _) = eliminate::<N, 1, false>(*a, [wrench]);
         out.pivot_ratio[at.clone()].copy_from_slice(&ratio);
         let solved = store_tensions(out, &x, &ratio, base);
         out.solved[at].copy_from_slice(&solved);
@@ -647,7 +667,7 @@ fn lanes<const N: usize, const BRANCH: u8, const RATED: bool>(
         r @ 0..=2 => [(g[r] - 0.0) * mass; LANES],
         _ => [0.0; LANES],
     });
-    let ([x, x_rest], ratio, lu) = eliminate::<N, 2, true>(a, [wrench, at_rest]);
+    let ([x, x_rest], ratio, lu) = eliminate::<N, 2, true>(*a, [wrench, at_rest]);
     let lu = lu.expect("asked for the factors");
     out.pivot_ratio[at.clone()].copy_from_slice(&ratio);
     let solved = store_tensions(out, &x, &ratio, base);
@@ -844,13 +864,17 @@ fn eliminate<const N: usize, const K: usize, const FACTORS: bool>(
             0.0
         }
     });
-    let lu = FACTORS.then_some(Lu {
-        swaps: all_swaps,
-        f: all_f,
-        u: a,
-        inv_pivot,
-        zero,
-    });
+    let lu = if FACTORS {
+        Some(Lu {
+            swaps: all_swaps,
+            f: all_f,
+            u: a,
+            inv_pivot,
+            zero,
+        })
+    } else {
+        None
+    };
     (x, ratio, lu)
 }
 
@@ -949,7 +973,7 @@ mod tests {
         // The portable compilation (SSE2) gives the same bits as the
         // dispatched one (AVX2 where the CPU has it).
         let mut portable = block.clone();
-        block_for_kind(robot, motions, None, &mut portable);
+        block_for_kind::<false>(robot, motions, None, &mut portable);
         assert_eq!(format!("{portable:?}"), format!("{block:?}"));
         let mut kin = CableKinematics::ZERO;
         let mut got = CableKinematics::ZERO;
@@ -1016,7 +1040,7 @@ mod tests {
             let mut block = SampleBlock::new();
             inverse_dynamics_rates_block(robot, motions, &req, &mut block);
             let mut portable = block.clone();
-            block_for_kind(robot, motions, Some(&req), &mut portable);
+            block_for_kind::<true>(robot, motions, Some(&req), &mut portable);
             assert_eq!(format!("{portable:?}"), format!("{block:?}"));
             for (i, m) in motions.iter().enumerate() {
                 crate::kinematics::cable_kinematics_into(robot, m, &mut kin);
