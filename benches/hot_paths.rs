@@ -74,6 +74,36 @@
 //! | start      | 55.8 ns | 226 ns | 325 ns | 2.14 µs |
 //! | end        | 38.8 ns | 147 ns | 296 ns | 773 ns |
 //! | target     | 30 ns | 80 ns | — | 600 ns |
+//!
+//! Third session (2026-12-22, 09:53–12:10; the quiet-machine start on a
+//! fresh VM, then a helper's builds at load 1–5, then quiet again). The
+//! square robots' kernel: the elimination only over the columns it reads,
+//! a column at a time in registers (LLVM had made every row swap a
+//! `vmaskmovpd` store), whole-vector inputs for the periodic family, the
+//! chunk's matrix not zeroed per chunk; verification's samples through
+//! the kernel with their rates (`inverse_dynamics_rates_block`). The
+//! redundant robots: the pivot ratio and the margin vertex's LU unrolled
+//! and warm-started from the previous sample's pivot order (the same bits).
+//! Callgrind grid instructions per 14,720-sample run: 6-DOF 16.70 M →
+//! 8.42 M, 3-DOF 3.33 M → 2.6 M (8-cable per sample: 7786 → 4618).
+//! The one-hour 6-DOF plan (`tests/memory.rs`, release): 3,600,004
+//! samples in 56.5 s, peak memory 59.0 MB.
+//! Criterion, per sample, start of session (quiet, 09:56) and end (11:53–
+//! 11:59, `main` and the start's commit 71221b2 run alternately: four
+//! runs of main (one more of the square robots at 11:49), two of 71221b2;
+//! the VM's noise spreads single runs by up to 50 %, so every run is
+//! given; the slow ones came in one minute, all cases at once):
+//!
+//! | per sample | 3-DOF | 6-DOF | 4-cable | 8-cable |
+//! |------------|-------|-------|---------|---------|
+//! | start (71221b2) | 40.8 ns | 153 ns | 293 ns | 767 ns |
+//! | 71221b2, end runs | 38.1–44.2 ns | 171–203 ns | 308–327 ns | 791–820 ns |
+//! | main, end runs | 21.3–22.9 ns | 64, 69, 70, 93, 103 ns | 220–252 ns | 525, 537, 551, 779 ns |
+//! | target     | 30 ns | 80 ns | — | 600 ns |
+//!
+//! verify/1kHz (one pass, per run of the trajectory; 71221b2 → main,
+//! alternately): 3-DOF 2.20 → 1.43 ms, 4-cable 15.3 → 8.7 ms, the shipped
+//! 8-cable example 35.3 → 31.2 ms.
 
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
 use cspr_core::dynamics::{inverse_dynamics, inverse_dynamics_into, inverse_dynamics_warm};
