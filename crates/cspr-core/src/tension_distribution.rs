@@ -847,6 +847,27 @@ impl<const K: usize> Lu<K> {
         lu
     }
 
+    /// The elimination below pivot `(c, c)` (already in place): `1/U_cc`,
+    /// the multipliers stored in `L`'s place, the rows below reduced.
+    #[inline(always)]
+    fn eliminate_below(
+        c: usize,
+        a: &mut [[f64; MAX_ROWS]; MAX_ROWS],
+        inv_diag: &mut [f64; MAX_ROWS],
+    ) {
+        let k = K;
+        let inv = 1.0 / a[c][c];
+        inv_diag[c] = inv;
+        let pivot_row = a[c];
+        for r in c + 1..k {
+            let f = a[r][c] * inv;
+            a[r][c] = f;
+            for q in c + 1..k {
+                a[r][q] -= f * pivot_row[q];
+            }
+        }
+    }
+
     /// Column `C` of [`Self::new_from`]: the pivot `(C, C)`, `same` kept
     /// only if it is the column's only largest |entry| on and below the
     /// diagonal; `false` if it is below `1e-12 * scale`.
@@ -865,16 +886,7 @@ impl<const K: usize> Lu<K> {
         if !(best > 1e-12 * scale) {
             return false;
         }
-        let inv = 1.0 / a[c][c];
-        inv_diag[c] = inv;
-        let pivot_row = a[c];
-        for r in c + 1..k {
-            let f = a[r][c] * inv;
-            a[r][c] = f;
-            for q in c + 1..k {
-                a[r][q] -= f * pivot_row[q];
-            }
-        }
+        Self::eliminate_below(c, a, inv_diag);
         true
     }
 
@@ -903,16 +915,7 @@ impl<const K: usize> Lu<K> {
         }
         a.swap(c, p);
         perm.swap(c, p);
-        let inv = 1.0 / a[c][c];
-        inv_diag[c] = inv;
-        let pivot_row = a[c];
-        for r in c + 1..k {
-            let f = a[r][c] * inv;
-            a[r][c] = f;
-            for q in c + 1..k {
-                a[r][q] -= f * pivot_row[q];
-            }
-        }
+        Self::eliminate_below(c, a, inv_diag);
         true
     }
 
